@@ -1,0 +1,391 @@
+//! `lodestone eval` and `lodestone eval-floor` (DESIGN.md, "Evaluation protocol").
+
+use anyhow::{Context, Result, bail};
+use lodestone_core::eval::{ErrorStats, ScoredPoint, score_at_waypoints, time_to_fix_s};
+use lodestone_core::event::{PositionEstimate, SensorEvent, TimeNs, TruthPose, Waypoint};
+use lodestone_core::geometry::{FloorPlan, Vec2};
+use lodestone_core::ilc;
+use lodestone_core::log::read_log;
+use lodestone_core::pdr::{BaselinePdr, BaselinePdrConfig};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Error threshold that defines a fix (m).
+pub const FIX_THRESHOLD_M: f64 = 3.0;
+
+/// Localization method of `eval-floor`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Dead reckoning from the first waypoint, no map.
+    Pdr,
+}
+
+/// How the localizer is started.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Start {
+    /// At the first waypoint (position known, heading unknown).
+    Waypoint,
+    /// With no position.
+    Unknown,
+}
+
+/// Which Wi-Fi scans the localizer may use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Wifi {
+    /// Every scan.
+    All,
+    /// At most 4 scans per 2 minutes (Android 9+ foreground limit).
+    Throttled,
+    /// No Wi-Fi.
+    Off,
+}
+
+/// Statistics of a set of scored points, with nulls when there are none.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Summary {
+    pub waypoints: usize,
+    pub mean_m: Option<f64>,
+    pub median_m: Option<f64>,
+    pub p75_m: Option<f64>,
+    pub p90_m: Option<f64>,
+    pub max_m: Option<f64>,
+}
+
+impl Summary {
+    pub fn of(errors: &[f64]) -> Summary {
+        match ErrorStats::from_errors(errors) {
+            None => Summary::default(),
+            Some(s) => Summary {
+                waypoints: s.n,
+                mean_m: Some(s.mean_m),
+                median_m: Some(s.median_m),
+                p75_m: Some(s.p75_m),
+                p90_m: Some(s.p90_m),
+                max_m: Some(s.max_m),
+            },
+        }
+    }
+}
+
+/// Result of `lodestone eval`.
+#[derive(Debug, Clone, Serialize)]
+pub struct LogEval {
+    pub log: PathBuf,
+    pub estimates: PathBuf,
+    /// Statistics at the waypoints after the first (the first is where a tracked walk starts).
+    #[serde(flatten)]
+    pub summary: Summary,
+    /// Waypoints that came before the first estimate.
+    pub unscored: usize,
+    pub time_to_fix_s: Option<f64>,
+    /// Against the dense truth (`/truth/pose`), when the log has it (simulated logs).
+    pub dense: Option<Summary>,
+    pub points: Vec<ScoredPoint>,
+}
+
+fn waypoints_of(events: &[SensorEvent]) -> Vec<Waypoint> {
+    events.iter().filter_map(|e| if let SensorEvent::Waypoint(w) = e { Some(*w) } else { None }).collect()
+}
+
+fn estimates_of(events: &[SensorEvent]) -> Vec<PositionEstimate> {
+    let mut v: Vec<PositionEstimate> = events
+        .iter()
+        .filter_map(|e| if let SensorEvent::Estimate(p) = e { Some(*p) } else { None })
+        .collect();
+    v.sort_by_key(|e| e.t_ns);
+    v
+}
+
+/// Scores an estimate log against the truth in a sensor log.
+pub fn eval_log(log: &Path, estimates: &Path) -> Result<LogEval> {
+    let truth = read_log(log).with_context(|| format!("reading {}", log.display()))?;
+    let est = read_log(estimates).with_context(|| format!("reading {}", estimates.display()))?;
+    let ests = estimates_of(&est.events);
+    if ests.is_empty() {
+        bail!("{} holds no /estimate/pose messages", estimates.display());
+    }
+    let wps = waypoints_of(&truth.events);
+    let (points, unscored) = score_at_waypoints(wps.get(1..).unwrap_or_default(), &ests);
+    let errors: Vec<f64> = points.iter().map(|p| p.error_m).collect();
+    let t0 = truth.events.iter().map(SensorEvent::t_ns).min().unwrap_or(0);
+    let poses: Vec<TruthPose> = truth
+        .events
+        .iter()
+        .filter_map(|e| if let SensorEvent::TruthPose(p) = e { Some(*p) } else { None })
+        .collect();
+    let dense = (!poses.is_empty()).then(|| {
+        let as_wp: Vec<Waypoint> =
+            poses.iter().map(|p| Waypoint { t_ns: p.t_ns, x_m: p.x_m, y_m: p.y_m, floor: p.floor }).collect();
+        let (pts, _) = score_at_waypoints(&as_wp, &ests);
+        Summary::of(&pts.iter().map(|p| p.error_m).collect::<Vec<_>>())
+    });
+    Ok(LogEval {
+        log: log.to_path_buf(),
+        estimates: estimates.to_path_buf(),
+        summary: Summary::of(&errors),
+        unscored,
+        time_to_fix_s: time_to_fix_s(&points, FIX_THRESHOLD_M, t0),
+        dense,
+        points,
+    })
+}
+
+/// Options of `eval-floor`.
+#[derive(Debug, Clone)]
+pub struct FloorEvalOptions {
+    pub floor_dir: PathBuf,
+    pub test_every: usize,
+    pub method: Method,
+    pub start: Start,
+    pub wifi: Wifi,
+    pub seed: u64,
+    pub threads: usize,
+}
+
+/// One test walk's result.
+#[derive(Debug, Clone, Serialize)]
+pub struct TraceEval {
+    pub trace: String,
+    #[serde(flatten)]
+    pub summary: Summary,
+    pub unscored: usize,
+    pub time_to_fix_s: Option<f64>,
+    pub cpu_s: f64,
+    pub errors_m: Vec<f64>,
+    #[serde(skip)]
+    pub estimates: Vec<PositionEstimate>,
+    #[serde(skip)]
+    pub waypoints: Vec<Waypoint>,
+}
+
+/// A trace that could not be used.
+#[derive(Debug, Clone, Serialize)]
+pub struct SkippedTrace {
+    pub trace: String,
+    pub error: String,
+}
+
+/// Result of `eval-floor`; the field names are the contract of DESIGN.md.
+#[derive(Debug, Clone, Serialize)]
+pub struct FloorEval {
+    pub floor: String,
+    pub method: Method,
+    pub start: Start,
+    pub wifi: Wifi,
+    pub seed: u64,
+    pub test_every: usize,
+    /// Test walks evaluated.
+    pub traces: usize,
+    /// Survey walks available for building maps.
+    pub surveys: usize,
+    /// Scored waypoints over all test walks.
+    pub waypoints: usize,
+    pub mean_m: Option<f64>,
+    pub median_m: Option<f64>,
+    pub p75_m: Option<f64>,
+    pub p90_m: Option<f64>,
+    pub max_m: Option<f64>,
+    /// Median over test walks of the time (s since the walk's first sample) after which the
+    /// error stays below 3 m; `null` when fewer than half the walks reach a fix.
+    pub time_to_fix_s: Option<f64>,
+    pub fix_failures: usize,
+    /// CPU seconds spent localizing (import and map building excluded).
+    pub cpu_s: f64,
+    pub skipped_traces: Vec<SkippedTrace>,
+    pub per_trace: Vec<TraceEval>,
+}
+
+/// Dead reckoning from the first waypoint: the placeholder baseline.
+pub fn run_pdr(events: &[SensorEvent], start: &Waypoint) -> Vec<PositionEstimate> {
+    let mut pdr = BaselinePdr::new(Vec2::new(start.x_m, start.y_m), BaselinePdrConfig::default());
+    let mut out = vec![pdr.estimate(start.t_ns)];
+    for ev in events {
+        // Before the start only the heading may be learned.
+        if ev.t_ns() < start.t_ns && !matches!(ev, SensorEvent::RotationVector(_)) {
+            continue;
+        }
+        if let Some(e) = pdr.push(ev) {
+            out.push(e);
+        }
+    }
+    out
+}
+
+fn median_time_to_fix(times: &[Option<f64>]) -> Option<f64> {
+    // Walks that never fix count as +inf: the median exists only if at least half fixed.
+    let mut v: Vec<f64> = times.iter().map(|t| t.unwrap_or(f64::INFINITY)).collect();
+    v.sort_by(f64::total_cmp);
+    let m = lodestone_core::eval::percentile_sorted(&v, 50.0)?;
+    m.is_finite().then_some(m)
+}
+
+/// The protocol's split: sorted traces, every `k`-th (from index 0) a test walk, the rest
+/// surveys.
+pub fn split_traces(sorted: &[PathBuf], k: usize) -> (Vec<&PathBuf>, Vec<&PathBuf>) {
+    let (tests, surveys): (Vec<_>, Vec<_>) = sorted.iter().enumerate().partition(|(i, _)| i % k == 0);
+    (tests.into_iter().map(|(_, p)| p).collect(), surveys.into_iter().map(|(_, p)| p).collect())
+}
+
+/// Runs the evaluation protocol on one floor directory of the public dataset.
+pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
+    if opts.test_every == 0 {
+        bail!("--test-every must be at least 1");
+    }
+    if opts.method == Method::Pdr && opts.start == Start::Unknown {
+        bail!("--method pdr is dead reckoning from the first waypoint: it needs --start waypoint");
+    }
+    let floor = ilc::read_floor(&opts.floor_dir)?;
+    let paths = ilc::list_traces(&opts.floor_dir)?;
+    if paths.is_empty() {
+        bail!("{} has no traces in path_data_files/", opts.floor_dir.display());
+    }
+    let (tests, surveys) = split_traces(&paths, opts.test_every);
+    let pb = crate::progress::bar(tests.len() as u64, "localizing");
+    let results = crate::import::par_map(&tests, opts.threads, |p| {
+        let r = evaluate_trace(p, opts);
+        pb.inc(1);
+        r
+    });
+    pb.finish_and_clear();
+    let mut per_trace = Vec::new();
+    let mut skipped = Vec::new();
+    for (r, p) in results.into_iter().zip(&tests) {
+        match r {
+            Ok(t) => per_trace.push(t),
+            Err(e) => skipped.push(SkippedTrace { trace: ilc::trace_id(p), error: format!("{e:#}") }),
+        }
+    }
+    let errors: Vec<f64> = per_trace.iter().flat_map(|t| t.errors_m.iter().copied()).collect();
+    let s = Summary::of(&errors);
+    let ttf: Vec<Option<f64>> = per_trace.iter().map(|t| t.time_to_fix_s).collect();
+    let report = FloorEval {
+        floor: floor.plan.floor_id.clone(),
+        method: opts.method,
+        start: opts.start,
+        wifi: opts.wifi,
+        seed: opts.seed,
+        test_every: opts.test_every,
+        traces: per_trace.len(),
+        surveys: surveys.len(),
+        waypoints: s.waypoints,
+        mean_m: s.mean_m,
+        median_m: s.median_m,
+        p75_m: s.p75_m,
+        p90_m: s.p90_m,
+        max_m: s.max_m,
+        time_to_fix_s: median_time_to_fix(&ttf),
+        fix_failures: ttf.iter().filter(|t| t.is_none()).count(),
+        cpu_s: per_trace.iter().map(|t| t.cpu_s).sum(),
+        skipped_traces: skipped,
+        per_trace,
+    };
+    Ok((report, floor.plan))
+}
+
+fn evaluate_trace(path: &Path, opts: &FloorEvalOptions) -> Result<TraceEval> {
+    let trace = ilc::read_trace(path)?;
+    let waypoints = trace.waypoints();
+    let Some(first) = waypoints.first() else { bail!("trace has no waypoints") };
+    let t0: TimeNs = trace.events.first().map_or(first.t_ns, SensorEvent::t_ns);
+    let cpu = cpu_time::ThreadTime::now();
+    let estimates = match opts.method {
+        Method::Pdr => run_pdr(&trace.events, first),
+    };
+    let cpu_s = cpu.elapsed().as_secs_f64();
+    let (points, unscored) = score_at_waypoints(&waypoints[1..], &estimates);
+    let errors_m: Vec<f64> = points.iter().map(|p| p.error_m).collect();
+    Ok(TraceEval {
+        trace: trace.id.clone(),
+        summary: Summary::of(&errors_m),
+        unscored,
+        time_to_fix_s: time_to_fix_s(&points, FIX_THRESHOLD_M, t0),
+        cpu_s,
+        errors_m,
+        estimates,
+        waypoints,
+    })
+}
+
+fn fmt_m(v: Option<f64>) -> String {
+    v.map_or("-".into(), |v| format!("{v:.2}"))
+}
+
+/// Human summary of `eval-floor`.
+pub fn print_floor_eval(r: &FloorEval) {
+    println!(
+        "floor {}  method {:?}  start {:?}  wifi {:?}  test walks {} (every {}th), surveys {}",
+        r.floor, r.method, r.start, r.wifi, r.traces, r.test_every, r.surveys
+    );
+    println!("{:<28} {:>5} {:>7} {:>7} {:>7} {:>7}", "trace", "wps", "mean", "median", "p90", "max");
+    for t in &r.per_trace {
+        println!(
+            "{:<28} {:>5} {:>7} {:>7} {:>7} {:>7}",
+            t.trace,
+            t.summary.waypoints,
+            fmt_m(t.summary.mean_m),
+            fmt_m(t.summary.median_m),
+            fmt_m(t.summary.p90_m),
+            fmt_m(t.summary.max_m)
+        );
+    }
+    println!(
+        "{:<28} {:>5} {:>7} {:>7} {:>7} {:>7}   (metres; p75 {}; cpu {:.3} s)",
+        "ALL",
+        r.waypoints,
+        fmt_m(r.mean_m),
+        fmt_m(r.median_m),
+        fmt_m(r.p90_m),
+        fmt_m(r.max_m),
+        fmt_m(r.p75_m),
+        r.cpu_s
+    );
+    for s in &r.skipped_traces {
+        println!("skipped {}: {}", s.trace, s.error);
+    }
+}
+
+/// Human summary of `eval`.
+pub fn print_log_eval(r: &LogEval) {
+    let s = &r.summary;
+    println!(
+        "{} waypoints scored ({} before the first estimate): mean {} m, median {} m, p90 {} m, max {} m",
+        s.waypoints,
+        r.unscored,
+        fmt_m(s.mean_m),
+        fmt_m(s.median_m),
+        fmt_m(s.p90_m),
+        fmt_m(s.max_m)
+    );
+    if let Some(d) = &r.dense {
+        println!(
+            "dense truth ({} poses): mean {} m, median {} m, p90 {} m",
+            d.waypoints,
+            fmt_m(d.mean_m),
+            fmt_m(d.median_m),
+            fmt_m(d.p90_m)
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn split_takes_every_kth_from_index_zero() {
+        let paths: Vec<PathBuf> = (0..11).map(|i| PathBuf::from(format!("{i:02}"))).collect();
+        let (t, s) = split_traces(&paths, 5);
+        assert_eq!(t, vec![&paths[0], &paths[5], &paths[10]]);
+        assert_eq!(s.len(), 8);
+    }
+
+    #[test]
+    fn median_time_to_fix_counts_failures_as_never() {
+        assert_eq!(median_time_to_fix(&[Some(1.0), Some(3.0), None]), Some(3.0));
+        assert_eq!(median_time_to_fix(&[Some(1.0), None, None]), None);
+        assert_eq!(median_time_to_fix(&[]), None);
+    }
+}

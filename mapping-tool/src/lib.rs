@@ -1,0 +1,7 @@
+//! Library behind the `lodestone` command line. Each subcommand is a function here so that
+//! tests (and other tools) can call it without spawning a process.
+
+pub mod eval;
+pub mod import;
+pub mod plot;
+pub mod progress;

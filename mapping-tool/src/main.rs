@@ -1,0 +1,128 @@
+//! `lodestone`: the Lodestone command line. See DESIGN.md for the contract.
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use lodestone_mapping::eval::{self, FloorEvalOptions, Method, Start, Wifi};
+use lodestone_mapping::{import, plot};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(name = "lodestone", version, about = "Lodestone indoor positioning: import, evaluate, plot")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Import logs from other formats.
+    #[command(subcommand)]
+    Import(ImportCmd),
+    /// Score an estimate log against the truth of a sensor log.
+    Eval {
+        /// Sensor log with /truth/waypoint (and optionally /truth/pose).
+        #[arg(long)]
+        log: PathBuf,
+        /// Log with /estimate/pose messages.
+        #[arg(long)]
+        estimates: PathBuf,
+        /// Write machine-readable results here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+    /// Run the evaluation protocol on a floor of the public dataset.
+    EvalFloor {
+        /// Floor directory (path_data_files/, floor_info.json, geojson_map.json).
+        floor_dir: PathBuf,
+        /// Every K-th trace (sorted by id, the first being index 0) is a test walk.
+        #[arg(long, default_value_t = 5)]
+        test_every: usize,
+        #[arg(long, value_enum, default_value_t = Method::Pdr)]
+        method: Method,
+        #[arg(long, value_enum, default_value_t = Start::Waypoint)]
+        start: Start,
+        #[arg(long, value_enum, default_value_t = Wifi::All)]
+        wifi: Wifi,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Draw each test walk's estimate against its waypoints on the plan (SVG).
+        #[arg(long)]
+        plots: Option<PathBuf>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum ImportCmd {
+    /// Indoor Location Competition 2.0 floor -> DIR/floorplan.geojson and DIR/logs/<trace>.mcap.
+    Ilc {
+        floor_dir: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn write_json(path: &PathBuf, value: &impl serde::Serialize) -> Result<()> {
+    std::fs::write(path, serde_json::to_vec_pretty(value)?)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Import(ImportCmd::Ilc { floor_dir, out }) => {
+            let report = import::import_ilc_floor(&floor_dir, &out)?;
+            import::print_summary(&report, &out);
+            if report.traces_failed > 0 {
+                anyhow::bail!("{} of {} traces failed to import", report.traces_failed, report.traces.len());
+            }
+        }
+        Command::Eval { log, estimates, json } => {
+            let r = eval::eval_log(&log, &estimates)?;
+            eval::print_log_eval(&r);
+            if let Some(j) = json {
+                write_json(&j, &r)?;
+            }
+        }
+        Command::EvalFloor { floor_dir, test_every, method, start, wifi, seed, json, plots, threads } => {
+            let opts = FloorEvalOptions {
+                floor_dir,
+                test_every,
+                method,
+                start,
+                wifi,
+                seed,
+                threads: threads.unwrap_or_else(import::default_threads),
+            };
+            let (r, plan) = eval::eval_floor(&opts)?;
+            eval::print_floor_eval(&r);
+            if let Some(j) = json {
+                write_json(&j, &r)?;
+            }
+            if let Some(dir) = plots {
+                std::fs::create_dir_all(&dir)?;
+                for t in &r.per_trace {
+                    let title = format!(
+                        "{} {:?}: mean {:.1} m",
+                        t.trace,
+                        r.method,
+                        t.summary.mean_m.unwrap_or(f64::NAN)
+                    );
+                    plot::plot_trace(
+                        &plan,
+                        &t.waypoints,
+                        &t.estimates,
+                        &title,
+                        &dir.join(format!("{}.svg", t.trace)),
+                    )?;
+                }
+                println!("plots: {}", dir.display());
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Runs every check and test of Lodestone. On a fresh machine it first installs what the
+# tests need (the official Python MCAP reader, used as a second, independent reader of our
+# logs). Tests on the public ILC data read it from ../shared/data/ilc (or $LODESTONE_ILC_DIR)
+# and skip with a message when it is absent.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+echo "== installing test tools"
+if ! python3 -c "import mcap, zstandard" 2>/dev/null; then
+    python3 -m pip install --quiet --disable-pip-version-check "mcap==1.6.0"
+fi
+# The Python reader is a hard requirement here: its tests fail instead of skipping.
+export LODESTONE_REQUIRE_PYTHON=1
+
+echo "== format and lints"
+cargo fmt --all -- --check
+cargo clippy --workspace --all-targets --locked -- -D warnings
+
+echo "== core without std (no_std + alloc)"
+cargo build -p lodestone-core --no-default-features --locked
+
+echo "== tests"
+cargo test --workspace --locked

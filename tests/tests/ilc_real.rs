@@ -1,0 +1,107 @@
+//! End-to-end tests on the public ILC data (site1/F1). Skipped, with a message, when absent.
+
+use lodestone_core::geometry::Vec2;
+use lodestone_core::ilc;
+use lodestone_mapping::eval::{FloorEvalOptions, Method, Start, Wifi, eval_floor};
+use lodestone_mapping::import::import_ilc_floor;
+use lodestone_tests::{ilc_floor_or_skip, python_topic_counts, rust_topic_counts};
+
+#[test]
+fn imports_every_trace_and_python_reader_agrees() {
+    let Some(floor) = ilc_floor_or_skip("imports_every_trace_and_python_reader_agrees") else { return };
+    let out = tempfile::tempdir().unwrap();
+    let report = import_ilc_floor(&floor, out.path()).unwrap();
+    assert_eq!(
+        report.traces_imported,
+        106,
+        "failed: {:?}",
+        report.traces.iter().filter(|t| t.error.is_some()).collect::<Vec<_>>()
+    );
+    assert_eq!(report.traces_failed, 0);
+    // The data's undocumented record types are skipped and counted, not lost silently.
+    assert_eq!(report.undocumented["TYPE_DIST1"], 106);
+    assert!(report.undocumented["TYPE_BLUE"] > 0);
+    assert_eq!(report.topic_counts["/truth/waypoint"], 742);
+    assert!(out.path().join("floorplan.geojson").is_file());
+
+    let mut logs: Vec<_> =
+        std::fs::read_dir(out.path().join("logs")).unwrap().map(|e| e.unwrap().path()).collect();
+    logs.sort();
+    assert_eq!(logs.len(), 106);
+    let Some(py) = python_topic_counts(&logs) else { return };
+    for log in &logs {
+        let ours = rust_topic_counts(log);
+        let theirs = &py[&log.display().to_string()];
+        assert_eq!(&ours, theirs, "{}", log.display());
+    }
+}
+
+#[test]
+fn every_waypoint_falls_inside_the_imported_outline() {
+    let Some(floor_dir) = ilc_floor_or_skip("every_waypoint_falls_inside_the_imported_outline") else {
+        return;
+    };
+    let floor = ilc::read_floor(&floor_dir).unwrap();
+    let b = floor.plan.bounds();
+    // The outline's bounding box is the floor rectangle [0, width] x [0, height].
+    assert!(b.min.x.abs() < 1e-6 && b.min.y.abs() < 1e-6, "{b:?}");
+    assert!(
+        (b.max.x - floor.transform.width_m).abs() < 1e-6 && (b.max.y - floor.transform.height_m).abs() < 1e-6
+    );
+    assert!(floor.plan.areas.len() > 100, "shops import as soft areas");
+    let mut n = 0;
+    for p in ilc::list_traces(&floor_dir).unwrap() {
+        for w in ilc::read_trace(&p).unwrap().waypoints() {
+            assert!(floor.plan.is_inside(Vec2::new(w.x_m, w.y_m)), "{}: {w:?} outside", p.display());
+            n += 1;
+        }
+    }
+    assert_eq!(n, 742);
+}
+
+#[test]
+fn eval_floor_pdr_runs_end_to_end_with_the_contract_fields() {
+    let Some(floor_dir) = ilc_floor_or_skip("eval_floor_pdr_runs_end_to_end_with_the_contract_fields") else {
+        return;
+    };
+    let opts = FloorEvalOptions {
+        floor_dir,
+        test_every: 5,
+        method: Method::Pdr,
+        start: Start::Waypoint,
+        wifi: Wifi::All,
+        seed: 0,
+        threads: 2,
+    };
+    let (r, _) = eval_floor(&opts).unwrap();
+    let json = serde_json::to_value(&r).unwrap();
+    for key in [
+        "floor",
+        "method",
+        "start",
+        "wifi",
+        "traces",
+        "waypoints",
+        "mean_m",
+        "median_m",
+        "p75_m",
+        "p90_m",
+        "max_m",
+        "time_to_fix_s",
+        "cpu_s",
+        "per_trace",
+    ] {
+        assert!(json.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(json["method"], "pdr");
+    assert_eq!(r.traces, 22, "106 traces, every 5th from index 0");
+    assert_eq!(r.surveys, 84);
+    assert!(r.skipped_traces.is_empty());
+    // Each test walk is scored at its waypoints after the first.
+    assert_eq!(r.waypoints, r.per_trace.iter().map(|t| t.summary.waypoints).sum::<usize>());
+    assert!(r.waypoints > 100);
+    // Regression margin for the placeholder baseline (measured 4.68 m mean, 7.65 m p90).
+    let mean = r.mean_m.unwrap();
+    assert!(mean < 5.5, "pdr baseline mean error regressed: {mean:.2} m");
+    assert!(r.p90_m.unwrap() < 9.5);
+}
