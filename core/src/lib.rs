@@ -25,6 +25,7 @@ pub mod event;
 pub mod geometry;
 pub mod math;
 pub mod pdr;
+pub mod sim;
 
 #[cfg(feature = "std")]
 pub mod geojson;

@@ -1,7 +1,9 @@
 //! Library behind the `lodestone` command line. Each subcommand is a function here so that
 //! tests (and other tools) can call it without spawning a process.
 
+pub mod demo;
 pub mod eval;
 pub mod import;
 pub mod plot;
 pub mod progress;
+pub mod simulate;

@@ -2,8 +2,10 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use lodestone_core::sim::SimConfig;
 use lodestone_mapping::eval::{self, FloorEvalOptions, Method, Start, Wifi};
-use lodestone_mapping::{import, plot};
+use lodestone_mapping::simulate::{self, CarryArg};
+use lodestone_mapping::{demo, import, plot};
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
@@ -15,6 +17,32 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// The whole pipeline on the built-in office: simulate a survey and a walk, localize,
+    /// print an error table and write plots.
+    Demo {
+        #[arg(long, default_value = "lodestone-demo")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Simulate a phone log with exact ground truth.
+    Simulate {
+        /// `office` (built in) or a GeoJSON floor plan.
+        #[arg(long)]
+        plan: String,
+        #[arg(long, allow_negative_numbers = true)]
+        seconds: f64,
+        #[arg(long, value_enum, default_value_t = CarryArg::Hand)]
+        carry: CarryArg,
+        #[arg(long, default_value_t = 50.0)]
+        imu_hz: f64,
+        #[arg(long, default_value_t = 3.0)]
+        wifi_interval_s: f64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Import logs from other formats.
     #[command(subcommand)]
     Import(ImportCmd),
@@ -80,6 +108,23 @@ fn main() -> Result<()> {
             if report.traces_failed > 0 {
                 anyhow::bail!("{} of {} traces failed to import", report.traces_failed, report.traces.len());
             }
+        }
+        Command::Demo { out, seed } => {
+            let r = demo::run_demo(&out, seed)?;
+            demo::print_demo(&r, &out);
+        }
+        Command::Simulate { plan, seconds, carry, imu_hz, wifi_interval_s, seed, out } => {
+            let plan = simulate::load_plan(&plan)?;
+            let cfg = SimConfig {
+                seconds,
+                imu_hz,
+                carry: carry.into(),
+                wifi_interval_s,
+                seed,
+                ..SimConfig::default()
+            };
+            let sim = simulate::simulate_to_file(&plan, &cfg, &out)?;
+            simulate::print_summary(&sim, &cfg, &out);
         }
         Command::Eval { log, estimates, json } => {
             let r = eval::eval_log(&log, &estimates)?;

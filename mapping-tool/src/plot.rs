@@ -2,36 +2,52 @@
 
 use anyhow::{Result, anyhow};
 use lodestone_core::event::{PositionEstimate, Waypoint};
-use lodestone_core::geometry::{FloorPlan, Vec2, WallKind};
+use lodestone_core::geometry::{Aabb, FloorPlan, Vec2, WallKind};
 use plotters::prelude::*;
 use std::path::Path;
 
 const HARD: RGBColor = RGBColor(30, 30, 30);
 const SOFT: RGBColor = RGBColor(170, 170, 170);
-const TRUTH: RGBColor = RGBColor(214, 39, 40);
-const ESTIMATE: RGBColor = RGBColor(31, 119, 180);
+/// Colour of ground truth.
+pub const TRUTH: RGBColor = RGBColor(214, 39, 40);
+/// Colour of the estimate.
+pub const ESTIMATE: RGBColor = RGBColor(31, 119, 180);
+/// Colour of dense truth paths.
+pub const TRUE_PATH: RGBColor = RGBColor(44, 160, 44);
 
 fn err(e: impl std::fmt::Display) -> anyhow::Error {
     anyhow!("plotting: {e}")
 }
 
-/// Draws the plan, the waypoints (red, joined in time order) and the estimated path (blue).
-pub fn plot_trace(
-    plan: &FloorPlan,
-    waypoints: &[Waypoint],
-    estimates: &[PositionEstimate],
-    title: &str,
-    path: &Path,
-) -> Result<()> {
-    // Zoom onto the walk (with some surroundings); the whole plan when there is no walk.
-    let mut b = lodestone_core::geometry::Aabb::EMPTY;
-    waypoints.iter().for_each(|w| b.extend(Vec2::new(w.x_m, w.y_m)));
-    estimates.iter().for_each(|e| b.extend(Vec2::new(e.x_m, e.y_m)));
-    let margin = if b.is_empty() {
-        b = plan.bounds();
-        2.0
-    } else {
+/// How a layer is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Style {
+    Line,
+    /// Dots joined by a thin line.
+    Dots,
+}
+
+/// One set of points to draw over the plan.
+#[derive(Debug, Clone)]
+pub struct Layer {
+    pub label: String,
+    pub points: Vec<Vec2>,
+    pub color: RGBColor,
+    pub style: Style,
+}
+
+/// Draws the plan and the layers. `zoom` fits the view to the layers (with margin) instead of
+/// the whole plan; the view always holds every layer point (plotters does not clip).
+pub fn plot_layers(plan: &FloorPlan, layers: &[Layer], title: &str, zoom: bool, path: &Path) -> Result<()> {
+    let mut b = Aabb::EMPTY;
+    layers.iter().flat_map(|l| &l.points).filter(|p| p.is_finite()).for_each(|p| b.extend(*p));
+    let margin = if zoom && !b.is_empty() {
         12.0_f64.max(0.5 * (30.0 - b.width().min(b.height())))
+    } else {
+        let plan_bounds = plan.bounds();
+        b.extend(plan_bounds.min);
+        b.extend(plan_bounds.max);
+        1.0
     };
     let (x0, x1, y0, y1) = (b.min.x - margin, b.max.x + margin, b.min.y - margin, b.max.y + margin);
     let (lo, hi) = (Vec2::new(x0, y0), Vec2::new(x1, y1));
@@ -59,23 +75,26 @@ pub fn plot_trace(
             ))
             .map_err(err)?;
     }
-    chart
-        .draw_series(LineSeries::new(estimates.iter().map(|e| (e.x_m, e.y_m)), ESTIMATE.stroke_width(2)))
-        .map_err(err)?
-        .label("estimate")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], ESTIMATE.stroke_width(2)));
-    chart
-        .draw_series(LineSeries::new(waypoints.iter().map(|w| (w.x_m, w.y_m)), TRUTH.stroke_width(1)))
-        .map_err(err)?
-        .label("waypoints (truth)")
-        .legend(|(x, y)| Circle::new((x + 10, y), 4, TRUTH.filled()));
-    chart
-        .draw_series(waypoints.iter().map(|w| Circle::new((w.x_m, w.y_m), 4, TRUTH.filled())))
-        .map_err(err)?;
-    if let Some(first) = waypoints.first() {
-        chart
-            .draw_series(std::iter::once(Circle::new((first.x_m, first.y_m), 7, TRUTH.stroke_width(2))))
-            .map_err(err)?;
+    for l in layers {
+        let color = l.color;
+        let pts = l.points.iter().map(|p| (p.x, p.y));
+        match l.style {
+            Style::Line => {
+                chart
+                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                    .map_err(err)?
+                    .label(l.label.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            }
+            Style::Dots => {
+                chart.draw_series(LineSeries::new(pts.clone(), color.stroke_width(1))).map_err(err)?;
+                chart
+                    .draw_series(pts.map(|p| Circle::new(p, 4, color.filled())))
+                    .map_err(err)?
+                    .label(l.label.clone())
+                    .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
+            }
+        }
     }
     chart
         .configure_series_labels()
@@ -85,4 +104,30 @@ pub fn plot_trace(
         .map_err(err)?;
     root.present().map_err(err)?;
     Ok(())
+}
+
+/// Draws the waypoints (red, joined in time order) and the estimated path (blue), zoomed onto
+/// the walk.
+pub fn plot_trace(
+    plan: &FloorPlan,
+    waypoints: &[Waypoint],
+    estimates: &[PositionEstimate],
+    title: &str,
+    path: &Path,
+) -> Result<()> {
+    let layers = [
+        Layer {
+            label: "estimate".into(),
+            points: estimates.iter().map(|e| Vec2::new(e.x_m, e.y_m)).collect(),
+            color: ESTIMATE,
+            style: Style::Line,
+        },
+        Layer {
+            label: "waypoints (truth)".into(),
+            points: waypoints.iter().map(|w| Vec2::new(w.x_m, w.y_m)).collect(),
+            color: TRUTH,
+            style: Style::Dots,
+        },
+    ];
+    plot_layers(plan, &layers, title, true, path)
 }

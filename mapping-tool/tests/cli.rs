@@ -119,3 +119,149 @@ fn bad_arguments_fail_with_a_message() {
         lodestone().args(["eval-floor"]).arg(mini_floor()).args(["--test-every", "0"]).output().unwrap();
     assert!(!out.status.success());
 }
+
+/// The committed simulator fixtures and the arguments that made them (scripts/make-fixtures.sh).
+const SIM_FIXTURES: [(&str, &[&str]); 3] = [
+    ("office-hand-20s.mcap", &["--seconds", "20", "--carry", "hand", "--imu-hz", "50", "--seed", "1"]),
+    ("office-pocket-20s.mcap", &["--seconds", "20", "--carry", "pocket", "--imu-hz", "100", "--seed", "2"]),
+    (
+        "office-hand-16hz-20s.mcap",
+        &["--seconds", "20", "--carry", "hand", "--imu-hz", "16", "--wifi-interval-s", "5", "--seed", "3"],
+    ),
+];
+
+#[test]
+fn simulator_fixtures_regenerate_byte_identical() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, args) in SIM_FIXTURES {
+        let out = dir.path().join(name);
+        run_ok(lodestone().args(["simulate", "--plan", "office"]).args(args).arg("--out").arg(&out));
+        let committed =
+            std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/sim").join(name)).unwrap();
+        assert!(
+            std::fs::read(&out).unwrap() == committed,
+            "{name} differs from a fresh run: run scripts/make-fixtures.sh"
+        );
+    }
+}
+
+#[test]
+fn simulate_writes_every_topic_and_seeds_matter() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = |seed: &str, name: &str| {
+        let out = dir.path().join(name);
+        let stdout = run_ok(
+            lodestone()
+                .args([
+                    "simulate",
+                    "--plan",
+                    "office",
+                    "--seconds",
+                    "60",
+                    "--carry",
+                    "pocket",
+                    "--imu-hz",
+                    "50",
+                ])
+                .args(["--seed", seed])
+                .arg("--out")
+                .arg(&out),
+        );
+        assert!(stdout.contains("walked"), "{stdout}");
+        out
+    };
+    let (a, b, c) = (sim("7", "a.mcap"), sim("7", "b.mcap"), sim("8", "c.mcap"));
+    assert!(std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(), "same seed, same bytes");
+    assert!(std::fs::read(&a).unwrap() != std::fs::read(&c).unwrap(), "another seed, another walk");
+    let log = read_log(&a).unwrap();
+    let meta = log.meta.unwrap();
+    assert_eq!(meta.time_base, TimeBase::Simulation);
+    assert_eq!(meta.floor_id.as_deref(), Some("office"));
+    for topic in [
+        "/imu/accel",
+        "/imu/gyro",
+        "/imu/mag",
+        "/imu/rotation_vector",
+        "/wifi/scan",
+        "/truth/waypoint",
+        "/truth/pose",
+    ] {
+        assert!(log.events.iter().any(|e| e.stream().topic() == topic), "no {topic}");
+    }
+    // 50 Hz for 60 s.
+    let accel = log.events.iter().filter(|e| matches!(e, SensorEvent::Accel(_))).count();
+    assert!((2995..=3005).contains(&accel), "{accel}");
+}
+
+#[test]
+fn simulate_accepts_an_imported_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let imported = dir.path().join("imported");
+    run_ok(lodestone().args(["import", "ilc"]).arg(mini_floor()).arg("--out").arg(&imported));
+    let out = dir.path().join("walk.mcap");
+    run_ok(
+        lodestone()
+            .args(["simulate", "--plan"])
+            .arg(imported.join("floorplan.geojson"))
+            .args(["--seconds", "30", "--seed", "4"])
+            .arg("--out")
+            .arg(&out),
+    );
+    let plan = lodestone_core::geojson::read_floorplan(&imported.join("floorplan.geojson")).unwrap();
+    let log = read_log(&out).unwrap();
+    for e in &log.events {
+        if let SensorEvent::TruthPose(p) = e {
+            assert!(plan.is_inside(lodestone_core::geometry::Vec2::new(p.x_m, p.y_m)));
+        }
+    }
+}
+
+#[test]
+fn simulate_rejects_bad_parameters_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.mcap");
+    let cases: [(&[&str], &str); 4] = [
+        (&["--plan", "office", "--seconds", "-5"], "duration must be positive"),
+        (&["--plan", "atlantis", "--seconds", "5"], "unknown plan"),
+        (&["--plan", "office", "--seconds", "5", "--imu-hz", "0"], "IMU rate"),
+        (&["--plan", "office", "--seconds", "5", "--wifi-interval-s", "0"], "Wi-Fi scan interval"),
+    ];
+    for (args, want) in cases {
+        let o = lodestone().arg("simulate").args(args).arg("--out").arg(&out).output().unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && stderr.contains(want), "{args:?}: {stderr}");
+    }
+    // A plan with no room to walk.
+    let plan = dir.path().join("sliver.geojson");
+    std::fs::write(&plan, r#"{"type":"FeatureCollection","features":[{"type":"Feature","properties":{"kind":"outline"},"geometry":{"type":"Polygon","coordinates":[[[0,0],[10,0],[10,0.4],[0,0.4],[0,0]]]}}]}"#).unwrap();
+    let o = lodestone()
+        .args(["simulate", "--plan"])
+        .arg(&plan)
+        .args(["--seconds", "5", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("no free space"));
+}
+
+#[test]
+fn demo_prints_a_table_and_writes_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let stdout = run_ok(lodestone().arg("demo").arg("--out").arg(dir.path()));
+    assert!(stdout.contains("error at taps") && stdout.contains("pdr"), "{stdout}");
+    for f in [
+        "test-walk.svg",
+        "survey-walk.svg",
+        "survey.mcap",
+        "test.mcap",
+        "estimates-pdr.mcap",
+        "demo.json",
+        "floorplan.geojson",
+    ] {
+        assert!(dir.path().join(f).is_file(), "{f}");
+    }
+    let r: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("demo.json")).unwrap()).unwrap();
+    assert!(r["results"][0]["dense"]["mean_m"].as_f64().unwrap().is_finite());
+    assert!(r["survey_distance_m"].as_f64().unwrap() > 200.0);
+}

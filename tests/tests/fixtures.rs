@@ -122,3 +122,21 @@ fn the_ilc_fixture_regenerates_byte_identical() {
         assert!(committed == fresh, "{rel} differs from a fresh `python3 fixtures/ilc-mini/make.py`");
     }
 }
+
+#[test]
+fn both_readers_agree_on_the_simulated_fixtures() {
+    let logs: Vec<_> = ["office-hand-20s.mcap", "office-pocket-20s.mcap", "office-hand-16hz-20s.mcap"]
+        .iter()
+        .map(|f| fixture("sim").join(f))
+        .collect();
+    for log in &logs {
+        let counts = rust_topic_counts(log);
+        for topic in ["/imu/accel", "/imu/gyro", "/imu/mag", "/wifi/scan", "/truth/pose", "/truth/waypoint"] {
+            assert!(counts.get(topic).is_some_and(|n| *n > 0), "{}: no {topic}", log.display());
+        }
+    }
+    let Some(py) = python_topic_counts(&logs) else { return };
+    for log in &logs {
+        assert_eq!(&rust_topic_counts(log), &py[&log.display().to_string()]);
+    }
+}

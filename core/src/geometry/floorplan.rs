@@ -179,6 +179,11 @@ impl FloorPlan {
     /// How many distinct soft wall segments the move `p → q` touches. A move through a corner
     /// shared by two edges touches both.
     pub fn soft_crossings(&self, p: Vec2, q: Vec2) -> usize {
+        self.crossings(p, q, WallKind::Soft)
+    }
+
+    /// How many distinct wall segments of `kind` the move `p → q` touches.
+    pub fn crossings(&self, p: Vec2, q: Vec2, kind: WallKind) -> usize {
         let step = Segment::new(p, q);
         // Walls spanning several cells are reported once per cell: deduplicate. Steps are short,
         // so the list stays tiny; a stack buffer avoids allocating in the common case.
@@ -187,7 +192,7 @@ impl FloorPlan {
         let mut spill: Vec<u32> = Vec::new();
         self.index.any_candidate(&step, |i| {
             let w = &self.walls[i];
-            if w.kind == WallKind::Soft && w.segment.intersects(&step) {
+            if w.kind == kind && w.segment.intersects(&step) {
                 let i = i as u32;
                 if !stack[..n].contains(&i) && !spill.contains(&i) {
                     if n < stack.len() {
@@ -337,6 +342,9 @@ mod tests {
                 p.walls().iter().filter(|w| w.kind == WallKind::Soft && w.segment.intersects(&step)).count();
             assert_eq!(p.crosses_hard_wall(a, b), hard);
             assert_eq!(p.soft_crossings(a, b), soft);
+            let hard_n =
+                p.walls().iter().filter(|w| w.kind == WallKind::Hard && w.segment.intersects(&step)).count();
+            assert_eq!(p.crossings(a, b, WallKind::Hard), hard_n);
         }
     }
 
