@@ -22,8 +22,10 @@ extern crate alloc;
 
 pub mod eval;
 pub mod event;
+pub mod gait;
 pub mod geometry;
 pub mod math;
+pub mod orientation;
 pub mod pdr;
 pub mod sim;
 

@@ -1,11 +1,12 @@
 //! `lodestone demo`: the whole pipeline on the built-in office, from simulation to plots.
 
-use crate::eval::{Summary, run_pdr};
-use crate::plot::{ESTIMATE, Layer, Style, TRUE_PATH, TRUTH, plot_layers};
+use crate::eval::{Summary, displacement_pairs, run_odometry, run_pdr};
+use crate::plot::{BASELINE, ESTIMATE, Layer, Style, TRUE_PATH, TRUTH, plot_layers};
 use crate::simulate::{sim_meta, write_events};
 use anyhow::{Result, bail};
 use lodestone_core::eval::score_at_waypoints;
 use lodestone_core::event::{SensorEvent, TruthPose, Waypoint};
+use lodestone_core::gait::calibration::{Calibration, fit_similarity};
 use lodestone_core::geometry::Vec2;
 use lodestone_core::sim::office::office_plan;
 use lodestone_core::sim::phone::Carry;
@@ -61,12 +62,17 @@ pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
 
     let test_taps = taps(&test.events);
     let Some(first) = test_taps.first() else { bail!("the test walk has no taps") };
-    // Dead reckoning starts from the first tap, like a tracked walk.
-    let estimates = run_pdr(&test.events, first);
-    let mut est_meta = sim_meta(&plan, &test_cfg);
-    est_meta.source = format!("{} (pdr estimates)", est_meta.source);
-    let est_events: Vec<SensorEvent> = estimates.iter().map(|e| SensorEvent::Estimate(*e)).collect();
-    write_events(&out.join("estimates-pdr.mcap"), &est_meta, &est_events)?;
+    // Dead reckoning starts from the first tap, like a tracked walk. The gait odometry's
+    // stride scale and heading offset are calibrated on the survey walk's taps.
+    let cal = fit_similarity(&displacement_pairs(&survey.events), 3.0).unwrap_or(Calibration::IDENTITY);
+    let estimates = run_odometry(&test.events, first, &cal).estimates;
+    let baseline = run_pdr(&test.events, first);
+    for (name, est) in [("estimates-pdr.mcap", &estimates), ("estimates-baseline.mcap", &baseline)] {
+        let mut est_meta = sim_meta(&plan, &test_cfg);
+        est_meta.source = format!("{} ({name})", est_meta.source);
+        let est_events: Vec<SensorEvent> = est.iter().map(|e| SensorEvent::Estimate(*e)).collect();
+        write_events(&out.join(name), &est_meta, &est_events)?;
+    }
 
     let truth = poses(&test.events);
     let dense_wps: Vec<Waypoint> =
@@ -74,11 +80,18 @@ pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
     let err = |pts: Vec<lodestone_core::eval::ScoredPoint>| {
         Summary::of(&pts.iter().map(|p| p.error_m).collect::<Vec<_>>())
     };
-    let results = vec![MethodResult {
-        method: "pdr: OS rotation vector + fixed 0.7 m stride".into(),
-        at_taps: err(score_at_waypoints(&test_taps[1..], &estimates).0),
-        dense: err(score_at_waypoints(&dense_wps, &estimates).0),
-    }];
+    let results = vec![
+        MethodResult {
+            method: "pdr: gait odometry, survey-calibrated".into(),
+            at_taps: err(score_at_waypoints(&test_taps[1..], &estimates).0),
+            dense: err(score_at_waypoints(&dense_wps, &estimates).0),
+        },
+        MethodResult {
+            method: "baseline: OS rotation vector + 0.7 m stride".into(),
+            at_taps: err(score_at_waypoints(&test_taps[1..], &baseline).0),
+            dense: err(score_at_waypoints(&dense_wps, &baseline).0),
+        },
+    ];
 
     let path_of = |p: &[TruthPose]| p.iter().map(|p| Vec2::new(p.x_m, p.y_m)).collect::<Vec<_>>();
     let taps_of = |w: &[Waypoint]| w.iter().map(|w| Vec2::new(w.x_m, w.y_m)).collect::<Vec<_>>();
@@ -92,9 +105,15 @@ pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
                 style: Style::Line,
             },
             Layer {
-                label: "dead reckoning (OS rotation vector)".into(),
+                label: "gait odometry".into(),
                 points: estimates.iter().map(|e| Vec2::new(e.x_m, e.y_m)).collect(),
                 color: ESTIMATE,
+                style: Style::Line,
+            },
+            Layer {
+                label: "baseline (OS rotation vector)".into(),
+                points: baseline.iter().map(|e| Vec2::new(e.x_m, e.y_m)).collect(),
+                color: BASELINE,
                 style: Style::Line,
             },
             Layer { label: "taps".into(), points: taps_of(&test_taps), color: TRUTH, style: Style::Dots },

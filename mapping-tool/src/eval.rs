@@ -3,9 +3,12 @@
 use anyhow::{Context, Result, bail};
 use lodestone_core::eval::{ErrorStats, ScoredPoint, score_at_waypoints, time_to_fix_s};
 use lodestone_core::event::{PositionEstimate, SensorEvent, TimeNs, TruthPose, Waypoint};
+use lodestone_core::gait::calibration::{Calibration, DisplacementPair, fit_similarity};
+use lodestone_core::gait::{GaitConfig, GaitOdometry, StepEvent};
 use lodestone_core::geometry::{FloorPlan, Vec2};
 use lodestone_core::ilc;
 use lodestone_core::log::read_log;
+use lodestone_core::orientation::OrientationConfig;
 use lodestone_core::pdr::{BaselinePdr, BaselinePdrConfig};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -17,8 +20,11 @@ pub const FIX_THRESHOLD_M: f64 = 3.0;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
-    /// Dead reckoning from the first waypoint, no map.
+    /// Gait odometry (orientation Kalman filter + sliding-DFT step analysis) from the first
+    /// waypoint, no map; stride scale and heading offset calibrated on the survey walks.
     Pdr,
+    /// The placeholder baseline: OS rotation vector heading, fixed 0.7 m stride, step peaks.
+    Baseline,
 }
 
 /// How the localizer is started.
@@ -156,6 +162,8 @@ pub struct TraceEval {
     pub cpu_s: f64,
     pub errors_m: Vec<f64>,
     #[serde(skip)]
+    pub os_heading_diff_rad: Vec<f64>,
+    #[serde(skip)]
     pub estimates: Vec<PositionEstimate>,
     #[serde(skip)]
     pub waypoints: Vec<Waypoint>,
@@ -194,8 +202,104 @@ pub struct FloorEval {
     pub fix_failures: usize,
     /// CPU seconds spent localizing (import and map building excluded).
     pub cpu_s: f64,
+    /// Calibration fitted on the survey walks (method pdr).
+    pub calibration: Option<CalibrationReport>,
+    /// Median |our walking heading − OS rotation vector heading| over all steps (method pdr).
+    pub os_heading_diff_median_deg: Option<f64>,
     pub skipped_traces: Vec<SkippedTrace>,
     pub per_trace: Vec<TraceEval>,
+}
+
+/// The survey calibration as reported.
+#[derive(Debug, Clone, Serialize)]
+pub struct CalibrationReport {
+    pub stride_scale: f64,
+    pub heading_offset_deg: f64,
+    pub pairs: usize,
+    pub rms_residual_m: f64,
+}
+
+/// Dead reckoning with the gait odometry from `start`, corrected by `cal`. Returns the
+/// estimates (one at the start, then one per step) and the steps themselves (uncorrected).
+pub fn run_odometry(events: &[SensorEvent], start: &Waypoint, cal: &Calibration) -> OdometryTrack {
+    let mut odo = GaitOdometry::new(GaitConfig::default(), OrientationConfig::default());
+    let mut pos = Vec2::new(start.x_m, start.y_m);
+    let mut track = OdometryTrack {
+        estimates: vec![PositionEstimate {
+            t_ns: start.t_ns,
+            x_m: pos.x,
+            y_m: pos.y,
+            floor: None,
+            heading_world_rad: None,
+            accuracy_m: 1.0,
+            confidence: 0.0,
+        }],
+        steps: Vec::new(),
+        os_heading_diff_rad: Vec::new(),
+    };
+    let mut os_heading = None;
+    for ev in events {
+        if let SensorEvent::RotationVector(r) = ev {
+            os_heading = lodestone_core::pdr::device_y_heading(r.quaternion_wxyz());
+        }
+        let Some(step) = odo.push(ev) else { continue };
+        if step.t_ns <= start.t_ns {
+            continue;
+        }
+        if let Some(h) = os_heading {
+            track.os_heading_diff_rad.push(lodestone_core::math::wrap_angle(step.heading_world_rad - h));
+        }
+        track.steps.push(step);
+        let d = cal.apply(Vec2::new(
+            step.length_m * step.heading_world_rad.cos(),
+            step.length_m * step.heading_world_rad.sin(),
+        ));
+        pos = pos + d;
+        let travelled = track.steps.iter().map(|s| s.length_m).sum::<f64>() * cal.scale;
+        track.estimates.push(PositionEstimate {
+            t_ns: step.t_ns,
+            x_m: pos.x,
+            y_m: pos.y,
+            floor: None,
+            heading_world_rad: Some(lodestone_core::math::wrap_angle(
+                step.heading_world_rad + cal.heading_offset_rad,
+            )),
+            // Dead reckoning drifts: a few percent of the distance walked.
+            accuracy_m: 1.0 + 0.05 * travelled,
+            confidence: step.confidence,
+        });
+    }
+    track
+}
+
+/// What [`run_odometry`] produced.
+#[derive(Debug, Clone, Default)]
+pub struct OdometryTrack {
+    pub estimates: Vec<PositionEstimate>,
+    pub steps: Vec<StepEvent>,
+    /// Per step: our walking heading minus the OS rotation vector's device-y heading.
+    pub os_heading_diff_rad: Vec<f64>,
+}
+
+/// Odometry-versus-truth displacement pairs between consecutive waypoints of one walk.
+pub fn displacement_pairs(events: &[SensorEvent]) -> Vec<DisplacementPair> {
+    let wps = waypoints_of(events);
+    let Some(first) = wps.first() else { return Vec::new() };
+    let track = run_odometry(events, first, &Calibration::IDENTITY);
+    wps.windows(2)
+        .map(|w| {
+            let odometry = track.steps.iter().filter(|s| s.t_ns > w[0].t_ns && s.t_ns <= w[1].t_ns).fold(
+                Vec2::default(),
+                |acc, s| {
+                    acc + Vec2::new(
+                        s.length_m * s.heading_world_rad.cos(),
+                        s.length_m * s.heading_world_rad.sin(),
+                    )
+                },
+            );
+            DisplacementPair { odometry, truth: Vec2::new(w[1].x_m - w[0].x_m, w[1].y_m - w[0].y_m) }
+        })
+        .collect()
 }
 
 /// Dead reckoning from the first waypoint: the placeholder baseline.
@@ -234,8 +338,11 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
     if opts.test_every == 0 {
         bail!("--test-every must be at least 1");
     }
-    if opts.method == Method::Pdr && opts.start == Start::Unknown {
-        bail!("--method pdr is dead reckoning from the first waypoint: it needs --start waypoint");
+    if opts.start == Start::Unknown {
+        bail!(
+            "--method {:?} is dead reckoning from the first waypoint: it needs --start waypoint",
+            opts.method
+        );
     }
     let floor = ilc::read_floor(&opts.floor_dir)?;
     let paths = ilc::list_traces(&opts.floor_dir)?;
@@ -243,9 +350,27 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
         bail!("{} has no traces in path_data_files/", opts.floor_dir.display());
     }
     let (tests, surveys) = split_traces(&paths, opts.test_every);
+    let calibration = match opts.method {
+        Method::Pdr => {
+            let pb = crate::progress::bar(surveys.len() as u64, "calibrating");
+            let pairs: Vec<DisplacementPair> = crate::import::par_map(&surveys, opts.threads, |p| {
+                let pairs = ilc::read_trace(p).map(|t| displacement_pairs(&t.events)).unwrap_or_default();
+                pb.inc(1);
+                pairs
+            })
+            .into_iter()
+            .flatten()
+            .collect();
+            pb.finish_and_clear();
+            // Without surveys there is nothing to learn from: no correction.
+            Some(fit_similarity(&pairs, 3.0).unwrap_or(Calibration::IDENTITY))
+        }
+        Method::Baseline => None,
+    };
+    let cal = calibration.unwrap_or(Calibration::IDENTITY);
     let pb = crate::progress::bar(tests.len() as u64, "localizing");
     let results = crate::import::par_map(&tests, opts.threads, |p| {
-        let r = evaluate_trace(p, opts);
+        let r = evaluate_trace(p, opts, &cal);
         pb.inc(1);
         r
     });
@@ -279,20 +404,38 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
         time_to_fix_s: median_time_to_fix(&ttf),
         fix_failures: ttf.iter().filter(|t| t.is_none()).count(),
         cpu_s: per_trace.iter().map(|t| t.cpu_s).sum(),
+        calibration: calibration.map(|c| CalibrationReport {
+            stride_scale: c.scale,
+            heading_offset_deg: c.heading_offset_rad.to_degrees(),
+            pairs: c.pairs,
+            rms_residual_m: c.rms_residual_m,
+        }),
+        os_heading_diff_median_deg: {
+            let mut d: Vec<f64> = per_trace
+                .iter()
+                .flat_map(|t| t.os_heading_diff_rad.iter().map(|x| x.abs().to_degrees()))
+                .collect();
+            d.sort_by(f64::total_cmp);
+            lodestone_core::eval::percentile_sorted(&d, 50.0)
+        },
         skipped_traces: skipped,
         per_trace,
     };
     Ok((report, floor.plan))
 }
 
-fn evaluate_trace(path: &Path, opts: &FloorEvalOptions) -> Result<TraceEval> {
+fn evaluate_trace(path: &Path, opts: &FloorEvalOptions, cal: &Calibration) -> Result<TraceEval> {
     let trace = ilc::read_trace(path)?;
     let waypoints = trace.waypoints();
     let Some(first) = waypoints.first() else { bail!("trace has no waypoints") };
     let t0: TimeNs = trace.events.first().map_or(first.t_ns, SensorEvent::t_ns);
     let cpu = cpu_time::ThreadTime::now();
-    let estimates = match opts.method {
-        Method::Pdr => run_pdr(&trace.events, first),
+    let (estimates, os_heading_diff_rad) = match opts.method {
+        Method::Pdr => {
+            let t = run_odometry(&trace.events, first, cal);
+            (t.estimates, t.os_heading_diff_rad)
+        }
+        Method::Baseline => (run_pdr(&trace.events, first), Vec::new()),
     };
     let cpu_s = cpu.elapsed().as_secs_f64();
     let (points, unscored) = score_at_waypoints(&waypoints[1..], &estimates);
@@ -304,6 +447,7 @@ fn evaluate_trace(path: &Path, opts: &FloorEvalOptions) -> Result<TraceEval> {
         time_to_fix_s: time_to_fix_s(&points, FIX_THRESHOLD_M, t0),
         cpu_s,
         errors_m,
+        os_heading_diff_rad,
         estimates,
         waypoints,
     })

@@ -12,6 +12,8 @@ const SOFT: RGBColor = RGBColor(170, 170, 170);
 pub const TRUTH: RGBColor = RGBColor(214, 39, 40);
 /// Colour of the estimate.
 pub const ESTIMATE: RGBColor = RGBColor(31, 119, 180);
+/// Colour of a baseline estimate.
+pub const BASELINE: RGBColor = RGBColor(255, 127, 14);
 /// Colour of dense truth paths.
 pub const TRUE_PATH: RGBColor = RGBColor(44, 160, 44);
 

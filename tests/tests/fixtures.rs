@@ -38,11 +38,12 @@ fn imported_logs_read_back_identical_and_python_agrees() {
 #[test]
 fn eval_floor_on_the_exact_fixture_walks_is_accurate() {
     // The fixture walks have an exact 0.7 m stride at 2 Hz and a perfect rotation vector, so
-    // the baseline must track them to within a step.
+    // the baseline (which assumes exactly that) must track them to within a step. (They have
+    // no horizontal gait accelerations, so they say nothing about the gait odometry.)
     let opts = FloorEvalOptions {
         floor_dir: mini_floor(),
         test_every: 1,
-        method: Method::Pdr,
+        method: Method::Baseline,
         start: Start::Waypoint,
         wifi: Wifi::Off,
         seed: 1,

@@ -100,8 +100,30 @@ fn eval_floor_pdr_runs_end_to_end_with_the_contract_fields() {
     // Each test walk is scored at its waypoints after the first.
     assert_eq!(r.waypoints, r.per_trace.iter().map(|t| t.summary.waypoints).sum::<usize>());
     assert!(r.waypoints > 100);
-    // Regression margin for the placeholder baseline (measured 4.68 m mean, 7.65 m p90).
+    // Regression margin (measured 5.33 m mean, 10.6 m p90 with the gait odometry; the
+    // issue's goal of 4.5 m is not reached yet).
     let mean = r.mean_m.unwrap();
-    assert!(mean < 5.5, "pdr baseline mean error regressed: {mean:.2} m");
-    assert!(r.p90_m.unwrap() < 9.5);
+    assert!(mean < 6.0, "pdr mean error regressed: {mean:.2} m");
+    assert!(r.p90_m.unwrap() < 12.0);
+    let cal = r.calibration.as_ref().unwrap();
+    assert!(cal.pairs > 400 && (0.7..1.4).contains(&cal.stride_scale), "{cal:?}");
+    // Our walking heading stays close to the OS rotation vector's (measured median 6°).
+    assert!(r.os_heading_diff_median_deg.unwrap() < 12.0);
+}
+
+#[test]
+fn eval_floor_baseline_keeps_its_numbers() {
+    let Some(floor_dir) = ilc_floor_or_skip("eval_floor_baseline_keeps_its_numbers") else { return };
+    let opts = FloorEvalOptions {
+        floor_dir,
+        test_every: 5,
+        method: Method::Baseline,
+        start: Start::Waypoint,
+        wifi: Wifi::All,
+        seed: 0,
+        threads: 2,
+    };
+    let (r, _) = eval_floor(&opts).unwrap();
+    // The placeholder baseline: measured 4.68 m mean, 7.65 m p90.
+    assert!(r.mean_m.unwrap() < 5.5 && r.p90_m.unwrap() < 9.5, "{:?} {:?}", r.mean_m, r.p90_m);
 }

@@ -4,8 +4,8 @@
 //! fig. 6.1), with φ the gait phase in steps (integer = heel strike):
 //! - vertical: A_v·(cos 2πφ + heel-strike jerk): the centre of mass is lowest and decelerates
 //!   hardest at double support, right after touch-down;
-//! - forward: −A_f·sin 2πφ, phase-locked to the vertical one (inverted-pendulum exchange:
-//!   the torso is fastest at double support, slowest at mid-stance);
+//! - forward: A_f·cos(2πφ + 40°), phase-locked to the vertical one and leading it by 40°
+//!   (the push-off follows touch-down; 40° is the mode measured on the public phone traces);
 //! - sideways: −A_s·cos πφ, at half the step frequency (the stance foot alternates).
 //!
 //! Carriage: `hand` (held in front, screen up, tilted toward the face, with slow wobble and
@@ -28,6 +28,9 @@ pub enum Carry {
     Pocket,
 }
 
+/// Phase lead of the forward acceleration over the vertical one (rad).
+pub const FORWARD_LEAD_RAD: f64 = 40.0 * PI / 180.0;
+
 /// Gait acceleration of the torso in the torso frame.
 pub fn gait_accel_torso(s: &TorsoState) -> Vector3<f64> {
     let e = s.envelope;
@@ -41,7 +44,7 @@ pub fn gait_accel_torso(s: &TorsoState) -> Vector3<f64> {
     let (w, c) = (0.04, 0.06);
     let pulse = libm::exp(-((frac - c) * (frac - c)) / (2.0 * w * w)) - w * libm::sqrt(2.0 * PI);
     Vector3::new(
-        -a_f * libm::sin(2.0 * PI * ph),
+        a_f * libm::cos(2.0 * PI * ph + FORWARD_LEAD_RAD),
         -a_s * libm::cos(PI * ph),
         a_v * (libm::cos(2.0 * PI * ph) + 0.6 * pulse),
     )

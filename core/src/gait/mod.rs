@@ -1,0 +1,521 @@
+//! Gait odometry (thesis §6.1.2, fig. 6.2): device orientation → world-frame acceleration →
+//! three 1-D sliding DFTs (vertical, east, north) → step frequency, walking direction, steps.
+//!
+//! - **Resampling.** IMU samples arrive at any rate and with jitter; the world-frame
+//!   acceleration is averaged into fixed analysis ticks (default 15 Hz, below the slowest
+//!   supported IMU rate of 16 Hz so a tick is never empty), which both low-passes
+//!   (anti-aliasing) and gives the DFT the uniform sampling it assumes. A tick that still
+//!   gets no sample (jitter) repeats the previous value, so the time axis never compresses.
+//! - **Step frequency** is the peak of the vertical spectrum in 1.2–2.8 Hz (bins every 0.05 Hz,
+//!   refined by parabolic interpolation). Steps are the integer crossings of the integrated
+//!   step frequency while walking, so the step count follows the frequency, not peak picking.
+//! - **Walking test.** The vertical peak must be strong (amplitude) and dominant (share of the
+//!   band's power), and the sideways component at half the step frequency must be present
+//!   (the stance foot alternates). Otherwise the motion is `Still` (little energy) or
+//!   `Handling` (energy without gait rhythm: the phone is being moved by hand); no steps then.
+//! - **Walking direction.** At the step frequency the horizontal phasor (east, north) traces an
+//!   ellipse whose major axis is the forward axis; its sign comes from the phase relative to
+//!   the vertical phasor: forward acceleration leads the vertical one (the push-off follows
+//!   touch-down), by about 40° in the public phone traces (a 30° histogram over 2,900 steps
+//!   peaks at 30–60°, with 90 % of steps within ±90° of it). The direction is kept *relative to the device's
+//!   own yaw* (its twist about the vertical, averaged over the same window) and smoothed over
+//!   steps; the heading is the device yaw over the last stride plus that offset. So the gyro
+//!   carries the heading through turns without the window's lag, and a single wrong phase
+//!   cannot flip it (the thesis's "direction flips" failure, §6.1.3). A persistent
+//!   disagreement (a re-grip) re-seeds the offset. When the phone is held in front (its +y
+//!   axis near horizontal) and the gait direction agrees with +y, the offset is pulled to +y:
+//!   the pose is a far less noisy direction cue than the DFT phase, which then only confirms
+//!   it (and resolves landscape grips, pockets and backward walking).
+//! - **Step length** follows the walk-ratio model L = s·f (step length proportional to cadence
+//!   for one person, Sekiya & Nagasaki 1998), with a per-user scale `s` that later stages
+//!   (calibration on survey taps, the particle filter) estimate. It depends on the frequency
+//!   only, never on the DFT phase, so wrong phase estimates cannot produce wrong step lengths
+//!   (the failure of thesis fig. 6.10).
+
+pub mod calibration;
+pub mod sdft;
+
+use crate::event::{SensorEvent, TimeNs};
+use crate::orientation::{G, OrientationConfig, OrientationFilter};
+use alloc::vec;
+use alloc::vec::Vec;
+use core::f64::consts::PI;
+use nalgebra::Vector3;
+use sdft::{Complex, SlidingDft};
+
+/// What the person is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Motion {
+    Still,
+    Walking,
+    /// Energy without a gait rhythm (the phone is handled).
+    Handling,
+}
+
+/// One detected step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepEvent {
+    pub t_ns: TimeNs,
+    pub length_m: f64,
+    pub heading_world_rad: f64,
+    pub length_var: f64,
+    pub heading_var: f64,
+    /// Step frequency (Hz) at this step.
+    pub step_hz: f64,
+    /// Steps this event stands for: 1, or more at walking onset, when the steps already in the
+    /// analysis window are counted at once (`length_m` covers all of them).
+    pub steps: u32,
+    /// 0..1: how clearly the spectrum shows walking.
+    pub confidence: f64,
+}
+
+/// Tuning of [`GaitOdometry`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GaitConfig {
+    pub analysis_hz: f64,
+    pub window_s: f64,
+    pub band_hz: (f64, f64),
+    pub bin_spacing_hz: f64,
+    /// Minimum vertical amplitude at the step frequency (m/s²).
+    pub min_amplitude_mps2: f64,
+    /// Minimum share of the band's spectral power in the peak's neighbourhood.
+    pub min_peak_share: f64,
+    /// Minimum sideways amplitude at half the step frequency (m/s²).
+    pub min_sideways_mps2: f64,
+    /// Step length scale s in L = s·f (m·s).
+    pub stride_scale: f64,
+    /// Phase by which forward acceleration leads the vertical one (rad).
+    pub forward_phase_rad: f64,
+    /// Gaps longer than this (s) reset the DFT windows.
+    pub max_gap_s: f64,
+}
+
+impl Default for GaitConfig {
+    fn default() -> Self {
+        GaitConfig {
+            analysis_hz: 15.0,
+            window_s: 2.5,
+            band_hz: (1.2, 2.8),
+            bin_spacing_hz: 0.05,
+            min_amplitude_mps2: 0.3,
+            min_peak_share: 0.25,
+            min_sideways_mps2: 0.05,
+            stride_scale: 0.37,
+            // Measured on the public ILC phone traces (phase of the acceleration along the OS
+            // heading relative to the vertical at the step frequency): mode ≈ 40°.
+            forward_phase_rad: 40f64.to_radians(),
+            max_gap_s: 0.5,
+        }
+    }
+}
+
+/// Counters.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct GaitStats {
+    pub steps: u64,
+    pub resets: u64,
+    pub direction_reseeds: u64,
+    pub ambiguous_directions: u64,
+}
+
+/// The odometry: orientation filter + sliding DFTs + step logic.
+#[derive(Debug, Clone)]
+pub struct GaitOdometry {
+    cfg: GaitConfig,
+    orientation: OrientationFilter,
+    freqs: Vec<f64>,
+    vertical: SlidingDft,
+    east: SlidingDft,
+    north: SlidingDft,
+    tick_ns: TimeNs,
+    next_tick: Option<TimeNs>,
+    acc_sum: Vector3<f64>,
+    acc_n: u32,
+    last_tick_value: Vector3<f64>,
+    last_accel_t: Option<TimeNs>,
+    motion: Motion,
+    last_spectrum: (f64, f64, f64, f64),
+    was_walking: bool,
+    last_walking_t: Option<TimeNs>,
+    phase: f64,
+    step_hz: f64,
+    confidence: f64,
+    /// Device twist yaw (its rotation about the vertical) per analysis tick, as unit vectors,
+    /// over the DFT window: the direction measured over a window is relative to the device's
+    /// mean yaw over that same window.
+    yaw_ring: Vec<(f64, f64)>,
+    yaw_head: usize,
+    /// Smoothed walking direction relative to the device twist yaw (unit vector).
+    relative_dir: Option<(f64, f64)>,
+    disagreements: u32,
+    stats: GaitStats,
+}
+
+impl GaitOdometry {
+    pub fn new(cfg: GaitConfig, orientation: OrientationConfig) -> Self {
+        let n = libm::round(cfg.window_s * cfg.analysis_hz).max(4.0) as usize;
+        let count = libm::round((cfg.band_hz.1 - cfg.band_hz.0) / cfg.bin_spacing_hz) as usize + 1;
+        let freqs: Vec<f64> = (0..count).map(|i| cfg.band_hz.0 + i as f64 * cfg.bin_spacing_hz).collect();
+        let dft = || SlidingDft::with_hz(n, cfg.analysis_hz, &freqs);
+        GaitOdometry {
+            cfg,
+            orientation: OrientationFilter::new(orientation),
+            vertical: dft(),
+            east: dft(),
+            north: dft(),
+            freqs,
+            tick_ns: libm::round(1e9 / cfg.analysis_hz) as TimeNs,
+            next_tick: None,
+            acc_sum: Vector3::zeros(),
+            acc_n: 0,
+            last_tick_value: Vector3::zeros(),
+            last_accel_t: None,
+            motion: Motion::Still,
+            last_spectrum: (0.0, 0.0, 0.0, 0.0),
+            was_walking: false,
+            last_walking_t: None,
+            phase: 0.0,
+            step_hz: 0.0,
+            confidence: 0.0,
+            yaw_ring: vec![(1.0, 0.0); n],
+            yaw_head: 0,
+            relative_dir: None,
+            disagreements: 0,
+            stats: GaitStats::default(),
+        }
+    }
+
+    pub fn orientation(&self) -> &OrientationFilter {
+        &self.orientation
+    }
+
+    pub fn motion(&self) -> Motion {
+        self.motion
+    }
+
+    pub fn stats(&self) -> GaitStats {
+        self.stats
+    }
+
+    /// Sets the per-user stride scale (from calibration).
+    pub fn set_stride_scale(&mut self, s: f64) {
+        if s.is_finite() && s > 0.0 {
+            self.cfg.stride_scale = s;
+        }
+    }
+
+    /// The current walking heading (world), once a direction has been seen: the device's
+    /// current yaw plus the smoothed walking direction relative to it.
+    pub fn heading_world_rad(&self) -> Option<f64> {
+        let (rc, rs) = self.relative_dir?;
+        let (yc, ys) = self.twist_yaw();
+        let (c, s) = (yc * rc - ys * rs, ys * rc + yc * rs);
+        (c * c + s * s > 1e-9).then(|| libm::atan2(s, c))
+    }
+
+    /// Ticks at the end of the window with walking-level vertical energy (0.5 s energy above
+    /// a quarter of the window's).
+    fn active_ticks(&self, fs: f64) -> usize {
+        let x: Vec<f64> = self.vertical.window().collect();
+        let n = x.len();
+        let k = libm::round(0.5 * fs).max(2.0) as usize;
+        let total = x.iter().map(|v| v * v).sum::<f64>() / n as f64;
+        let mut end = n;
+        while end >= k {
+            let e = x[end - k..end].iter().map(|v| v * v).sum::<f64>() / k as f64;
+            if e < 0.25 * total {
+                break;
+            }
+            end -= 1;
+        }
+        n - end
+    }
+
+    /// Diagnostics: the phase (rad) of the horizontal acceleration along `heading_world_rad`
+    /// relative to the vertical one at the current step frequency, over the last stride, and
+    /// its relative strength (|along| / |vertical|). The gait model expects +π/2 forward.
+    pub fn phase_along(&self, heading_world_rad: f64) -> Option<(f64, f64)> {
+        if self.step_hz <= 0.0 || !self.vertical.is_full() {
+            return None;
+        }
+        let omega = 2.0 * PI * self.step_hz / self.cfg.analysis_hz;
+        let m = libm::round(4.0 * PI / omega) as usize;
+        let v = self.vertical.direct_recent(omega, m);
+        let (he, hn) = (self.east.direct_recent(omega, m), self.north.direct_recent(omega, m));
+        let along = he.scale(libm::cos(heading_world_rad)).plus(hn.scale(libm::sin(heading_world_rad)));
+        let rel = along.times(v.conj());
+        (v.norm() > 0.0).then(|| (rel.arg(), along.norm() / v.norm()))
+    }
+
+    /// Diagnostics: (peak frequency Hz, vertical amplitude m/s², peak share, sideways m/s²) of
+    /// the last analysis tick.
+    pub fn debug_spectrum(&self) -> (f64, f64, f64, f64) {
+        self.last_spectrum
+    }
+
+    /// Mean resultant length of the twist yaw over the last `k` ticks (1 = no turn).
+    fn yaw_straightness(&self, k: usize) -> f64 {
+        let n = self.yaw_ring.len();
+        let k = k.clamp(1, n);
+        let (mut c, mut s) = (0.0, 0.0);
+        for i in 0..k {
+            let (yc, ys) = self.yaw_ring[(self.yaw_head + n - 1 - i) % n];
+            c += yc;
+            s += ys;
+        }
+        libm::sqrt(c * c + s * s) / k as f64
+    }
+
+    /// Mean of the last `k` twist-yaw unit vectors.
+    fn mean_yaw(&self, k: usize) -> (f64, f64) {
+        let n = self.yaw_ring.len();
+        let (mut c, mut s) = (0.0, 0.0);
+        for i in 0..k {
+            let (yc, ys) = self.yaw_ring[(self.yaw_head + n - 1 - i) % n];
+            c += yc;
+            s += ys;
+        }
+        let norm = libm::sqrt(c * c + s * s);
+        if norm > 1e-9 { (c / norm, s / norm) } else { (1.0, 0.0) }
+    }
+
+    /// The device's rotation about the world vertical (twist of the swing–twist
+    /// decomposition), defined for every attitude but upside-down-half-turns.
+    fn twist_yaw(&self) -> (f64, f64) {
+        let q = self.orientation.attitude();
+        let yaw = 2.0 * libm::atan2(q.k, q.w);
+        (libm::cos(yaw), libm::sin(yaw))
+    }
+
+    /// Feeds one event; returns a step when one completed.
+    pub fn push(&mut self, ev: &SensorEvent) -> Option<StepEvent> {
+        let used = self.orientation.push(ev);
+        let SensorEvent::Accel(a) = ev else { return None };
+        if !used || !self.orientation.is_initialised() {
+            return None;
+        }
+        let t = a.t_ns;
+        if self.last_accel_t.is_some_and(|l| (t - l) as f64 * 1e-9 > self.cfg.max_gap_s) {
+            self.reset_windows();
+        }
+        self.last_accel_t = Some(t);
+        let aw = self.orientation.attitude() * Vector3::new(a.x as f64, a.y as f64, a.z as f64)
+            - Vector3::new(0.0, 0.0, G);
+        let next = *self.next_tick.get_or_insert(t + self.tick_ns);
+        let mut out = None;
+        let mut tick = next;
+        while t >= tick {
+            // Ticks between samples (jitter) repeat the previous value: the DFT's time axis
+            // must stay uniform. Gaps longer than max_gap_s were reset above.
+            let value = if self.acc_n > 0 { self.acc_sum / self.acc_n as f64 } else { self.last_tick_value };
+            self.last_tick_value = value;
+            self.acc_sum = Vector3::zeros();
+            self.acc_n = 0;
+            if let Some(step) = self.analyse(value, tick) {
+                out = Some(step);
+            }
+            tick += self.tick_ns;
+        }
+        self.next_tick = Some(tick);
+        self.acc_sum += aw;
+        self.acc_n += 1;
+        out
+    }
+
+    fn reset_windows(&mut self) {
+        self.vertical.reset();
+        self.east.reset();
+        self.north.reset();
+        self.next_tick = None;
+        self.acc_sum = Vector3::zeros();
+        self.acc_n = 0;
+        self.motion = Motion::Still;
+        self.stats.resets += 1;
+    }
+
+    /// One analysis tick with the mean world acceleration of the tick.
+    fn analyse(&mut self, a: Vector3<f64>, t: TimeNs) -> Option<StepEvent> {
+        let yaw = self.twist_yaw();
+        self.yaw_ring[self.yaw_head] = yaw;
+        self.yaw_head = (self.yaw_head + 1) % self.yaw_ring.len();
+        self.vertical.push(a.z);
+        self.east.push(a.x);
+        self.north.push(a.y);
+        if !self.vertical.is_full() {
+            return None;
+        }
+        let n = self.vertical.len() as f64;
+        let fs = self.cfg.analysis_hz;
+        let bins = self.vertical.bins();
+        let power: Vec<f64> = bins.iter().map(|b| b.re * b.re + b.im * b.im).collect();
+        let (k, _) =
+            power.iter().enumerate().fold((0, -1.0), |best, (i, &p)| if p > best.1 { (i, p) } else { best });
+        // Parabolic refinement on the magnitude.
+        let mag = |i: usize| libm::sqrt(power[i]);
+        let delta = if k > 0 && k + 1 < power.len() {
+            let (l, c, r) = (mag(k - 1), mag(k), mag(k + 1));
+            let den = l - 2.0 * c + r;
+            if den.abs() > 1e-12 { (0.5 * (l - r) / den).clamp(-0.5, 0.5) } else { 0.0 }
+        } else {
+            0.0
+        };
+        let f = self.freqs[k] + delta * self.cfg.bin_spacing_hz;
+        let omega = 2.0 * PI * f / fs;
+        let v = self.vertical.direct(omega);
+        let amplitude = 2.0 * v.norm() / n;
+        let total: f64 = power.iter().sum();
+        let near: f64 = power
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| (*i as f64 - k as f64).abs() <= 3.0)
+            .map(|(_, p)| p)
+            .sum();
+        let share = if total > 0.0 { near / total } else { 0.0 };
+        let half = omega / 2.0;
+        let side = {
+            let (e, nn) = (self.east.direct(half), self.north.direct(half));
+            2.0 * libm::sqrt(e.re * e.re + e.im * e.im + nn.re * nn.re + nn.im * nn.im) / n
+        };
+        let in_band = f > self.cfg.band_hz.0 && f < self.cfg.band_hz.1;
+        let energy = self.vertical.window().map(|x| x * x).sum::<f64>() / n;
+        // The window lags: when the last half second is quiet, the person has stopped.
+        let recent_n = libm::round(0.5 * fs).max(2.0) as usize;
+        let recent = self.vertical.window().skip(self.vertical.len() - recent_n).map(|x| x * x).sum::<f64>()
+            / recent_n as f64;
+        // …and the step rhythm must be present in the last stride too, not only in the window.
+        let stride = (libm::round(4.0 * PI / omega) as usize).clamp(2, self.vertical.len());
+        let recent_amp = 2.0 * self.vertical.direct_recent(omega, stride).norm() / stride as f64;
+        let stopped =
+            recent < 0.1 * energy || recent_amp < (0.4 * amplitude).max(self.cfg.min_amplitude_mps2);
+        self.last_spectrum = (f, amplitude, share, side);
+        let walking = in_band
+            && !stopped
+            && amplitude >= self.cfg.min_amplitude_mps2
+            && share >= self.cfg.min_peak_share
+            && side >= self.cfg.min_sideways_mps2;
+        self.motion = if walking {
+            Motion::Walking
+        } else if energy > 0.5 {
+            Motion::Handling
+        } else {
+            Motion::Still
+        };
+        if !walking {
+            self.was_walking = false;
+            return None;
+        }
+        self.step_hz = f;
+        self.confidence =
+            ((share - self.cfg.min_peak_share) / (1.0 - self.cfg.min_peak_share)).clamp(0.0, 1.0);
+        self.update_direction(omega);
+        let before = libm::floor(self.phase);
+        if !self.was_walking {
+            // Onset: the window already holds the first steps; count its active tail, but never
+            // time already counted before a short drop-out of the walking test.
+            let mut active = self.active_ticks(fs) as f64 / fs;
+            if let Some(last) = self.last_walking_t {
+                active = active.min((t - last) as f64 * 1e-9);
+            }
+            self.phase += f * active;
+        } else {
+            self.phase += f / fs;
+        }
+        self.was_walking = true;
+        self.last_walking_t = Some(t);
+        let steps = (libm::floor(self.phase) - before).max(0.0) as u32;
+        if steps == 0 {
+            return None;
+        }
+        let heading = self.heading_world_rad()?;
+        self.stats.steps += steps as u64;
+        let length = self.cfg.stride_scale * f * steps as f64;
+        let yaw_var = self.orientation.yaw_std() * self.orientation.yaw_std();
+        Some(StepEvent {
+            t_ns: t,
+            length_m: length,
+            heading_world_rad: heading,
+            length_var: (0.08 * length) * (0.08 * length),
+            heading_var: yaw_var + {
+                let d = 0.1 + 0.3 * (1.0 - self.confidence);
+                d * d
+            },
+            step_hz: f,
+            steps,
+            confidence: self.confidence,
+        })
+    }
+
+    /// Measures the walking direction at the step frequency and folds it into the smoothed
+    /// device-frame direction.
+    fn update_direction(&mut self, omega: f64) {
+        // Over the last stride (two steps) only: fresh after a turn or a re-grip, and the
+        // sideways sway at half the step frequency cancels over a whole stride.
+        let m = libm::round(4.0 * PI / omega) as usize;
+        let v = self.vertical.direct_recent(omega, m);
+        let (he, hn) = (self.east.direct_recent(omega, m), self.north.direct_recent(omega, m));
+        // Major axis of the ellipse traced by (Re, Im) of (he, hn): principal eigenvector of
+        // M = a·aᵀ + b·bᵀ with a = (he.re, hn.re), b = (he.im, hn.im).
+        let (mxx, myy, mxy) =
+            (he.re * he.re + he.im * he.im, hn.re * hn.re + hn.im * hn.im, he.re * hn.re + he.im * hn.im);
+        let axis = 0.5 * libm::atan2(2.0 * mxy, mxx - myy);
+        let (ux, uy) = (libm::cos(axis), libm::sin(axis));
+        // Phasor of the acceleration along the axis, relative to the vertical phasor.
+        let along = he.scale(ux).plus(hn.scale(uy));
+        let rel = along.times(v.conj()).times(Complex::from_polar(1.0, -self.cfg.forward_phase_rad));
+        let strength = rel.norm();
+        if strength <= 0.0 {
+            return;
+        }
+        // |cos| small: the phase says neither forward nor backward.
+        let cos = rel.re / strength;
+        if cos.abs() < 0.3 {
+            self.stats.ambiguous_directions += 1;
+            return;
+        }
+        // A turn inside the window mixes two directions: measure only on straight stretches
+        // (yaw spread within about ±15°); through turns the gyro carries the heading.
+        if self.relative_dir.is_some() && self.yaw_straightness(m) < 0.965 {
+            return;
+        }
+        let sign = cos.signum();
+        let (wx, wy) = (sign * ux, sign * uy);
+        // Relative to the device's mean yaw over the same stride (a turn moves both alike).
+        let (yc, ys) = self.mean_yaw(m);
+        let relative = |x: f64, y: f64| (yc * x + ys * y, yc * y - ys * x);
+        let d = relative(wx, wy);
+        // Pose prior: a phone held in front points its top (+y) where the person walks. Used
+        // when the y axis is within 50° of horizontal and the gait direction agrees with it.
+        let y_world = self.orientation.attitude() * Vector3::y();
+        let prior = (y_world.z.abs() < 0.77).then(|| {
+            let n = libm::sqrt(y_world.x * y_world.x + y_world.y * y_world.y);
+            relative(y_world.x / n, y_world.y / n)
+        });
+        let agree = |a: (f64, f64), b: (f64, f64)| a.0 * b.0 + a.1 * b.1 > 0.5;
+        let target = match prior {
+            Some(p) if agree(p, d) => p,
+            _ => d,
+        };
+        match self.relative_dir {
+            None => self.relative_dir = Some(target),
+            Some(cur) if agree(cur, d) => {
+                self.disagreements = 0;
+                let w = 0.15 + 0.25 * cos.abs();
+                let (c, s) = (cur.0 * (1.0 - w) + target.0 * w, cur.1 * (1.0 - w) + target.1 * w);
+                let norm = libm::sqrt(c * c + s * s).max(1e-12);
+                self.relative_dir = Some((c / norm, s / norm));
+            }
+            Some(_) => {
+                self.disagreements += 1;
+                if self.disagreements >= 2 {
+                    // Persistent disagreement: the phone was re-gripped.
+                    self.stats.direction_reseeds += 1;
+                    self.relative_dir = Some(target);
+                    self.disagreements = 0;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

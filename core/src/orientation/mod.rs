@@ -1,0 +1,455 @@
+//! Orientation Kalman filter: the device attitude `world_from_device` (world = east, north, up)
+//! from gyroscope, accelerometer and magnetometer (thesis §6.1.2, fig. 6.2).
+//!
+//! A multiplicative (error-state) extended Kalman filter. The nominal attitude q̂ is propagated
+//! with the bias-corrected gyro; the 6-dimensional error state is (δθ, δb): a small rotation
+//! in the world frame, q = exp(δθ)·q̂, and the gyro bias error.
+//!
+//! - Predict: q̂ ← q̂·exp((ω − b̂)·dt); F = [[I, −R̂·dt], [0, I]], Q = diag(σ_g²·dt, σ_b²·dt).
+//!   Without a gyroscope the attitude is a random walk with large noise (the thesis's
+//!   accelerometer + magnetometer mode).
+//! - Gravity: z = a/|a| against ĥ = R̂ᵀ·e_z with H = [R̂ᵀ·[e_z]×, 0]. The noise grows with how
+//!   far |a| is from g (walking accelerations), and the update is skipped when it is far off.
+//! - Magnetic heading: only the yaw of the horizontal field is used, so a disturbed field can
+//!   never tilt the attitude: y = wrap(α_ref − α_meas) with H = [0, 0, 1, 0, 0, 0]. It is gated
+//!   by the field's consistency with the reference (magnitude within ±20 %, inclination within
+//!   ±12°); while it is distrusted, the yaw covariance grows with the gyro noise.
+//!
+//! The reference field (magnitude and inclination) is learned from the first consistent
+//! readings when not configured; its horizontal direction defines "magnetic north" (floor +y
+//! unless `reference_heading_rad` says otherwise).
+
+use crate::event::{SensorEvent, TimeNs};
+use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, UnitQuaternion, Vector3};
+
+/// Standard gravity (m/s²).
+pub const G: f64 = 9.80665;
+
+type V6 = SVector<f64, 6>;
+
+/// Prior standard deviation of the gyro bias (rad/s).
+const INITIAL_BIAS_STD: f64 = 0.005;
+/// Largest gyro bias the filter will estimate (rad/s).
+const MAX_BIAS: f64 = 0.05;
+
+/// Tuning of [`OrientationFilter`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OrientationConfig {
+    /// Gyro white noise (rad/s/√Hz).
+    pub gyro_noise: f64,
+    /// Gyro bias random walk (rad/s/√s).
+    pub gyro_bias_walk: f64,
+    /// Attitude random walk used when there is no gyroscope (rad/√s).
+    pub no_gyro_walk: f64,
+    /// Base noise of the gravity direction (rad).
+    pub accel_noise: f64,
+    /// Skip the gravity update when ||a| − g| exceeds this (m/s²).
+    pub accel_gate_mps2: f64,
+    /// Noise of one magnetic heading measurement (rad): large, so local disturbances average out.
+    pub mag_heading_noise: f64,
+    /// At most one magnetic heading update per this interval (s): consecutive readings share
+    /// the same local disturbance, so treating each as independent would make the filter
+    /// trust the compass far more than it deserves.
+    pub mag_update_interval_s: f64,
+    /// Reference field magnitude (µT) and inclination (rad); learned when `None`.
+    pub reference_field: Option<(f64, f64)>,
+    /// Heading (counter-clockwise from +x) of magnetic north in the world frame.
+    pub reference_heading_rad: f64,
+    /// Gaps longer than this (s) reset the propagation (no integration across the gap).
+    pub max_gap_s: f64,
+    /// When set, the OS rotation vector's yaw is fused as a heading measurement with this
+    /// noise (rad), at the magnetic update rate. The OS has calibrated its magnetometer over a
+    /// long history that a fresh filter lacks; off by default so our own filter stands alone.
+    pub os_heading_noise: Option<f64>,
+}
+
+impl Default for OrientationConfig {
+    fn default() -> Self {
+        OrientationConfig {
+            gyro_noise: 0.01,
+            gyro_bias_walk: 3e-5,
+            no_gyro_walk: 0.8,
+            accel_noise: 0.03,
+            accel_gate_mps2: 4.0,
+            mag_heading_noise: 0.6,
+            mag_update_interval_s: 0.5,
+            reference_field: None,
+            reference_heading_rad: core::f64::consts::FRAC_PI_2,
+            max_gap_s: 0.5,
+            os_heading_noise: None,
+        }
+    }
+}
+
+/// Why samples were not used.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct OrientationStats {
+    pub accepted: u64,
+    pub rejected_invalid: u64,
+    pub rejected_out_of_order: u64,
+    pub gravity_gated: u64,
+    pub mag_gated: u64,
+    pub gaps: u64,
+    pub saturated: u64,
+    pub frozen: u64,
+}
+
+/// Detects a sensor that repeats the exact same sample (frozen driver).
+#[derive(Debug, Clone, Copy, Default)]
+struct FreezeDetector {
+    last: [f32; 3],
+    repeats: u32,
+}
+
+impl FreezeDetector {
+    /// Identical consecutive readings before a sensor counts as frozen.
+    const LIMIT: u32 = 25;
+    fn update(&mut self, v: [f32; 3]) -> bool {
+        if v == self.last {
+            self.repeats += 1;
+        } else {
+            self.repeats = 0;
+            self.last = v;
+        }
+        self.repeats >= Self::LIMIT
+    }
+}
+
+/// The filter.
+#[derive(Debug, Clone)]
+pub struct OrientationFilter {
+    cfg: OrientationConfig,
+    q: UnitQuaternion<f64>,
+    bias: Vector3<f64>,
+    p: Matrix6<f64>,
+    initialised: bool,
+    last_gyro: Option<(TimeNs, Vector3<f64>)>,
+    last_t: Option<TimeNs>,
+    last_accel_t: Option<TimeNs>,
+    last_mag_t: Option<TimeNs>,
+    pending_mag: Option<Vector3<f64>>,
+    last_mag_update_t: Option<TimeNs>,
+    last_os_update_t: Option<TimeNs>,
+    has_gyro: bool,
+    reference: Option<(f64, f64)>,
+    learn: (f64, f64, u32),
+    accel_freeze: FreezeDetector,
+    gyro_freeze: FreezeDetector,
+    mag_freeze: FreezeDetector,
+    stats: OrientationStats,
+}
+
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+fn wrap(a: f64) -> f64 {
+    crate::math::wrap_angle(a)
+}
+
+impl OrientationFilter {
+    pub fn new(cfg: OrientationConfig) -> Self {
+        OrientationFilter {
+            cfg,
+            q: UnitQuaternion::identity(),
+            bias: Vector3::zeros(),
+            p: Matrix6::identity(),
+            initialised: false,
+            last_gyro: None,
+            last_t: None,
+            last_accel_t: None,
+            last_mag_t: None,
+            pending_mag: None,
+            last_mag_update_t: None,
+            last_os_update_t: None,
+            has_gyro: false,
+            reference: cfg.reference_field,
+            learn: (0.0, 0.0, 0),
+            accel_freeze: FreezeDetector::default(),
+            gyro_freeze: FreezeDetector::default(),
+            mag_freeze: FreezeDetector::default(),
+            stats: OrientationStats::default(),
+        }
+    }
+
+    /// `world_from_device`.
+    pub fn attitude(&self) -> UnitQuaternion<f64> {
+        self.q
+    }
+
+    /// Whether an attitude exists (after the first accelerometer sample).
+    pub fn is_initialised(&self) -> bool {
+        self.initialised
+    }
+
+    /// Standard deviation of the yaw (rad).
+    pub fn yaw_std(&self) -> f64 {
+        libm::sqrt(self.p[(2, 2)].max(0.0))
+    }
+
+    /// Estimated gyro bias (rad/s, device frame).
+    pub fn gyro_bias(&self) -> Vector3<f64> {
+        self.bias
+    }
+
+    pub fn stats(&self) -> OrientationStats {
+        self.stats
+    }
+
+    /// The learned or configured reference field (magnitude µT, inclination rad).
+    pub fn reference_field(&self) -> Option<(f64, f64)> {
+        self.reference
+    }
+
+    /// Feeds one event (accelerometer, gyroscope, magnetometer; others are ignored).
+    /// Returns whether the event was used.
+    pub fn push(&mut self, ev: &SensorEvent) -> bool {
+        if let SensorEvent::RotationVector(r) = ev {
+            return self.on_rotation_vector(r);
+        }
+        let (t, v, which) = match ev {
+            SensorEvent::Accel(s) => (s.t_ns, [s.x, s.y, s.z], 0),
+            SensorEvent::Gyro(s) => (s.t_ns, [s.x, s.y, s.z], 1),
+            SensorEvent::Mag(s) => (s.t_ns, [s.x, s.y, s.z], 2),
+            _ => return false,
+        };
+        if ev.validate().is_err() {
+            self.stats.rejected_invalid += 1;
+            return false;
+        }
+        let last = match which {
+            0 => self.last_accel_t,
+            1 => self.last_gyro.map(|g| g.0),
+            _ => self.last_mag_t,
+        };
+        if last.is_some_and(|l| t <= l) {
+            self.stats.rejected_out_of_order += 1;
+            return false;
+        }
+        let x = Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+        let frozen = match which {
+            0 => self.accel_freeze.update(v),
+            1 => self.gyro_freeze.update(v) && x.norm() > 0.0,
+            _ => self.mag_freeze.update(v),
+        };
+        if frozen {
+            self.stats.frozen += 1;
+            return false;
+        }
+        self.stats.accepted += 1;
+        match which {
+            0 => {
+                self.last_accel_t = Some(t);
+                self.on_accel(t, x)
+            }
+            1 => {
+                // The gyro drives propagation: its sample is the rate over the interval that
+                // ends at its time stamp.
+                self.has_gyro = true;
+                self.last_gyro = Some((t, x));
+                self.propagate_to(t);
+            }
+            _ => {
+                self.last_mag_t = Some(t);
+                let due = self
+                    .last_mag_update_t
+                    .is_none_or(|l| (t - l) as f64 * 1e-9 >= self.cfg.mag_update_interval_s);
+                if self.initialised && due {
+                    self.last_mag_update_t = Some(t);
+                    self.mag_update(x);
+                } else {
+                    self.pending_mag = Some(x);
+                }
+            }
+        }
+        true
+    }
+
+    /// Propagates the attitude to `t` with the latest gyro rate (or the no-gyro random walk).
+    fn propagate_to(&mut self, t: TimeNs) {
+        let Some(prev) = self.last_t else {
+            self.last_t = Some(t);
+            return;
+        };
+        if t <= prev {
+            return;
+        }
+        let dt = (t - prev) as f64 * 1e-9;
+        self.last_t = Some(t);
+        if !self.initialised {
+            return;
+        }
+        if dt > self.cfg.max_gap_s {
+            // No integration across a gap: only the uncertainty grows.
+            self.stats.gaps += 1;
+            for i in 0..3 {
+                self.p[(i, i)] += 0.1;
+            }
+            return;
+        }
+        let r = self.q.to_rotation_matrix().into_inner();
+        let mut f = Matrix6::identity();
+        let mut qn = Matrix6::zeros();
+        match (self.has_gyro, self.last_gyro) {
+            (true, Some((_, w))) => {
+                let omega = w - self.bias;
+                self.q *= UnitQuaternion::from_scaled_axis(omega * dt);
+                f.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-r * dt));
+                let gn = self.cfg.gyro_noise * self.cfg.gyro_noise * dt;
+                let bn = self.cfg.gyro_bias_walk * self.cfg.gyro_bias_walk * dt;
+                for i in 0..3 {
+                    qn[(i, i)] = gn;
+                    qn[(i + 3, i + 3)] = bn;
+                }
+            }
+            _ => {
+                let wn = self.cfg.no_gyro_walk * self.cfg.no_gyro_walk * dt;
+                for i in 0..3 {
+                    qn[(i, i)] = wn;
+                }
+            }
+        }
+        self.p = f * self.p * f.transpose() + qn;
+    }
+
+    fn initialise(&mut self, a: Vector3<f64>) {
+        let up = a.normalize();
+        // East from the magnetometer when available, else any horizontal axis.
+        let m = self
+            .pending_mag
+            .take()
+            .unwrap_or_else(|| if up.y.abs() < 0.9 { Vector3::y() } else { Vector3::x() });
+        let east = m.cross(&up);
+        let east = if east.norm() > 1e-6 { east.normalize() } else { up.cross(&Vector3::x()).normalize() };
+        let north = up.cross(&east);
+        // Rows of world_from_device are the world axes in device coordinates.
+        let r = Matrix3::from_rows(&[east.transpose(), north.transpose(), up.transpose()]);
+        let q = UnitQuaternion::from_matrix(&r);
+        // Rotate so magnetic north lies at the reference heading (default +y).
+        let yaw = self.cfg.reference_heading_rad - core::f64::consts::FRAC_PI_2;
+        self.q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw) * q;
+        // Phones report a calibrated gyro: its residual bias is small (≈ 0.005 rad/s).
+        let b0 = INITIAL_BIAS_STD * INITIAL_BIAS_STD;
+        self.p = Matrix6::from_diagonal(&V6::new(0.05, 0.05, 1.0, b0, b0, b0));
+        self.initialised = true;
+    }
+
+    fn on_accel(&mut self, t: TimeNs, a: Vector3<f64>) {
+        let n = a.norm();
+        if !self.initialised {
+            if n > 1.0 {
+                self.initialise(a);
+                self.last_t = Some(t);
+            }
+            return;
+        }
+        if !self.has_gyro {
+            self.propagate_to(t);
+        }
+        // A clipped axis means the magnitude is a lie.
+        if a.iter().any(|c| c.abs() > 0.99 * 78.4) {
+            self.stats.saturated += 1;
+            return;
+        }
+        let dev = (n - G).abs();
+        if dev > self.cfg.accel_gate_mps2 || n < 1e-3 {
+            self.stats.gravity_gated += 1;
+            return;
+        }
+        let r = self.q.to_rotation_matrix().into_inner();
+        let z = a / n;
+        let h = r.transpose() * Vector3::z();
+        let mut hm = SMatrix::<f64, 3, 6>::zeros();
+        hm.fixed_view_mut::<3, 3>(0, 0).copy_from(&(r.transpose() * skew(&Vector3::z())));
+        let sigma = self.cfg.accel_noise + 0.5 * dev / G;
+        let rn = Matrix3::identity() * (sigma * sigma);
+        self.correct(&hm, &(z - h), &rn);
+    }
+
+    fn on_rotation_vector(&mut self, r: &crate::event::RotationVectorSample) -> bool {
+        let Some(noise) = self.cfg.os_heading_noise else { return false };
+        if !self.initialised || crate::event::SensorEvent::RotationVector(*r).validate().is_err() {
+            return false;
+        }
+        if self
+            .last_os_update_t
+            .is_some_and(|l| ((r.t_ns - l) as f64) * 1e-9 < self.cfg.mag_update_interval_s)
+        {
+            return false;
+        }
+        self.last_os_update_t = Some(r.t_ns);
+        let [w, x, y, z] = r.quaternion_wxyz();
+        let q_os = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        // The world-frame rotation from our attitude to the OS's, reduced to its yaw (twist).
+        let d = q_os * self.q.inverse();
+        let yaw = wrap(2.0 * libm::atan2(d.k, d.w));
+        let mut hm = SMatrix::<f64, 1, 6>::zeros();
+        hm[(0, 2)] = 1.0;
+        let rn = SMatrix::<f64, 1, 1>::new(noise * noise);
+        self.correct(&hm, &SVector::<f64, 1>::new(yaw), &rn);
+        true
+    }
+
+    fn mag_update(&mut self, m: Vector3<f64>) {
+        let mw = self.q * m;
+        let norm = mw.norm();
+        if norm < 1.0 {
+            self.stats.mag_gated += 1;
+            return;
+        }
+        let incl = libm::asin((-mw.z / norm).clamp(-1.0, 1.0));
+        let reference = match self.reference {
+            Some(r) => r,
+            None => {
+                // Learn magnitude and inclination from the first few seconds of readings.
+                self.learn.0 += norm;
+                self.learn.1 += incl;
+                self.learn.2 += 1;
+                if self.learn.2 < 50 {
+                    (norm, incl)
+                } else {
+                    let r = (self.learn.0 / self.learn.2 as f64, self.learn.1 / self.learn.2 as f64);
+                    self.reference = Some(r);
+                    r
+                }
+            }
+        };
+        if (norm / reference.0 - 1.0).abs() > 0.2 || (incl - reference.1).abs() > 12f64.to_radians() {
+            self.stats.mag_gated += 1;
+            return;
+        }
+        let measured = libm::atan2(mw.y, mw.x);
+        let y = wrap(self.cfg.reference_heading_rad - measured);
+        let mut hm = SMatrix::<f64, 1, 6>::zeros();
+        hm[(0, 2)] = 1.0;
+        let rn = SMatrix::<f64, 1, 1>::new(self.cfg.mag_heading_noise * self.cfg.mag_heading_noise);
+        self.correct(&hm, &SVector::<f64, 1>::new(y), &rn);
+    }
+
+    fn correct<const M: usize>(
+        &mut self,
+        h: &SMatrix<f64, M, 6>,
+        y: &SVector<f64, M>,
+        r: &SMatrix<f64, M, M>,
+    ) {
+        let s = h * self.p * h.transpose() + r;
+        let Some(s_inv) = s.try_inverse() else { return };
+        let k = self.p * h.transpose() * s_inv;
+        let dx = k * y;
+        if dx.iter().any(|v| !v.is_finite()) {
+            return;
+        }
+        let dtheta = Vector3::new(dx[0], dx[1], dx[2]);
+        self.q = UnitQuaternion::from_scaled_axis(dtheta) * self.q;
+        // A disturbed field can drag the yaw; the bias must not follow it beyond what a
+        // phone gyro can have.
+        self.bias = (self.bias + Vector3::new(dx[3], dx[4], dx[5])).map(|b| b.clamp(-MAX_BIAS, MAX_BIAS));
+        // Joseph form keeps P symmetric positive semi-definite.
+        let ikh = Matrix6::identity() - k * h;
+        self.p = ikh * self.p * ikh.transpose() + k * r * k.transpose();
+        self.p = (self.p + self.p.transpose()) * 0.5;
+    }
+}
+
+#[cfg(test)]
+mod tests;

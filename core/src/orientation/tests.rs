@@ -1,0 +1,140 @@
+//! Orientation filter tests: static convergence, simulated walks against truth, bad input.
+
+use super::*;
+use crate::event::{RotationVectorSample, Vec3Sample};
+use crate::sim::office::office_plan;
+use crate::sim::phone::Carry;
+use crate::sim::{SensorNoise, SimConfig, simulate};
+use alloc::vec::Vec;
+use nalgebra::Quaternion;
+
+fn v3(t: i64, v: Vector3<f64>) -> Vec3Sample {
+    Vec3Sample { t_ns: t, x: v.x as f32, y: v.y as f32, z: v.z as f32, accuracy: 3 }
+}
+
+/// A device held still at `truth` in a clean Earth field, fed for `seconds` at 50 Hz.
+fn feed_static(f: &mut OrientationFilter, truth: UnitQuaternion<f64>, seconds: f64, gyro: bool) {
+    let b_world = Vector3::new(0.0, 25.0, -43.3);
+    let a = truth.inverse_transform_vector(&Vector3::new(0.0, 0.0, G));
+    let m = truth.inverse_transform_vector(&b_world);
+    for i in 1..=(seconds * 50.0) as i64 {
+        let t = i * 20_000_000;
+        f.push(&SensorEvent::Accel(v3(t, a)));
+        if gyro {
+            f.push(&SensorEvent::Gyro(v3(t, Vector3::new(1e-4 * (i % 3) as f64, 0.0, 0.0))));
+        }
+        f.push(&SensorEvent::Mag(v3(t, m + Vector3::new(0.0, 1e-3 * (i % 5) as f64, 0.0))));
+    }
+}
+
+#[test]
+fn converges_to_a_static_attitude_with_and_without_gyro() {
+    let truth = UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1);
+    for gyro in [true, false] {
+        let mut f = OrientationFilter::new(OrientationConfig::default());
+        feed_static(&mut f, truth, 20.0, gyro);
+        let err = f.attitude().angle_to(&truth).to_degrees();
+        assert!(err < 1.5, "gyro {gyro}: {err}°");
+        assert!(f.yaw_std() < 0.3);
+    }
+}
+
+fn quat(w: [f64; 4]) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(Quaternion::new(w[0], w[1], w[2], w[3]))
+}
+
+#[test]
+fn tracks_simulated_walks() {
+    for carry in [Carry::Hand, Carry::Pocket] {
+        let cfg = SimConfig { seconds: 180.0, carry, seed: 3, ..SimConfig::default() };
+        let out = simulate(&office_plan(), &cfg).unwrap();
+        let mut f = OrientationFilter::new(OrientationConfig::default());
+        let (mut tilt, mut yaw) = (Vec::new(), Vec::new());
+        let mut truth = None;
+        for e in &out.events {
+            if let SensorEvent::TruthPose(p) = e {
+                truth = p.world_from_device_wxyz.map(quat);
+            }
+            f.push(e);
+            if let (SensorEvent::Accel(a), Some(q)) = (e, truth) {
+                if a.t_ns < crate::sim::T0_NS + 5_000_000_000 {
+                    continue;
+                }
+                let est = f.attitude();
+                // Tilt: angle between the estimated and true "up" in the device frame.
+                let (up_e, up_t) =
+                    (est.inverse_transform_vector(&Vector3::z()), q.inverse_transform_vector(&Vector3::z()));
+                tilt.push(up_e.angle(&up_t).to_degrees());
+                let d = q * est.inverse();
+                yaw.push(crate::math::wrap_angle(2.0 * libm::atan2(d.k, d.w)).abs().to_degrees());
+            }
+        }
+        tilt.sort_by(f64::total_cmp);
+        yaw.sort_by(f64::total_cmp);
+        let (t50, y50) = (tilt[tilt.len() / 2], yaw[yaw.len() / 2]);
+        // Measured: tilt ~1°, yaw a few degrees (the compass is disturbed by design).
+        assert!(t50 < 3.0, "{carry:?}: median tilt error {t50:.2}°");
+        assert!(y50 < 12.0, "{carry:?}: median yaw error {y50:.2}°");
+    }
+}
+
+#[test]
+fn bad_samples_are_rejected_without_touching_the_state() {
+    let truth = UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3);
+    let mut f = OrientationFilter::new(OrientationConfig::default());
+    feed_static(&mut f, truth, 2.0, true);
+    let before = (f.attitude(), f.gyro_bias(), f.yaw_std());
+    let t = 2_000_000_000 + 10;
+    assert!(!f.push(&SensorEvent::Gyro(v3(t, Vector3::new(f64::NAN, 0.0, 0.0)))));
+    assert!(!f.push(&SensorEvent::Accel(v3(t, Vector3::new(0.0, f64::INFINITY, 9.8)))));
+    assert!(!f.push(&SensorEvent::Accel(v3(1_000, Vector3::new(0.0, 0.0, 9.8)))), "out of order");
+    assert_eq!((f.attitude(), f.gyro_bias(), f.yaw_std()), before);
+    let s = f.stats();
+    assert_eq!((s.rejected_invalid, s.rejected_out_of_order), (2, 1));
+}
+
+#[test]
+fn gaps_do_not_integrate_and_frozen_sensors_are_detected() {
+    let truth = UnitQuaternion::from_euler_angles(0.0, 0.0, 0.5);
+    let mut f = OrientationFilter::new(OrientationConfig::default());
+    feed_static(&mut f, truth, 2.0, true);
+    let q0 = f.attitude();
+    // A gyro sample 3 s later with a large rate: the gap is not integrated.
+    f.push(&SensorEvent::Gyro(v3(5_000_000_000, Vector3::new(0.0, 0.0, 2.0))));
+    assert_eq!(f.stats().gaps, 1);
+    assert!(f.attitude().angle_to(&q0) < 1e-6);
+    // The same accelerometer reading over and over: frozen after 25 repeats.
+    let mut f = OrientationFilter::new(OrientationConfig::default());
+    for i in 1..=60 {
+        f.push(&SensorEvent::Accel(v3(i * 20_000_000, Vector3::new(0.1, 0.2, 9.8))));
+    }
+    assert!(f.stats().frozen >= 30, "{:?}", f.stats());
+    // A saturated axis skips the gravity update.
+    let mut f = OrientationFilter::new(OrientationConfig::default());
+    feed_static(&mut f, truth, 1.0, true);
+    f.push(&SensorEvent::Accel(v3(2_000_000_000, Vector3::new(78.4, 0.0, 9.8))));
+    assert_eq!(f.stats().saturated, 1);
+}
+
+#[test]
+fn os_heading_fusion_pulls_the_yaw() {
+    let truth = UnitQuaternion::from_euler_angles(0.0, 0.0, 0.5);
+    let cfg = OrientationConfig { os_heading_noise: Some(0.05), ..OrientationConfig::default() };
+    let mut f = OrientationFilter::new(cfg);
+    feed_static(&mut f, truth, 1.0, true);
+    // The OS says the yaw is 0.3 rad more: after a few fused samples we are near it.
+    let os = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3) * truth;
+    for i in 0..20 {
+        let t = 1_000_000_000 + i * 600_000_000;
+        f.push(&SensorEvent::RotationVector(RotationVectorSample {
+            t_ns: t,
+            x: os.i as f32,
+            y: os.j as f32,
+            z: os.k as f32,
+            w: Some(os.w as f32),
+            accuracy: 3,
+        }));
+    }
+    assert!(f.attitude().angle_to(&os) < 0.1, "{}", f.attitude().angle_to(&os));
+    let _ = SensorNoise::NONE;
+}
