@@ -191,3 +191,22 @@ fn gaps_reset_the_windows_and_bad_samples_are_counted() {
     assert!(odo.orientation().stats().rejected_invalid >= 50);
     assert!(odo.stats().steps > 50);
 }
+
+#[test]
+fn one_persons_stride_scale_transfers_between_walks() {
+    // The per-user scale of L = s·f, fitted once on a survey walk, gives the distance of
+    // another 10-minute walk of the same person (measured: within ~1-2 %).
+    for (carry, w) in [(Carry::Hand, 0.0052), (Carry::Hand, 0.0060), (Carry::Pocket, 0.0056)] {
+        let walk = |seed: u64| {
+            let cfg = SimConfig { seconds: 600.0, carry, seed, walk_ratio: Some(w), ..SimConfig::default() };
+            let out = simulate(&office_plan(), &cfg).unwrap();
+            evaluate(&out, GaitConfig::default(), OrientationConfig::default())
+        };
+        let survey = walk(21);
+        let scale = survey.dist_true / survey.dist_est;
+        let test = walk(22);
+        let err = (test.dist_est * scale / test.dist_true - 1.0).abs();
+        std::println!("{carry:?} W={w}: calibrated distance error {:.2} %", 100.0 * err);
+        assert!(err < 0.03, "{carry:?} W={w}: calibrated distance error {:.1} %", 100.0 * err);
+    }
+}

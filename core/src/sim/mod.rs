@@ -84,6 +84,9 @@ pub struct SimConfig {
     /// Radial RMS error of a tap (m).
     pub tap_error_m: f64,
     pub truth_hz: f64,
+    /// The walker's walk ratio (step length / cadence, m per step/min); drawn from
+    /// 0.0050–0.0062 when `None`. Fix it to simulate several walks of one person.
+    pub walk_ratio: Option<f64>,
     pub noise: SensorNoise,
     pub magnetic: MagneticConfig,
     pub wifi: WifiConfig,
@@ -100,6 +103,7 @@ impl Default for SimConfig {
             tap_interval_s: (10.0, 20.0),
             tap_error_m: 0.3,
             truth_hz: 100.0,
+            walk_ratio: None,
             noise: SensorNoise::PHONE,
             magnetic: MagneticConfig::default(),
             wifi: WifiConfig::default(),
@@ -159,6 +163,9 @@ fn check(cfg: &SimConfig) -> Result<(), SimError> {
     if !(cfg.tap_interval_s.0 > 0.0 && cfg.tap_interval_s.1 >= cfg.tap_interval_s.0) {
         return bad("tap interval must be positive");
     }
+    if cfg.walk_ratio.is_some_and(|w| !(0.003..=0.009).contains(&w)) {
+        return bad("walk ratio must be within 0.003–0.009 m per step/min");
+    }
     if !(cfg.truth_hz > 0.0 && cfg.truth_hz <= 1000.0) {
         return bad("truth rate must be in (0, 1000] Hz");
     }
@@ -193,6 +200,9 @@ pub fn simulate(plan: &FloorPlan, cfg: &SimConfig) -> Result<SimOutput, SimError
     let world = WifiWorld::place(plan, &free, cfg.wifi, &mut r_world);
     let mut scanner = Scanner::new(&world);
     let mut walker = Walker::new(&free, &mut r_walk);
+    if let Some(w) = cfg.walk_ratio {
+        walker.set_walk_ratio(w);
+    }
     let mut carriage = Carriage::new(cfg.carry, &mut r_walk);
     let n = &cfg.noise;
     let accel_bias = noise3(&mut r_sense, n.accel_bias_mps2);

@@ -97,6 +97,11 @@ impl Walker {
         }
     }
 
+    /// Sets the walk ratio (m per step/min) for the legs to come.
+    pub fn set_walk_ratio(&mut self, w: f64) {
+        self.walk_ratio = w;
+    }
+
     fn remaining(&self) -> f64 {
         let mut r = 0.0;
         for i in self.seg..self.path.len().saturating_sub(1) {
