@@ -1,12 +1,11 @@
 //! `lodestone demo`: the whole pipeline on the built-in office, from simulation to plots.
 
-use crate::eval::{Summary, displacement_pairs, run_odometry, run_pdr};
+use crate::eval::{Summary, calibrate, run_odometry, run_pdr};
 use crate::plot::{BASELINE, ESTIMATE, Layer, Style, TRUE_PATH, TRUTH, plot_layers};
 use crate::simulate::{sim_meta, write_events};
 use anyhow::{Result, bail};
 use lodestone_core::eval::score_at_waypoints;
 use lodestone_core::event::{SensorEvent, TruthPose, Waypoint};
-use lodestone_core::gait::calibration::{Calibration, fit_similarity};
 use lodestone_core::geometry::Vec2;
 use lodestone_core::sim::office::office_plan;
 use lodestone_core::sim::phone::Carry;
@@ -64,8 +63,8 @@ pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
     let Some(first) = test_taps.first() else { bail!("the test walk has no taps") };
     // Dead reckoning starts from the first tap, like a tracked walk. The gait odometry's
     // stride scale and heading offset are calibrated on the survey walk's taps.
-    let cal = fit_similarity(&displacement_pairs(&survey.events), 3.0).unwrap_or(Calibration::IDENTITY);
-    let estimates = run_odometry(&test.events, first, &cal).estimates;
+    let model = calibrate(std::iter::once(survey.events.as_slice()));
+    let estimates = run_odometry(&test.events, first, &model).estimates;
     let baseline = run_pdr(&test.events, first);
     for (name, est) in [("estimates-pdr.mcap", &estimates), ("estimates-baseline.mcap", &baseline)] {
         let mut est_meta = sim_meta(&plan, &test_cfg);

@@ -213,6 +213,8 @@ pub struct FloorEval {
 /// The survey calibration as reported.
 #[derive(Debug, Clone, Serialize)]
 pub struct CalibrationReport {
+    /// Step-length model chosen on the surveys (0 constant stride … 1 walk ratio).
+    pub cadence_weight: f64,
     pub stride_scale: f64,
     pub heading_offset_deg: f64,
     pub pairs: usize,
@@ -221,8 +223,10 @@ pub struct CalibrationReport {
 
 /// Dead reckoning with the gait odometry from `start`, corrected by `cal`. Returns the
 /// estimates (one at the start, then one per step) and the steps themselves (uncorrected).
-pub fn run_odometry(events: &[SensorEvent], start: &Waypoint, cal: &Calibration) -> OdometryTrack {
-    let mut odo = GaitOdometry::new(GaitConfig::default(), OrientationConfig::default());
+pub fn run_odometry(events: &[SensorEvent], start: &Waypoint, model: &StepModel) -> OdometryTrack {
+    let cal = &model.calibration;
+    let gait = GaitConfig { cadence_weight: model.cadence_weight, ..GaitConfig::default() };
+    let mut odo = GaitOdometry::new(gait, OrientationConfig::default());
     let mut pos = Vec2::new(start.x_m, start.y_m);
     let mut track = OdometryTrack {
         estimates: vec![PositionEstimate {
@@ -281,11 +285,43 @@ pub struct OdometryTrack {
     pub os_heading_diff_rad: Vec<f64>,
 }
 
+/// The step-length model and the calibration fitted for it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepModel {
+    pub cadence_weight: f64,
+    pub calibration: Calibration,
+}
+
+impl StepModel {
+    /// The uncalibrated walk-ratio model.
+    pub const DEFAULT: StepModel = StepModel { cadence_weight: 1.0, calibration: Calibration::IDENTITY };
+}
+
+/// Step-length models tried by [`calibrate`] (cadence weights α).
+pub const CADENCE_WEIGHTS: [f64; 3] = [0.0, 0.5, 1.0];
+
+/// Fits the step model on survey walks: for each cadence weight, the similarity (stride scale,
+/// heading offset) from tap-to-tap displacements; keeps the weight with the smallest robust
+/// residual. Only the surveys are used.
+pub fn calibrate<'a>(surveys: impl Iterator<Item = &'a [SensorEvent]> + Clone) -> StepModel {
+    CADENCE_WEIGHTS
+        .iter()
+        .filter_map(|&a| {
+            let model = StepModel { cadence_weight: a, calibration: Calibration::IDENTITY };
+            let pairs: Vec<DisplacementPair> =
+                surveys.clone().flat_map(|ev| displacement_pairs(ev, &model)).collect();
+            fit_similarity(&pairs, 3.0).map(|calibration| StepModel { cadence_weight: a, calibration })
+        })
+        .min_by(|x, y| x.calibration.rms_residual_m.total_cmp(&y.calibration.rms_residual_m))
+        .unwrap_or(StepModel::DEFAULT)
+}
+
 /// Odometry-versus-truth displacement pairs between consecutive waypoints of one walk.
-pub fn displacement_pairs(events: &[SensorEvent]) -> Vec<DisplacementPair> {
+pub fn displacement_pairs(events: &[SensorEvent], model: &StepModel) -> Vec<DisplacementPair> {
     let wps = waypoints_of(events);
     let Some(first) = wps.first() else { return Vec::new() };
-    let track = run_odometry(events, first, &Calibration::IDENTITY);
+    let uncalibrated = StepModel { cadence_weight: model.cadence_weight, calibration: Calibration::IDENTITY };
+    let track = run_odometry(events, first, &uncalibrated);
     wps.windows(2)
         .map(|w| {
             let odometry = track.steps.iter().filter(|s| s.t_ns > w[0].t_ns && s.t_ns <= w[1].t_ns).fold(
@@ -350,27 +386,47 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
         bail!("{} has no traces in path_data_files/", opts.floor_dir.display());
     }
     let (tests, surveys) = split_traces(&paths, opts.test_every);
-    let calibration = match opts.method {
+    let model = match opts.method {
         Method::Pdr => {
             let pb = crate::progress::bar(surveys.len() as u64, "calibrating");
-            let pairs: Vec<DisplacementPair> = crate::import::par_map(&surveys, opts.threads, |p| {
-                let pairs = ilc::read_trace(p).map(|t| displacement_pairs(&t.events)).unwrap_or_default();
-                pb.inc(1);
-                pairs
-            })
-            .into_iter()
-            .flatten()
-            .collect();
+            // Pairs per survey and per cadence weight, computed in parallel.
+            let per_survey: Vec<Vec<Vec<DisplacementPair>>> =
+                crate::import::par_map(&surveys, opts.threads, |p| {
+                    let pairs = ilc::read_trace(p)
+                        .map(|t| {
+                            CADENCE_WEIGHTS
+                                .iter()
+                                .map(|&a| {
+                                    let m =
+                                        StepModel { cadence_weight: a, calibration: Calibration::IDENTITY };
+                                    displacement_pairs(&t.events, &m)
+                                })
+                                .collect()
+                        })
+                        .unwrap_or_else(|_| vec![Vec::new(); CADENCE_WEIGHTS.len()]);
+                    pb.inc(1);
+                    pairs
+                });
             pb.finish_and_clear();
+            let best = CADENCE_WEIGHTS
+                .iter()
+                .enumerate()
+                .filter_map(|(i, &a)| {
+                    let pairs: Vec<DisplacementPair> =
+                        per_survey.iter().flat_map(|s| s[i].iter().copied()).collect();
+                    fit_similarity(&pairs, 3.0)
+                        .map(|calibration| StepModel { cadence_weight: a, calibration })
+                })
+                .min_by(|x, y| x.calibration.rms_residual_m.total_cmp(&y.calibration.rms_residual_m));
             // Without surveys there is nothing to learn from: no correction.
-            Some(fit_similarity(&pairs, 3.0).unwrap_or(Calibration::IDENTITY))
+            Some(best.unwrap_or(StepModel::DEFAULT))
         }
         Method::Baseline => None,
     };
-    let cal = calibration.unwrap_or(Calibration::IDENTITY);
+    let step_model = model.unwrap_or(StepModel::DEFAULT);
     let pb = crate::progress::bar(tests.len() as u64, "localizing");
     let results = crate::import::par_map(&tests, opts.threads, |p| {
-        let r = evaluate_trace(p, opts, &cal);
+        let r = evaluate_trace(p, opts, &step_model);
         pb.inc(1);
         r
     });
@@ -404,11 +460,12 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
         time_to_fix_s: median_time_to_fix(&ttf),
         fix_failures: ttf.iter().filter(|t| t.is_none()).count(),
         cpu_s: per_trace.iter().map(|t| t.cpu_s).sum(),
-        calibration: calibration.map(|c| CalibrationReport {
-            stride_scale: c.scale,
-            heading_offset_deg: c.heading_offset_rad.to_degrees(),
-            pairs: c.pairs,
-            rms_residual_m: c.rms_residual_m,
+        calibration: model.map(|m| CalibrationReport {
+            cadence_weight: m.cadence_weight,
+            stride_scale: m.calibration.scale,
+            heading_offset_deg: m.calibration.heading_offset_rad.to_degrees(),
+            pairs: m.calibration.pairs,
+            rms_residual_m: m.calibration.rms_residual_m,
         }),
         os_heading_diff_median_deg: {
             let mut d: Vec<f64> = per_trace
@@ -424,7 +481,7 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
     Ok((report, floor.plan))
 }
 
-fn evaluate_trace(path: &Path, opts: &FloorEvalOptions, cal: &Calibration) -> Result<TraceEval> {
+fn evaluate_trace(path: &Path, opts: &FloorEvalOptions, model: &StepModel) -> Result<TraceEval> {
     let trace = ilc::read_trace(path)?;
     let waypoints = trace.waypoints();
     let Some(first) = waypoints.first() else { bail!("trace has no waypoints") };
@@ -432,7 +489,7 @@ fn evaluate_trace(path: &Path, opts: &FloorEvalOptions, cal: &Calibration) -> Re
     let cpu = cpu_time::ThreadTime::now();
     let (estimates, os_heading_diff_rad) = match opts.method {
         Method::Pdr => {
-            let t = run_odometry(&trace.events, first, cal);
+            let t = run_odometry(&trace.events, first, model);
             (t.estimates, t.os_heading_diff_rad)
         }
         Method::Baseline => (run_pdr(&trace.events, first), Vec::new()),

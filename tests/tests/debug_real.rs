@@ -1,8 +1,7 @@
 //! Diagnostics on the public data (ignored; run by hand with --ignored --nocapture).
 
-use lodestone_core::gait::calibration::Calibration;
 use lodestone_core::ilc;
-use lodestone_mapping::eval::run_odometry;
+use lodestone_mapping::eval::{StepModel, run_odometry};
 
 #[test]
 #[ignore]
@@ -12,7 +11,7 @@ fn heading_vs_os_histogram() {
     for p in ilc::list_traces(&floor).unwrap().iter().step_by(3) {
         let t = ilc::read_trace(p).unwrap();
         let wps = t.waypoints();
-        let track = run_odometry(&t.events, &wps[0], &Calibration::IDENTITY);
+        let track = run_odometry(&t.events, &wps[0], &StepModel::DEFAULT);
         let mut local = [0usize; 12];
         for d in &track.os_heading_diff_rad {
             let deg = d.to_degrees().rem_euclid(360.0);
@@ -144,7 +143,7 @@ fn distance_consistency() {
             .map(|w| ((w[1].x_m - w[0].x_m).powi(2) + (w[1].y_m - w[0].y_m).powi(2)).sqrt())
             .sum();
         let t_end = wps.last().unwrap().t_ns;
-        let track = run_odometry(&t.events, &wps[0], &Calibration::IDENTITY);
+        let track = run_odometry(&t.events, &wps[0], &StepModel::DEFAULT);
         let d_ours: f64 = track
             .steps
             .iter()
@@ -174,7 +173,7 @@ fn step_counts_per_trace() {
     for p in ilc::list_traces(&floor).unwrap().iter().step_by(4) {
         let t = ilc::read_trace(p).unwrap();
         let wps = t.waypoints();
-        let track = run_odometry(&t.events, &wps[0], &Calibration::IDENTITY);
+        let track = run_odometry(&t.events, &wps[0], &StepModel::DEFAULT);
         let n_ours: u32 = track.steps.iter().map(|s| s.steps).sum();
         let fs: Vec<f64> = track.steps.iter().map(|s| s.step_hz).collect();
         let fmean = fs.iter().sum::<f64>() / fs.len().max(1) as f64;

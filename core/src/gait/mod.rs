@@ -26,9 +26,10 @@
 //!   axis near horizontal) and the gait direction agrees with +y, the offset is pulled to +y:
 //!   the pose is a far less noisy direction cue than the DFT phase, which then only confirms
 //!   it (and resolves landscape grips, pockets and backward walking).
-//! - **Step length** follows the walk-ratio model L = s·f (step length proportional to cadence
-//!   for one person, Sekiya & Nagasaki 1998), with a per-user scale `s` that later stages
-//!   (calibration on survey taps, the particle filter) estimate. It depends on the frequency
+//! - **Step length** L = s·f_ref·(1 − α + α·f/f_ref): α = 1 is the walk-ratio model (step
+//!   length proportional to cadence for one person, Sekiya & Nagasaki 1998), α = 0 a constant
+//!   stride; the per-user scale `s` and α are estimated by later stages (calibration on survey
+//!   taps picks α; the particle filter refines s). It depends on the frequency
 //!   only, never on the DFT phase, so wrong phase estimates cannot produce wrong step lengths
 //!   (the failure of thesis fig. 6.10).
 
@@ -84,6 +85,12 @@ pub struct GaitConfig {
     pub min_sideways_mps2: f64,
     /// Step length scale s in L = s·f (m·s).
     pub stride_scale: f64,
+    /// How much the step length follows the cadence: L = s·f_ref·(1 − α + α·f/f_ref). α = 1 is
+    /// the walk-ratio model (step length ∝ cadence), α = 0 a constant stride. Which fits a
+    /// population is an empirical question: calibration picks it from survey walks.
+    pub cadence_weight: f64,
+    /// f_ref of the step-length model (Hz).
+    pub reference_step_hz: f64,
     /// Phase by which forward acceleration leads the vertical one (rad).
     pub forward_phase_rad: f64,
     /// Gaps longer than this (s) reset the DFT windows.
@@ -101,6 +108,8 @@ impl Default for GaitConfig {
             min_peak_share: 0.25,
             min_sideways_mps2: 0.05,
             stride_scale: 0.37,
+            cadence_weight: 1.0,
+            reference_step_hz: 1.9,
             // Measured on the public ILC phone traces (phase of the acceleration along the OS
             // heading relative to the vertical at the step frequency): mode ≈ 40°.
             forward_phase_rad: 40f64.to_radians(),
@@ -207,7 +216,18 @@ impl GaitOdometry {
     /// The current walking heading (world), once a direction has been seen: the device's
     /// current yaw plus the smoothed walking direction relative to it.
     pub fn heading_world_rad(&self) -> Option<f64> {
-        let (rc, rs) = self.relative_dir?;
+        let (rc, rs) = match self.relative_dir {
+            Some(d) => d,
+            // Before the gait has shown a direction: a phone held in front points where the
+            // person walks.
+            None => {
+                let y_world = self.orientation.attitude() * Vector3::y();
+                if y_world.z.abs() >= 0.77 {
+                    return None;
+                }
+                return Some(libm::atan2(y_world.y, y_world.x));
+            }
+        };
         let (yc, ys) = self.twist_yaw();
         let (c, s) = (yc * rc - ys * rs, ys * rc + yc * rs);
         (c * c + s * s > 1e-9).then(|| libm::atan2(s, c))
@@ -428,7 +448,8 @@ impl GaitOdometry {
         }
         let heading = self.heading_world_rad()?;
         self.stats.steps += steps as u64;
-        let length = self.cfg.stride_scale * f * steps as f64;
+        let (a, f_ref) = (self.cfg.cadence_weight, self.cfg.reference_step_hz);
+        let length = self.cfg.stride_scale * f_ref * (1.0 - a + a * f / f_ref) * steps as f64;
         let yaw_var = self.orientation.yaw_std() * self.orientation.yaw_std();
         Some(StepEvent {
             t_ns: t,
