@@ -163,19 +163,11 @@ fn ms(field: &str) -> Result<i64, String> {
     Ok(v * 1_000_000)
 }
 
-fn num(fields: &[&str], i: usize, what: &str) -> Result<f32, String> {
+/// Field `i` as a finite number (`f32` for raw samples, `f64` for positions).
+fn num<T: std::str::FromStr + Into<f64> + Copy>(fields: &[&str], i: usize, what: &str) -> Result<T, String> {
     let s = fields.get(i).ok_or_else(|| format!("missing {what}"))?.trim();
-    let v: f32 = s.parse().map_err(|_| format!("{what} {s:?} is not a number"))?;
-    if !v.is_finite() {
-        return Err(format!("{what} is {s} (not finite)"));
-    }
-    Ok(v)
-}
-
-fn num64(fields: &[&str], i: usize, what: &str) -> Result<f64, String> {
-    let s = fields.get(i).ok_or_else(|| format!("missing {what}"))?.trim();
-    let v: f64 = s.parse().map_err(|_| format!("{what} {s:?} is not a number"))?;
-    if !v.is_finite() {
+    let v: T = s.parse().map_err(|_| format!("{what} {s:?} is not a number"))?;
+    if !v.into().is_finite() {
         return Err(format!("{what} is {s} (not finite)"));
     }
     Ok(v)
@@ -201,7 +193,13 @@ fn count(fields: &[&str], allowed: &[usize]) -> Result<(), String> {
 fn vec3(t: TimeNs, v: &[&str]) -> Result<Vec3Sample, String> {
     count(v, &[3, 4])?;
     let accuracy = if v.len() == 4 { int(v, 3, "accuracy")? } else { -1 };
-    Ok(Vec3Sample { t_ns: t, x: num(v, 0, "x")?, y: num(v, 1, "y")?, z: num(v, 2, "z")?, accuracy })
+    Ok(Vec3Sample {
+        t_ns: t,
+        x: num::<f32>(v, 0, "x")?,
+        y: num::<f32>(v, 1, "y")?,
+        z: num::<f32>(v, 2, "z")?,
+        accuracy,
+    })
 }
 
 fn uncal(t: TimeNs, v: &[&str]) -> Result<UncalibratedSample, String> {
@@ -209,12 +207,12 @@ fn uncal(t: TimeNs, v: &[&str]) -> Result<UncalibratedSample, String> {
     let accuracy = if v.len() == 7 { int(v, 6, "accuracy")? } else { -1 };
     Ok(UncalibratedSample {
         t_ns: t,
-        x: num(v, 0, "x")?,
-        y: num(v, 1, "y")?,
-        z: num(v, 2, "z")?,
-        bias_x: num(v, 3, "bias x")?,
-        bias_y: num(v, 4, "bias y")?,
-        bias_z: num(v, 5, "bias z")?,
+        x: num::<f32>(v, 0, "x")?,
+        y: num::<f32>(v, 1, "y")?,
+        z: num::<f32>(v, 2, "z")?,
+        bias_x: num::<f32>(v, 3, "bias x")?,
+        bias_y: num::<f32>(v, 4, "bias y")?,
+        bias_z: num::<f32>(v, 5, "bias z")?,
         accuracy,
     })
 }
@@ -239,16 +237,16 @@ fn parse_line(t: TimeNs, ty: &str, v: &[&str]) -> Result<Option<Parsed>, String>
             let accuracy = if v.len() == 4 { int(v, 3, "accuracy")? } else { -1 };
             SensorEvent::RotationVector(RotationVectorSample {
                 t_ns: t,
-                x: num(v, 0, "x")?,
-                y: num(v, 1, "y")?,
-                z: num(v, 2, "z")?,
+                x: num::<f32>(v, 0, "x")?,
+                y: num::<f32>(v, 1, "y")?,
+                z: num::<f32>(v, 2, "z")?,
                 w: None,
                 accuracy,
             })
         }
         "TYPE_PRESSURE" => {
             count(v, &[1, 2])?;
-            SensorEvent::Pressure(PressureSample { t_ns: t, hpa: num(v, 0, "pressure")? })
+            SensorEvent::Pressure(PressureSample { t_ns: t, hpa: num::<f32>(v, 0, "pressure")? })
         }
         "TYPE_WIFI" => {
             count(v, &[5])?;
@@ -256,7 +254,7 @@ fn parse_line(t: TimeNs, ty: &str, v: &[&str]) -> Result<Option<Parsed>, String>
             let entry = WifiEntry {
                 bssid,
                 ssid: v[0].to_string(),
-                rssi_dbm: num(v, 2, "RSSI")?,
+                rssi_dbm: num::<f32>(v, 2, "RSSI")?,
                 freq_mhz: int(v, 3, "frequency")?,
                 last_seen_ns: ms(v[4])?,
             };
@@ -264,14 +262,14 @@ fn parse_line(t: TimeNs, ty: &str, v: &[&str]) -> Result<Option<Parsed>, String>
         }
         "TYPE_BEACON" => {
             count(v, &[7, 8])?;
-            let distance = num(v, 5, "distance")?;
+            let distance = num::<f32>(v, 5, "distance")?;
             SensorEvent::Ble(BleBeacon {
                 t_ns: t,
                 uuid: v[0].to_string(),
                 major: int(v, 1, "major")?,
                 minor: int(v, 2, "minor")?,
-                tx_power_dbm: num(v, 3, "tx power")?,
-                rssi_dbm: num(v, 4, "RSSI")?,
+                tx_power_dbm: num::<f32>(v, 3, "tx power")?,
+                rssi_dbm: num::<f32>(v, 4, "RSSI")?,
                 distance_m: (distance >= 0.0).then_some(distance),
                 mac: v[6].trim().parse().map_err(|e| format!("MAC {:?}: {e}", v[6]))?,
             })
@@ -280,8 +278,8 @@ fn parse_line(t: TimeNs, ty: &str, v: &[&str]) -> Result<Option<Parsed>, String>
             count(v, &[2])?;
             SensorEvent::Waypoint(Waypoint {
                 t_ns: t,
-                x_m: num64(v, 0, "x")?,
-                y_m: num64(v, 1, "y")?,
+                x_m: num::<f64>(v, 0, "x")?,
+                y_m: num::<f64>(v, 1, "y")?,
                 floor: None,
             })
         }

@@ -176,6 +176,24 @@ pub struct SkippedTrace {
     pub error: String,
 }
 
+/// The JSON fields of `eval-floor` that DESIGN.md's contract requires.
+pub const FLOOR_EVAL_CONTRACT_FIELDS: [&str; 14] = [
+    "floor",
+    "method",
+    "start",
+    "wifi",
+    "traces",
+    "waypoints",
+    "mean_m",
+    "median_m",
+    "p75_m",
+    "p90_m",
+    "max_m",
+    "time_to_fix_s",
+    "cpu_s",
+    "per_trace",
+];
+
 /// Result of `eval-floor`; the field names are the contract of DESIGN.md.
 #[derive(Debug, Clone, Serialize)]
 pub struct FloorEval {
@@ -189,13 +207,9 @@ pub struct FloorEval {
     pub traces: usize,
     /// Survey walks available for building maps.
     pub surveys: usize,
-    /// Scored waypoints over all test walks.
-    pub waypoints: usize,
-    pub mean_m: Option<f64>,
-    pub median_m: Option<f64>,
-    pub p75_m: Option<f64>,
-    pub p90_m: Option<f64>,
-    pub max_m: Option<f64>,
+    /// Scored waypoints over all test walks and their error statistics.
+    #[serde(flatten)]
+    pub summary: Summary,
     /// Median over test walks of the time (s since the walk's first sample) after which the
     /// error stays below 3 m; `null` when fewer than half the walks reach a fix.
     pub time_to_fix_s: Option<f64>,
@@ -451,12 +465,7 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
         test_every: opts.test_every,
         traces: per_trace.len(),
         surveys: surveys.len(),
-        waypoints: s.waypoints,
-        mean_m: s.mean_m,
-        median_m: s.median_m,
-        p75_m: s.p75_m,
-        p90_m: s.p90_m,
-        max_m: s.max_m,
+        summary: s,
         time_to_fix_s: median_time_to_fix(&ttf),
         fix_failures: ttf.iter().filter(|t| t.is_none()).count(),
         cpu_s: per_trace.iter().map(|t| t.cpu_s).sum(),
@@ -535,12 +544,12 @@ pub fn print_floor_eval(r: &FloorEval) {
     println!(
         "{:<28} {:>5} {:>7} {:>7} {:>7} {:>7}   (metres; p75 {}; cpu {:.3} s)",
         "ALL",
-        r.waypoints,
-        fmt_m(r.mean_m),
-        fmt_m(r.median_m),
-        fmt_m(r.p90_m),
-        fmt_m(r.max_m),
-        fmt_m(r.p75_m),
+        r.summary.waypoints,
+        fmt_m(r.summary.mean_m),
+        fmt_m(r.summary.median_m),
+        fmt_m(r.summary.p90_m),
+        fmt_m(r.summary.max_m),
+        fmt_m(r.summary.p75_m),
         r.cpu_s
     );
     for s in &r.skipped_traces {

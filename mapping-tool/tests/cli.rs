@@ -81,22 +81,7 @@ fn eval_floor_writes_contract_json_and_plots() {
             .arg(&plots),
     );
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    for key in [
-        "floor",
-        "method",
-        "start",
-        "wifi",
-        "traces",
-        "waypoints",
-        "mean_m",
-        "median_m",
-        "p75_m",
-        "p90_m",
-        "max_m",
-        "time_to_fix_s",
-        "cpu_s",
-        "per_trace",
-    ] {
+    for key in lodestone_mapping::eval::FLOOR_EVAL_CONTRACT_FIELDS {
         assert!(v.get(key).is_some(), "missing {key} in {v}");
     }
     assert_eq!(v["floor"], "site0/F0");

@@ -51,8 +51,8 @@ fn eval_floor_on_the_exact_fixture_walks_is_accurate() {
     };
     let (r, _) = eval_floor(&opts).unwrap();
     assert_eq!((r.traces, r.surveys), (2, 0));
-    assert_eq!(r.waypoints, 10);
-    assert!(r.max_m.unwrap() < 0.7, "{r:?}");
+    assert_eq!(r.summary.waypoints, 10);
+    assert!(r.summary.max_m.unwrap() < 0.7, "{r:?}");
 }
 
 fn write(dir: &Path, name: &str, text: &str) {

@@ -75,22 +75,7 @@ fn eval_floor_pdr_runs_end_to_end_with_the_contract_fields() {
     };
     let (r, _) = eval_floor(&opts).unwrap();
     let json = serde_json::to_value(&r).unwrap();
-    for key in [
-        "floor",
-        "method",
-        "start",
-        "wifi",
-        "traces",
-        "waypoints",
-        "mean_m",
-        "median_m",
-        "p75_m",
-        "p90_m",
-        "max_m",
-        "time_to_fix_s",
-        "cpu_s",
-        "per_trace",
-    ] {
+    for key in lodestone_mapping::eval::FLOOR_EVAL_CONTRACT_FIELDS {
         assert!(json.get(key).is_some(), "missing {key}");
     }
     assert_eq!(json["method"], "pdr");
@@ -98,13 +83,13 @@ fn eval_floor_pdr_runs_end_to_end_with_the_contract_fields() {
     assert_eq!(r.surveys, 84);
     assert!(r.skipped_traces.is_empty());
     // Each test walk is scored at its waypoints after the first.
-    assert_eq!(r.waypoints, r.per_trace.iter().map(|t| t.summary.waypoints).sum::<usize>());
-    assert!(r.waypoints > 100);
+    assert_eq!(r.summary.waypoints, r.per_trace.iter().map(|t| t.summary.waypoints).sum::<usize>());
+    assert!(r.summary.waypoints > 100);
     // Regression margin (measured 4.48 m mean, 9.03 m p90 with the gait odometry; the
     // surveys select the constant-stride model, cadence weight 0).
-    let mean = r.mean_m.unwrap();
+    let mean = r.summary.mean_m.unwrap();
     assert!(mean < 5.0, "pdr mean error regressed: {mean:.2} m");
-    assert!(r.p90_m.unwrap() < 10.5);
+    assert!(r.summary.p90_m.unwrap() < 10.5);
     let cal = r.calibration.as_ref().unwrap();
     assert!(cal.pairs > 400 && (0.7..1.4).contains(&cal.stride_scale), "{cal:?}");
     assert!(cal.rms_residual_m < 3.0, "{cal:?}");
@@ -126,5 +111,10 @@ fn eval_floor_baseline_keeps_its_numbers() {
     };
     let (r, _) = eval_floor(&opts).unwrap();
     // The placeholder baseline: measured 4.68 m mean, 7.65 m p90.
-    assert!(r.mean_m.unwrap() < 5.5 && r.p90_m.unwrap() < 9.5, "{:?} {:?}", r.mean_m, r.p90_m);
+    assert!(
+        r.summary.mean_m.unwrap() < 5.5 && r.summary.p90_m.unwrap() < 9.5,
+        "{:?} {:?}",
+        r.summary.mean_m,
+        r.summary.p90_m
+    );
 }

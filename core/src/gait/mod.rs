@@ -35,6 +35,7 @@
 
 pub mod calibration;
 pub mod sdft;
+pub mod simcheck;
 
 use crate::event::{SensorEvent, TimeNs};
 use crate::orientation::{G, OrientationConfig, OrientationFilter};

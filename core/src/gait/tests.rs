@@ -1,114 +1,13 @@
 //! Odometry tests against the simulator's exact truth.
 
+use super::simcheck::evaluate;
 use super::*;
-use crate::event::TruthPose;
-use crate::math::wrap_angle;
 use crate::sim::office::office_plan;
 use crate::sim::phone::Carry;
 use crate::sim::{SimConfig, SimOutput, simulate};
-use alloc::vec;
-
-pub(crate) struct OdoReport {
-    pub steps_true: usize,
-    pub steps_est: usize,
-    pub dist_true: f64,
-    pub dist_est: f64,
-    pub median_heading_err_deg: f64,
-    pub p90_heading_err_deg: f64,
-}
-
-fn truth_at(poses: &[TruthPose], t: TimeNs) -> &TruthPose {
-    let i = poses.partition_point(|p| p.t_ns <= t).saturating_sub(1);
-    &poses[i]
-}
-
-pub(crate) fn evaluate(out: &SimOutput, gait: GaitConfig, orient: OrientationConfig) -> OdoReport {
-    let poses: Vec<TruthPose> = out
-        .events
-        .iter()
-        .filter_map(|e| if let SensorEvent::TruthPose(p) = e { Some(*p) } else { None })
-        .collect();
-    let mut odo = GaitOdometry::new(gait, orient);
-    let mut steps = vec![];
-    for e in &out.events {
-        if let Some(s) = odo.push(e) {
-            steps.push(s);
-        }
-    }
-    let mut errs: Vec<f64> = steps
-        .iter()
-        .map(|s| {
-            let p = truth_at(&poses, s.t_ns);
-            wrap_angle(s.heading_world_rad - p.heading_world_rad).abs().to_degrees()
-        })
-        .collect();
-    errs.sort_by(f64::total_cmp);
-    let q = |f: f64| if errs.is_empty() { f64::NAN } else { errs[((errs.len() - 1) as f64 * f) as usize] };
-    OdoReport {
-        steps_true: out.steps_ns.len(),
-        steps_est: steps.iter().map(|s| s.steps as usize).sum(),
-        dist_true: out.distance_m,
-        dist_est: steps.iter().map(|s| s.length_m).sum(),
-        median_heading_err_deg: q(0.5),
-        p90_heading_err_deg: q(0.9),
-    }
-}
 
 fn sim(seconds: f64, carry: Carry, imu_hz: f64, seed: u64) -> SimOutput {
     simulate(&office_plan(), &SimConfig { seconds, carry, imu_hz, seed, ..SimConfig::default() }).unwrap()
-}
-
-#[test]
-#[ignore]
-fn print_report() {
-    for carry in [Carry::Hand, Carry::Pocket] {
-        for hz in [16.0, 50.0] {
-            for seed in 1..4 {
-                let out = sim(600.0, carry, hz, seed);
-                let r = evaluate(&out, GaitConfig::default(), OrientationConfig::default());
-                std::println!(
-                    "{carry:?} {hz} Hz seed {seed}: steps {} / {} ({:+.1}%), dist {:.1} / {:.1} ({:+.1}%), heading median {:.1}°, p90 {:.1}°",
-                    r.steps_est,
-                    r.steps_true,
-                    100.0 * (r.steps_est as f64 / r.steps_true as f64 - 1.0),
-                    r.dist_est,
-                    r.dist_true,
-                    100.0 * (r.dist_est / r.dist_true - 1.0),
-                    r.median_heading_err_deg,
-                    r.p90_heading_err_deg
-                );
-            }
-        }
-    }
-}
-
-#[test]
-#[ignore]
-fn print_big_errors() {
-    let out = sim(300.0, Carry::Hand, 50.0, 2);
-    let poses: Vec<TruthPose> = out
-        .events
-        .iter()
-        .filter_map(|e| if let SensorEvent::TruthPose(p) = e { Some(*p) } else { None })
-        .collect();
-    let mut odo = GaitOdometry::new(GaitConfig::default(), OrientationConfig::default());
-    for e in &out.events {
-        if let Some(s) = odo.push(e) {
-            let p = truth_at(&poses, s.t_ns);
-            let p1 = truth_at(&poses, s.t_ns - 1_000_000_000);
-            let err = wrap_angle(s.heading_world_rad - p.heading_world_rad).to_degrees();
-            if err.abs() > 30.0 {
-                std::println!(
-                    "t {:.1} err {:.0} truth {:.0} turn-in-last-1s {:.0} stats {:?}",
-                    (s.t_ns - crate::sim::T0_NS) as f64 * 1e-9,
-                    err,
-                    p.heading_world_rad.to_degrees(),
-                    wrap_angle(p.heading_world_rad - p1.heading_world_rad).to_degrees(),
-                    odo.stats()
-                );
-            }
-        }
-    }
 }
 
 #[test]
@@ -206,7 +105,6 @@ fn one_persons_stride_scale_transfers_between_walks() {
         let scale = survey.dist_true / survey.dist_est;
         let test = walk(22);
         let err = (test.dist_est * scale / test.dist_true - 1.0).abs();
-        std::println!("{carry:?} W={w}: calibrated distance error {:.2} %", 100.0 * err);
         assert!(err < 0.03, "{carry:?} W={w}: calibrated distance error {:.1} %", 100.0 * err);
     }
 }

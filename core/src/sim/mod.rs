@@ -141,6 +141,8 @@ pub struct SimOutput {
     pub legs: Vec<LegInfo>,
     /// Heel-strike times (ns).
     pub steps_ns: Vec<TimeNs>,
+    /// Gait intensity (0 standing … 1 full speed) at each heel strike.
+    pub step_envelopes: Vec<f64>,
     pub distance_m: f64,
     pub magnetic: MagneticField,
     pub wifi: WifiWorld,
@@ -314,6 +316,7 @@ pub fn simulate(plan: &FloorPlan, cfg: &SimConfig) -> Result<SimOutput, SimError
         events,
         legs: walker.legs,
         steps_ns,
+        step_envelopes: walker.step_envelopes,
         distance_m: walker.distance_m,
         magnetic: field,
         wifi: world,

@@ -130,17 +130,6 @@ fn anomaly_stats(field: &MagneticField, free: &FreeSpace) -> (f64, f64, f64) {
 }
 
 #[test]
-#[ignore]
-fn print_anomaly_stats() {
-    let plan = office_plan();
-    let free = FreeSpace::new(&plan, 0.25, 0.3);
-    for seed in 0..4 {
-        let field = MagneticField::indoor(plan.bounds(), &MagneticConfig::default(), &mut rng(seed, 4));
-        std::println!("{:?}", anomaly_stats(&field, &free));
-    }
-}
-
-#[test]
 fn raw_compass_error_reaches_tens_of_degrees_in_places() {
     let plan = office_plan();
     let free = FreeSpace::new(&plan, 0.25, 0.3);

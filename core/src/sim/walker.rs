@@ -64,6 +64,8 @@ pub struct Walker {
     pub legs: Vec<LegInfo>,
     /// Times (s) of heel strikes while walking.
     pub steps_s: Vec<f64>,
+    /// Gait intensity (envelope) at each heel strike.
+    pub step_envelopes: Vec<f64>,
     pub distance_m: f64,
     t_s: f64,
 }
@@ -92,6 +94,7 @@ impl Walker {
             },
             legs: Vec::new(),
             steps_s: Vec::new(),
+            step_envelopes: Vec::new(),
             distance_m: 0.0,
             t_s: 0.0,
         }
@@ -198,6 +201,7 @@ impl Walker {
             self.state.phase += self.state.step_hz * dt;
             if libm::floor(self.state.phase) > before {
                 self.steps_s.push(self.t_s);
+                self.step_envelopes.push(self.state.envelope);
             }
         }
     }

@@ -1,10 +1,14 @@
-//! Diagnostics on the public data (ignored; run by hand with --ignored --nocapture).
+//! Diagnostics of the odometry on the public data: heading against the OS rotation vector,
+//! the forward/vertical phase relation, yaw tracking on one trace, distance consistency and
+//! step counts against the baseline. They print; nothing is asserted.
+//!
+//!     cargo run --release -p lodestone-tests --example ilc_diagnostics [NAME]
+//!
+//! (`TRACE=<id>` picks the trace of `yaw_vs_os_on_one_trace`, `MAGN=<rad>` its magnetic noise.)
 
 use lodestone_core::ilc;
 use lodestone_mapping::eval::{StepModel, run_odometry};
 
-#[test]
-#[ignore]
 fn heading_vs_os_histogram() {
     let Some(floor) = lodestone_tests::ilc_floor_or_skip("heading_vs_os_histogram") else { return };
     let mut hist = [0usize; 12];
@@ -23,8 +27,6 @@ fn heading_vs_os_histogram() {
     println!("all {:?}", hist);
 }
 
-#[test]
-#[ignore]
 fn forward_phase_histogram() {
     use lodestone_core::event::SensorEvent;
     use lodestone_core::gait::{GaitConfig, GaitOdometry};
@@ -54,8 +56,6 @@ fn forward_phase_histogram() {
     println!("forward/vertical amplitude ratio median {:.2}", ratio[ratio.len() / 2]);
 }
 
-#[test]
-#[ignore]
 fn motion_on_a_quiet_trace() {
     use lodestone_core::event::SensorEvent;
     use lodestone_core::gait::{GaitConfig, GaitOdometry};
@@ -82,8 +82,6 @@ fn motion_on_a_quiet_trace() {
     }
 }
 
-#[test]
-#[ignore]
 fn yaw_vs_os_on_one_trace() {
     use lodestone_core::event::SensorEvent;
     use lodestone_core::orientation::{OrientationConfig, OrientationFilter};
@@ -126,8 +124,6 @@ fn yaw_vs_os_on_one_trace() {
     }
 }
 
-#[test]
-#[ignore]
 fn distance_consistency() {
     use lodestone_mapping::eval::run_pdr;
     let Some(floor) = lodestone_tests::ilc_floor_or_skip("distance") else { return };
@@ -165,8 +161,6 @@ fn distance_consistency() {
     println!("truth/odometry distance ratio: ours {:?}  baseline {:?}", stats(&mut ours), stats(&mut base));
 }
 
-#[test]
-#[ignore]
 fn step_counts_per_trace() {
     use lodestone_mapping::eval::run_pdr;
     let Some(floor) = lodestone_tests::ilc_floor_or_skip("steps") else { return };
@@ -188,5 +182,23 @@ fn step_counts_per_trace() {
             fmean,
             track.steps.iter().filter(|s| s.steps > 1).count()
         );
+    }
+}
+
+fn main() {
+    let only = std::env::args().nth(1);
+    let all: [(&str, fn()); 6] = [
+        ("heading_vs_os_histogram", heading_vs_os_histogram),
+        ("forward_phase_histogram", forward_phase_histogram),
+        ("motion_on_a_quiet_trace", motion_on_a_quiet_trace),
+        ("yaw_vs_os_on_one_trace", yaw_vs_os_on_one_trace),
+        ("distance_consistency", distance_consistency),
+        ("step_counts_per_trace", step_counts_per_trace),
+    ];
+    for (name, f) in all {
+        if only.as_deref().is_none_or(|o| o == name) {
+            println!("== {name}");
+            f();
+        }
     }
 }
