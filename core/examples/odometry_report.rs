@@ -3,6 +3,7 @@
 //!
 //!     cargo run --release -p lodestone-core --example odometry_report
 
+use lodestone_core::event::SensorEvent;
 use lodestone_core::gait::GaitConfig;
 use lodestone_core::gait::simcheck::evaluate;
 use lodestone_core::orientation::OrientationConfig;
@@ -43,6 +44,22 @@ fn main() {
                 );
             }
         }
+    }
+    // The thesis's mode: accelerometer + magnetometer only, 16 Hz.
+    for carry in [Carry::Hand, Carry::Pocket] {
+        let cfg = SimConfig { seconds: 600.0, carry, imu_hz: 16.0, seed: 1, ..SimConfig::default() };
+        let Ok(mut out) = simulate(&office_plan(), &cfg) else { std::process::exit(1) };
+        out.events.retain(|e| !matches!(e, SensorEvent::Gyro(_)));
+        let r = evaluate(&out, GaitConfig::default(), OrientationConfig::default());
+        println!(
+            "{:<7} no gyroscope, 16 Hz, seed 1: steps {}/{} ({:+.1}%), heading p50 {:.1}°, p90 {:.1}°",
+            format!("{carry:?}"),
+            r.steps_est,
+            r.steps_true,
+            100.0 * (r.steps_est as f64 / r.steps_true as f64 - 1.0),
+            r.median_heading_err_deg,
+            r.p90_heading_err_deg
+        );
     }
     println!("(distance uses the default stride scale; each simulated walker has its own walk ratio)");
 }

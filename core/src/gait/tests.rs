@@ -108,3 +108,15 @@ fn one_persons_stride_scale_transfers_between_walks() {
         assert!(err < 0.03, "{carry:?} W={w}: calibrated distance error {:.1} %", 100.0 * err);
     }
 }
+
+#[test]
+fn works_without_a_gyroscope_in_the_hand() {
+    // The thesis's accelerometer + magnetometer mode at 16 Hz (measured: steps −2.1 %, median
+    // heading error 8.8°, limited by the disturbed compass).
+    let mut out = sim(600.0, Carry::Hand, 16.0, 1);
+    out.events.retain(|e| !matches!(e, SensorEvent::Gyro(_)));
+    let r = evaluate(&out, GaitConfig::default(), OrientationConfig::default());
+    let step_err = (r.steps_est as f64 / r.steps_true as f64 - 1.0).abs();
+    assert!(step_err < 0.04, "steps {} vs {}", r.steps_est, r.steps_true);
+    assert!(r.median_heading_err_deg < 12.0, "{}°", r.median_heading_err_deg);
+}

@@ -29,6 +29,9 @@ type V6 = SVector<f64, 6>;
 
 /// Prior standard deviation of the gyro bias (rad/s).
 const INITIAL_BIAS_STD: f64 = 0.005;
+/// Time constant of the accelerometer low-pass used for gravity without a gyro (s).
+const NO_GYRO_LOWPASS_S: f64 = 0.5;
+
 /// Largest gyro bias the filter will estimate (rad/s).
 const MAX_BIAS: f64 = 0.05;
 
@@ -130,6 +133,8 @@ pub struct OrientationFilter {
     pending_mag: Option<Vector3<f64>>,
     last_mag_update_t: Option<TimeNs>,
     last_os_update_t: Option<TimeNs>,
+    accel_lowpass: Option<Vector3<f64>>,
+    last_lowpass_t: Option<TimeNs>,
     has_gyro: bool,
     reference: Option<(f64, f64)>,
     learn: (f64, f64, u32),
@@ -162,6 +167,8 @@ impl OrientationFilter {
             pending_mag: None,
             last_mag_update_t: None,
             last_os_update_t: None,
+            accel_lowpass: None,
+            last_lowpass_t: None,
             has_gyro: false,
             reference: cfg.reference_field,
             learn: (0.0, 0.0, 0),
@@ -229,6 +236,8 @@ impl OrientationFilter {
         let x = Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64);
         let frozen = match which {
             0 => self.accel_freeze.update(v),
+            // Exact zeros at rest are what quantising gyros report; only a repeated non-zero
+            // rate is a frozen driver.
             1 => self.gyro_freeze.update(v) && x.norm() > 0.0,
             _ => self.mag_freeze.update(v),
         };
@@ -343,9 +352,23 @@ impl OrientationFilter {
             }
             return;
         }
-        if !self.has_gyro {
+        let a = if self.has_gyro {
+            a
+        } else {
             self.propagate_to(t);
-        }
+            // Without a gyro nothing smooths the attitude: take gravity from the low-passed
+            // accelerometer, where the gait's oscillations average out (thesis §6.1.3 mode).
+            let dt = self.last_lowpass_t.map_or(0.0, |l| (t - l) as f64 * 1e-9).clamp(0.0, 1.0);
+            self.last_lowpass_t = Some(t);
+            let alpha = dt / (NO_GYRO_LOWPASS_S + dt);
+            let lp = match self.accel_lowpass {
+                Some(lp) if dt > 0.0 => lp + (a - lp) * alpha,
+                Some(lp) => lp,
+                None => a,
+            };
+            self.accel_lowpass = Some(lp);
+            lp
+        };
         // A clipped axis means the magnitude is a lie.
         if a.iter().any(|c| c.abs() > 0.99 * 78.4) {
             self.stats.saturated += 1;

@@ -14,7 +14,7 @@ pub mod wifi;
 mod tests;
 
 use crate::event::*;
-use crate::geometry::{FloorPlan, Vec2};
+use crate::geometry::FloorPlan;
 use alloc::string::String;
 use alloc::vec::Vec;
 use core::fmt;
@@ -321,9 +321,4 @@ pub fn simulate(plan: &FloorPlan, cfg: &SimConfig) -> Result<SimOutput, SimError
         magnetic: field,
         wifi: world,
     })
-}
-
-/// A position on the plan the simulator would accept as walkable.
-pub fn is_walkable(plan: &FloorPlan, p: Vec2) -> bool {
-    FreeSpace::new(plan, 0.25, 0.3).is_free(p)
 }

@@ -5,7 +5,7 @@ use super::office::office_plan;
 use super::phone::{Carry, G};
 use super::route::FreeSpace;
 use super::*;
-use crate::geometry::WallKind;
+use crate::geometry::{FloorPlan, Vec2, WallKind};
 use alloc::vec;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rustfft::FftPlanner;
