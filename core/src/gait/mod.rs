@@ -10,22 +10,26 @@
 //!   refined by parabolic interpolation). Steps are the integer crossings of the integrated
 //!   step frequency while walking, so the step count follows the frequency, not peak picking.
 //! - **Walking test.** The vertical peak must be strong (amplitude) and dominant (share of the
-//!   band's power), and the sideways component at half the step frequency must be present
-//!   (the stance foot alternates). Otherwise the motion is `Still` (little energy) or
+//!   band's power), the sideways component at half the step frequency must be present (the
+//!   stance foot alternates), and the rhythm must still show in the last stride (the window
+//!   lags a stop by over a second). Otherwise the motion is `Still` (little energy) or
 //!   `Handling` (energy without gait rhythm: the phone is being moved by hand); no steps then.
 //! - **Walking direction.** At the step frequency the horizontal phasor (east, north) traces an
 //!   ellipse whose major axis is the forward axis; its sign comes from the phase relative to
 //!   the vertical phasor: forward acceleration leads the vertical one (the push-off follows
-//!   touch-down), by about 40° in the public phone traces (a 30° histogram over 2,900 steps
-//!   peaks at 30–60°, with 90 % of steps within ±90° of it). The direction is kept *relative to the device's
-//!   own yaw* (its twist about the vertical, averaged over the same window) and smoothed over
-//!   steps; the heading is the device yaw over the last stride plus that offset. So the gyro
+//!   touch-down), by about 40° in the public phone traces (a 30° histogram over ~3,000 steps
+//!   peaks at 30–60°, with 90 % of steps within ±90° of it). The phasors are taken over the
+//!   last stride only (fresh after a turn; the half-frequency sway cancels over a stride). The
+//!   direction is kept *relative to the device's own yaw* (its twist about the vertical,
+//!   averaged over the same stride), measured only on straight stretches, and smoothed over
+//!   steps; the heading is the device's current yaw plus that offset. So the gyro
 //!   carries the heading through turns without the window's lag, and a single wrong phase
 //!   cannot flip it (the thesis's "direction flips" failure, §6.1.3). A persistent
 //!   disagreement (a re-grip) re-seeds the offset. When the phone is held in front (its +y
 //!   axis near horizontal) and the gait direction agrees with +y, the offset is pulled to +y:
 //!   the pose is a far less noisy direction cue than the DFT phase, which then only confirms
-//!   it (and resolves landscape grips, pockets and backward walking).
+//!   it (and resolves landscape grips, pockets and backward walking). Before any direction
+//!   has been measured, such a phone's +y is the heading.
 //! - **Step length** L = s·f_ref·(1 − α + α·f/f_ref): α = 1 is the walk-ratio model (step
 //!   length proportional to cadence for one person, Sekiya & Nagasaki 1998), α = 0 a constant
 //!   stride; the per-user scale `s` and α are estimated by later stages (calibration on survey
