@@ -17,8 +17,9 @@ echo "== format and lints"
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
-echo "== core without std (no_std + alloc)"
+echo "== core without std (no_std + alloc), and its API docs"
 cargo build -p lodestone-core --no-default-features --locked
+RUSTDOCFLAGS="-D warnings" cargo doc -p lodestone-core --no-deps --locked
 
 echo "== tests"
 cargo test --workspace --locked

@@ -2,9 +2,9 @@
 //! §6.1.2): each new sample updates every bin in O(1), so a stream costs O(bins) per sample
 //! instead of an FFT over the buffer per sample.
 //!
-//! For a window of the last N samples x[n−N+1..=n] (oldest first), bin ω (rad/sample) is
-//! X(n) = Σ_{m=0}^{N−1} x[n−N+1+m]·e^{−jωm}, and it obeys the recursion
-//! X(n) = e^{jω}·(X(n−1) − x[n−N] + x[n]·e^{−jωN}). For ω = 2πk/N this is the classic sliding
+//! For a window of the last N samples `x[n−N+1..=n]` (oldest first), bin ω (rad/sample) is
+//! `X(n) = Σ_{m=0}^{N−1} x[n−N+1+m]·e^{−jωm}`, and it obeys the recursion
+//! `X(n) = e^{jω}·(X(n−1) − x[n−N] + x[n]·e^{−jωN})`. For ω = 2πk/N this is the classic sliding
 //! DFT and the bins equal the FFT of the window.
 //!
 //! **Stability.** The recursion is only marginally stable: rounding errors are never damped,

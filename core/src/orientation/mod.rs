@@ -8,7 +8,7 @@
 //! - Predict: q̂ ← q̂·exp((ω − b̂)·dt); F = [[I, −R̂·dt], [0, I]], Q = diag(σ_g²·dt, σ_b²·dt).
 //!   Without a gyroscope the attitude is a random walk with large noise (the thesis's
 //!   accelerometer + magnetometer mode).
-//! - Gravity: z = a/|a| against ĥ = R̂ᵀ·e_z with H = [R̂ᵀ·[e_z]×, 0]. The noise grows with how
+//! - Gravity: z = a/|a| against ĥ = R̂ᵀ·e_z with `H = [R̂ᵀ·[e_z]×, 0]`. The noise grows with how
 //!   far |a| is from g (walking accelerations), and the update is skipped when it is far off.
 //! - Magnetic heading: only the yaw of the horizontal field is used, so a disturbed field can
 //!   never tilt the attitude: y = wrap(α_ref − α_meas) with H = [0, 0, 1, 0, 0, 0]. It is gated
