@@ -148,6 +148,9 @@ pub struct SimOutput {
     pub wifi: WifiWorld,
 }
 
+/// The accelerometer is sub-sampled every this many 1 ms ticks and averaged per output sample.
+const ACCEL_SUBSAMPLE_TICKS: u64 = 5;
+
 /// First timestamp of a simulated log.
 pub const T0_NS: TimeNs = 1_000_000_000;
 
@@ -222,6 +225,8 @@ pub fn simulate(plan: &FloorPlan, cfg: &SimConfig) -> Result<SimOutput, SimError
     let mut next_tap = 0.5;
     let mut prev_q: Option<(UnitQuaternion<f64>, f64)> = None;
     let mut os_heading_err = 0.0f64;
+    let mut accel_sum = Vector3::zeros();
+    let mut accel_n = 0u32;
     let t_ns = |t: f64| T0_NS + libm::round(t * 1e9) as TimeNs;
 
     for k in 1..=ticks {
@@ -242,15 +247,25 @@ pub fn simulate(plan: &FloorPlan, cfg: &SimConfig) -> Result<SimOutput, SimError
                 world_from_device_wxyz: Some(wxyz(&q)),
             }));
         }
-        if t + 1e-9 >= next_imu {
-            next_imu += imu_period;
-            let tn = t_ns(t);
+        let imu_due = t + 1e-9 >= next_imu;
+        if imu_due || k % ACCEL_SUBSAMPLE_TICKS == 0 {
+            // Accelerometer: specific force in the device frame, averaged over the sample
+            // interval (sub-sampled at 200 Hz) like an IMU's decimation filter, so a low output
+            // rate does not alias the heel-strike jerk into a bias.
             let world_from_device = world_from_torso * carriage.torso_from_device(t, &s);
-            // Accelerometer: specific force in the device frame.
             let a_torso = walker::gait_or_zero(&s) + carriage.lever_accel_torso(&s);
             let a_path = Vector3::new(s.accel_long, s.speed * s.turn_rate, 0.0);
             let a_world = world_from_torso * (a_torso + a_path);
-            let f_dev = world_from_device.inverse_transform_vector(&(a_world + Vector3::new(0.0, 0.0, G)));
+            accel_sum += world_from_device.inverse_transform_vector(&(a_world + Vector3::new(0.0, 0.0, G)));
+            accel_n += 1;
+        }
+        if imu_due {
+            next_imu += imu_period;
+            let tn = t_ns(t);
+            let world_from_device = world_from_torso * carriage.torso_from_device(t, &s);
+            let f_dev = accel_sum / accel_n.max(1) as f64;
+            accel_sum = Vector3::zeros();
+            accel_n = 0;
             let f_meas =
                 (f_dev + accel_bias + noise3(&mut r_sense, n.accel_noise_mps2)).map(|v| v.clamp(-78.4, 78.4));
             events.push(SensorEvent::Accel(vec3(tn, f_meas)));
