@@ -12,7 +12,8 @@
 //! - **Walking test.** The vertical peak must be strong (amplitude) and dominant (share of the
 //!   band's power), the sideways component at half the step frequency must be present (the
 //!   stance foot alternates), and the rhythm must still show in the last stride (the window
-//!   lags a stop by over a second). Otherwise the motion is `Still` (little energy) or
+//!   lags a stop by over a second). A phone on the leg (pocket) gets credit for steps through a
+//!   drop-out of this test while a weak rhythm at the cadence persists (a slow-down). Otherwise the motion is `Still` (little energy) or
 //!   `Handling` (energy without gait rhythm: the phone is being moved by hand); no steps then.
 //! - **Walking direction.** At the step frequency the horizontal phasor (east, north) traces an
 //!   ellipse whose major axis is the forward axis; its sign comes from the phase relative to
@@ -48,6 +49,9 @@ use alloc::vec::Vec;
 use core::f64::consts::PI;
 use nalgebra::Vector3;
 use sdft::{Complex, SlidingDft};
+
+/// Vertical amplitude at the last cadence (m/s²) that still counts as stepping slowly.
+const WEAK_STEP_MPS2: f64 = 0.12;
 
 /// What the person is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -151,6 +155,8 @@ pub struct GaitOdometry {
     last_spectrum: (f64, f64, f64, f64),
     was_walking: bool,
     last_walking_t: Option<TimeNs>,
+    /// Time (s) since walking dropped out during which a weak step rhythm persisted (pocket).
+    weak_stepping_s: f64,
     phase: f64,
     step_hz: f64,
     confidence: f64,
@@ -188,6 +194,7 @@ impl GaitOdometry {
             last_spectrum: (0.0, 0.0, 0.0, 0.0),
             was_walking: false,
             last_walking_t: None,
+            weak_stepping_s: 0.0,
             phase: 0.0,
             step_hz: 0.0,
             confidence: 0.0,
@@ -427,6 +434,20 @@ impl GaitOdometry {
         };
         if !walking {
             self.was_walking = false;
+            let y_world = self.orientation.attitude() * Vector3::y();
+            let on_leg = y_world.z.abs() >= 0.77;
+            if on_leg && self.step_hz > 0.0 && self.last_walking_t.is_some() {
+                let w = 2.0 * PI * self.step_hz / fs;
+                let stride = (libm::round(4.0 * PI / w) as usize).clamp(2, self.vertical.len());
+                let weak = 2.0 * self.vertical.direct_recent(w, stride).norm() / stride as f64;
+                if weak >= WEAK_STEP_MPS2 {
+                    self.weak_stepping_s += 1.0 / fs;
+                } else {
+                    self.weak_stepping_s = 0.0;
+                }
+            } else {
+                self.weak_stepping_s = 0.0;
+            }
             return None;
         }
         self.step_hz = f;
@@ -439,8 +460,14 @@ impl GaitOdometry {
             // time already counted before a short drop-out of the walking test.
             let mut active = self.active_ticks(fs) as f64 / fs;
             if let Some(last) = self.last_walking_t {
-                active = active.min((t - last) as f64 * 1e-9);
+                let gap = (t - last) as f64 * 1e-9;
+                // A phone on the leg (pocket: its +y near vertical) only moves when the leg does,
+                // so a step rhythm that stayed visible through a drop-out of the walking test
+                // was stepping (a slow-down, a turn at a goal). A phone held in front moves with
+                // the hands too, so it gets no such credit.
+                active = active.min(gap).max(self.weak_stepping_s.min(gap));
             }
+            self.weak_stepping_s = 0.0;
             self.phase += f * active;
         } else {
             self.phase += f / fs;

@@ -13,7 +13,7 @@ fn sim(seconds: f64, carry: Carry, imu_hz: f64, seed: u64) -> SimOutput {
 #[test]
 fn hand_walks_count_steps_and_keep_heading() {
     // 10-minute walks, phone in hand, 16 and 50 Hz, several seeds (measured: step count
-    // −1.3…−2.1 %, median heading error 3.8–4.9°).
+    // −1.7…−2.2 %, median heading error 3.7–4.9°).
     for hz in [16.0, 50.0] {
         for seed in [1, 2] {
             let r = evaluate(
@@ -23,7 +23,7 @@ fn hand_walks_count_steps_and_keep_heading() {
             );
             let step_err = (r.steps_est as f64 / r.steps_true as f64 - 1.0).abs();
             assert!(step_err < 0.03, "{hz} Hz seed {seed}: steps {} vs {}", r.steps_est, r.steps_true);
-            assert!(r.median_heading_err_deg < 5.5, "{hz} Hz seed {seed}: {}°", r.median_heading_err_deg);
+            assert!(r.median_heading_err_deg < 5.0, "{hz} Hz seed {seed}: {}°", r.median_heading_err_deg);
             assert!(r.p90_heading_err_deg < 30.0, "{hz} Hz seed {seed}: p90 {}°", r.p90_heading_err_deg);
         }
     }
