@@ -317,17 +317,33 @@ pub const CADENCE_WEIGHTS: [f64; 3] = [0.0, 0.5, 1.0];
 /// Fits the step model on survey walks: for each cadence weight, the similarity (stride scale,
 /// heading offset) from tap-to-tap displacements; keeps the weight with the smallest robust
 /// residual. Only the surveys are used.
-pub fn calibrate<'a>(surveys: impl Iterator<Item = &'a [SensorEvent]> + Clone) -> StepModel {
+pub fn calibrate<'a>(surveys: impl Iterator<Item = &'a [SensorEvent]>) -> StepModel {
+    let per_survey: Vec<Vec<Vec<DisplacementPair>>> = surveys.map(survey_pairs).collect();
+    select_step_model(&per_survey).unwrap_or(StepModel::DEFAULT)
+}
+
+/// One survey's displacement pairs for each of [`CADENCE_WEIGHTS`].
+pub fn survey_pairs(events: &[SensorEvent]) -> Vec<Vec<DisplacementPair>> {
     CADENCE_WEIGHTS
         .iter()
-        .filter_map(|&a| {
-            let model = StepModel { cadence_weight: a, calibration: Calibration::IDENTITY };
+        .map(|&a| {
+            displacement_pairs(events, &StepModel { cadence_weight: a, calibration: Calibration::IDENTITY })
+        })
+        .collect()
+}
+
+/// The step model with the smallest robust residual over all surveys' pairs (indexed
+/// `[survey][cadence weight]`); `None` when no weight has any usable pair.
+pub fn select_step_model(per_survey: &[Vec<Vec<DisplacementPair>>]) -> Option<StepModel> {
+    CADENCE_WEIGHTS
+        .iter()
+        .enumerate()
+        .filter_map(|(i, &a)| {
             let pairs: Vec<DisplacementPair> =
-                surveys.clone().flat_map(|ev| displacement_pairs(ev, &model)).collect();
+                per_survey.iter().flat_map(|s| s.get(i).into_iter().flatten().copied()).collect();
             fit_similarity(&pairs, 3.0).map(|calibration| StepModel { cadence_weight: a, calibration })
         })
         .min_by(|x, y| x.calibration.rms_residual_m.total_cmp(&y.calibration.rms_residual_m))
-        .unwrap_or(StepModel::DEFAULT)
 }
 
 /// Odometry-versus-truth displacement pairs between consecutive waypoints of one walk.
@@ -406,32 +422,13 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
             // Pairs per survey and per cadence weight, computed in parallel.
             let per_survey: Vec<Vec<Vec<DisplacementPair>>> =
                 crate::import::par_map(&surveys, opts.threads, |p| {
-                    let pairs = ilc::read_trace(p)
-                        .map(|t| {
-                            CADENCE_WEIGHTS
-                                .iter()
-                                .map(|&a| {
-                                    let m =
-                                        StepModel { cadence_weight: a, calibration: Calibration::IDENTITY };
-                                    displacement_pairs(&t.events, &m)
-                                })
-                                .collect()
-                        })
-                        .unwrap_or_else(|_| vec![Vec::new(); CADENCE_WEIGHTS.len()]);
+                    // An unreadable survey contributes nothing (test walks report their errors).
+                    let pairs = ilc::read_trace(p).map(|t| survey_pairs(&t.events)).unwrap_or_default();
                     pb.inc(1);
                     pairs
                 });
             pb.finish_and_clear();
-            let best = CADENCE_WEIGHTS
-                .iter()
-                .enumerate()
-                .filter_map(|(i, &a)| {
-                    let pairs: Vec<DisplacementPair> =
-                        per_survey.iter().flat_map(|s| s[i].iter().copied()).collect();
-                    fit_similarity(&pairs, 3.0)
-                        .map(|calibration| StepModel { cadence_weight: a, calibration })
-                })
-                .min_by(|x, y| x.calibration.rms_residual_m.total_cmp(&y.calibration.rms_residual_m));
+            let best = select_step_model(&per_survey);
             // Without surveys there is nothing to learn from: no correction.
             Some(best.unwrap_or(StepModel::DEFAULT))
         }
