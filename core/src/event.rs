@@ -53,6 +53,12 @@ pub struct RotationVectorSample {
 }
 
 impl RotationVectorSample {
+    /// A sample carrying the unit quaternion `world_from_device` given as (w, x, y, z).
+    pub fn from_wxyz(t_ns: TimeNs, q: [f64; 4], accuracy: i8) -> Self {
+        let [w, x, y, z] = q;
+        RotationVectorSample { t_ns, x: x as f32, y: y as f32, z: z as f32, w: Some(w as f32), accuracy }
+    }
+
     /// The quaternion as (w, x, y, z), w reconstructed when absent.
     pub fn quaternion_wxyz(&self) -> [f64; 4] {
         let (x, y, z) = (self.x as f64, self.y as f64, self.z as f64);

@@ -1,5 +1,8 @@
 //! Float helpers that work without `std` (through `libm`).
 
+/// Standard gravity (m/s²).
+pub const G: f64 = 9.80665;
+
 /// Square root.
 #[inline]
 pub fn sqrt(x: f64) -> f64 {

@@ -36,7 +36,7 @@ impl Default for BaselinePdrConfig {
     }
 }
 
-const G: f64 = 9.80665;
+use crate::math::G;
 
 /// Counters of what the baseline accepted and rejected.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]

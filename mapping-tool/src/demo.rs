@@ -1,6 +1,6 @@
 //! `lodestone demo`: the whole pipeline on the built-in office, from simulation to plots.
 
-use crate::eval::{Summary, calibrate, run_odometry, run_pdr};
+use crate::eval::{Summary, calibrate, run_odometry, run_pdr, truth_poses_of, waypoints_of};
 use crate::plot::{BASELINE, ESTIMATE, Layer, Style, TRUE_PATH, TRUTH, plot_layers};
 use crate::simulate::{sim_meta, write_events};
 use anyhow::{Result, bail};
@@ -34,14 +34,6 @@ pub struct DemoReport {
     pub results: Vec<MethodResult>,
 }
 
-fn poses(events: &[SensorEvent]) -> Vec<TruthPose> {
-    events.iter().filter_map(|e| if let SensorEvent::TruthPose(p) = e { Some(*p) } else { None }).collect()
-}
-
-fn taps(events: &[SensorEvent]) -> Vec<Waypoint> {
-    events.iter().filter_map(|e| if let SensorEvent::Waypoint(w) = e { Some(*w) } else { None }).collect()
-}
-
 /// Runs the demo, writing logs, plots and `demo.json` into `out`.
 pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
     std::fs::create_dir_all(out)?;
@@ -59,7 +51,7 @@ pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
     write_events(&out.join("survey.mcap"), &sim_meta(&plan, &survey_cfg), &survey.events)?;
     write_events(&out.join("test.mcap"), &sim_meta(&plan, &test_cfg), &test.events)?;
 
-    let test_taps = taps(&test.events);
+    let test_taps = waypoints_of(&test.events);
     let Some(first) = test_taps.first() else { bail!("the test walk has no taps") };
     // Dead reckoning starts from the first tap, like a tracked walk. The gait odometry's
     // stride scale and heading offset are calibrated on the survey walk's taps.
@@ -73,7 +65,7 @@ pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
         write_events(&out.join(name), &est_meta, &est_events)?;
     }
 
-    let truth = poses(&test.events);
+    let truth = truth_poses_of(&test.events);
     let dense_wps: Vec<Waypoint> =
         truth.iter().map(|p| Waypoint { t_ns: p.t_ns, x_m: p.x_m, y_m: p.y_m, floor: None }).collect();
     let err = |pts: Vec<lodestone_core::eval::ScoredPoint>| {
@@ -121,7 +113,7 @@ pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
         false,
         &out.join("test-walk.svg"),
     )?;
-    let survey_truth = poses(&survey.events);
+    let survey_truth = truth_poses_of(&survey.events);
     plot_layers(
         &plan,
         &[
@@ -133,7 +125,7 @@ pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
             },
             Layer {
                 label: "survey taps".into(),
-                points: taps_of(&taps(&survey.events)),
+                points: taps_of(&waypoints_of(&survey.events)),
                 color: TRUTH,
                 style: Style::Dots,
             },

@@ -92,8 +92,14 @@ pub struct LogEval {
     pub points: Vec<ScoredPoint>,
 }
 
-fn waypoints_of(events: &[SensorEvent]) -> Vec<Waypoint> {
+/// The `/truth/waypoint` events of a log, in log order.
+pub fn waypoints_of(events: &[SensorEvent]) -> Vec<Waypoint> {
     events.iter().filter_map(|e| if let SensorEvent::Waypoint(w) = e { Some(*w) } else { None }).collect()
+}
+
+/// The `/truth/pose` events of a log, in log order.
+pub fn truth_poses_of(events: &[SensorEvent]) -> Vec<TruthPose> {
+    events.iter().filter_map(|e| if let SensorEvent::TruthPose(p) = e { Some(*p) } else { None }).collect()
 }
 
 fn estimates_of(events: &[SensorEvent]) -> Vec<PositionEstimate> {
@@ -117,11 +123,7 @@ pub fn eval_log(log: &Path, estimates: &Path) -> Result<LogEval> {
     let (points, unscored) = score_at_waypoints(wps.get(1..).unwrap_or_default(), &ests);
     let errors: Vec<f64> = points.iter().map(|p| p.error_m).collect();
     let t0 = truth.events.iter().map(SensorEvent::t_ns).min().unwrap_or(0);
-    let poses: Vec<TruthPose> = truth
-        .events
-        .iter()
-        .filter_map(|e| if let SensorEvent::TruthPose(p) = e { Some(*p) } else { None })
-        .collect();
+    let poses = truth_poses_of(&truth.events);
     let dense = (!poses.is_empty()).then(|| {
         let as_wp: Vec<Waypoint> =
             poses.iter().map(|p| Waypoint { t_ns: p.t_ns, x_m: p.x_m, y_m: p.y_m, floor: p.floor }).collect();
@@ -256,6 +258,7 @@ pub fn run_odometry(events: &[SensorEvent], start: &Waypoint, model: &StepModel)
         os_heading_diff_rad: Vec::new(),
     };
     let mut os_heading = None;
+    let mut travelled = 0.0;
     for ev in events {
         if let SensorEvent::RotationVector(r) = ev {
             os_heading = lodestone_core::pdr::device_y_heading(r.quaternion_wxyz());
@@ -273,7 +276,7 @@ pub fn run_odometry(events: &[SensorEvent], start: &Waypoint, model: &StepModel)
             step.length_m * step.heading_world_rad.sin(),
         ));
         pos = pos + d;
-        let travelled = track.steps.iter().map(|s| s.length_m).sum::<f64>() * cal.scale;
+        travelled += step.length_m * cal.scale;
         track.estimates.push(PositionEstimate {
             t_ns: step.t_ns,
             x_m: pos.x,

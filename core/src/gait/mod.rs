@@ -287,26 +287,22 @@ impl GaitOdometry {
 
     /// Mean resultant length of the twist yaw over the last `k` ticks (1 = no turn).
     fn yaw_straightness(&self, k: usize) -> f64 {
-        let n = self.yaw_ring.len();
-        let k = k.clamp(1, n);
-        let (mut c, mut s) = (0.0, 0.0);
-        for i in 0..k {
-            let (yc, ys) = self.yaw_ring[(self.yaw_head + n - 1 - i) % n];
-            c += yc;
-            s += ys;
-        }
+        let k = k.clamp(1, self.yaw_ring.len());
+        let (c, s) = self.yaw_sum(k);
         libm::sqrt(c * c + s * s) / k as f64
+    }
+
+    /// Sum of the last `k` twist-yaw unit vectors (k ≤ the ring's length).
+    fn yaw_sum(&self, k: usize) -> (f64, f64) {
+        let n = self.yaw_ring.len();
+        (0..k)
+            .map(|i| self.yaw_ring[(self.yaw_head + n - 1 - i) % n])
+            .fold((0.0, 0.0), |(c, s), (yc, ys)| (c + yc, s + ys))
     }
 
     /// Mean of the last `k` twist-yaw unit vectors.
     fn mean_yaw(&self, k: usize) -> (f64, f64) {
-        let n = self.yaw_ring.len();
-        let (mut c, mut s) = (0.0, 0.0);
-        for i in 0..k {
-            let (yc, ys) = self.yaw_ring[(self.yaw_head + n - 1 - i) % n];
-            c += yc;
-            s += ys;
-        }
+        let (c, s) = self.yaw_sum(k);
         let norm = libm::sqrt(c * c + s * s);
         if norm > 1e-9 { (c / norm, s / norm) } else { (1.0, 0.0) }
     }
@@ -314,8 +310,7 @@ impl GaitOdometry {
     /// The device's rotation about the world vertical (twist of the swing–twist
     /// decomposition), defined for every attitude but upside-down-half-turns.
     fn twist_yaw(&self) -> (f64, f64) {
-        let q = self.orientation.attitude();
-        let yaw = 2.0 * libm::atan2(q.k, q.w);
+        let yaw = crate::orientation::twist_yaw(&self.orientation.attitude());
         (libm::cos(yaw), libm::sin(yaw))
     }
 

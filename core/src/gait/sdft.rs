@@ -141,15 +141,7 @@ impl SlidingDft {
 
     /// The DFT of the current window at any angular frequency, computed directly (O(N)).
     pub fn direct(&self, omega: f64) -> Complex {
-        let mut acc = Complex::default();
-        let step = Complex::from_polar(1.0, -omega);
-        let mut w = Complex::new(1.0, 0.0);
-        for m in 0..self.n {
-            let x = self.buf[(self.head + m) % self.n];
-            acc = acc.plus(w.scale(x));
-            w = w.times(step);
-        }
-        acc
+        self.direct_recent(omega, self.n)
     }
 
     /// The DFT of only the last `m` samples of the window (m ≤ N), computed directly (O(m)).

@@ -22,8 +22,7 @@
 use crate::event::{SensorEvent, TimeNs};
 use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, UnitQuaternion, Vector3};
 
-/// Standard gravity (m/s²).
-pub const G: f64 = 9.80665;
+pub use crate::math::G;
 
 type V6 = SVector<f64, 6>;
 
@@ -146,6 +145,13 @@ pub struct OrientationFilter {
 
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// Yaw of `q` about the world vertical: the twist of its swing–twist decomposition (rad).
+/// Defined for every attitude except half-turns about a horizontal axis; a pure tilt has
+/// yaw 0.
+pub fn twist_yaw(q: &UnitQuaternion<f64>) -> f64 {
+    2.0 * libm::atan2(q.k, q.w)
 }
 
 fn wrap(a: f64) -> f64 {
@@ -405,7 +411,7 @@ impl OrientationFilter {
         let q_os = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
         // The world-frame rotation from our attitude to the OS's, reduced to its yaw (twist).
         let d = q_os * self.q.inverse();
-        let yaw = wrap(2.0 * libm::atan2(d.k, d.w));
+        let yaw = wrap(twist_yaw(&d));
         let mut hm = SMatrix::<f64, 1, 6>::zeros();
         hm[(0, 2)] = 1.0;
         let rn = SMatrix::<f64, 1, 1>::new(noise * noise);

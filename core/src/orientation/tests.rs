@@ -66,7 +66,7 @@ fn tracks_simulated_walks() {
                     (est.inverse_transform_vector(&Vector3::z()), q.inverse_transform_vector(&Vector3::z()));
                 tilt.push(up_e.angle(&up_t).to_degrees());
                 let d = q * est.inverse();
-                yaw.push(crate::math::wrap_angle(2.0 * libm::atan2(d.k, d.w)).abs().to_degrees());
+                yaw.push(crate::math::wrap_angle(twist_yaw(&d)).abs().to_degrees());
             }
         }
         tilt.sort_by(f64::total_cmp);
@@ -126,14 +126,7 @@ fn os_heading_fusion_pulls_the_yaw() {
     let os = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3) * truth;
     for i in 0..20 {
         let t = 1_000_000_000 + i * 600_000_000;
-        f.push(&SensorEvent::RotationVector(RotationVectorSample {
-            t_ns: t,
-            x: os.i as f32,
-            y: os.j as f32,
-            z: os.k as f32,
-            w: Some(os.w as f32),
-            accuracy: 3,
-        }));
+        f.push(&SensorEvent::RotationVector(RotationVectorSample::from_wxyz(t, [os.w, os.i, os.j, os.k], 3)));
     }
     assert!(f.attitude().angle_to(&os) < 0.1, "{}", f.attitude().angle_to(&os));
     let _ = SensorNoise::NONE;

@@ -227,6 +227,7 @@ pub fn simulate(plan: &FloorPlan, cfg: &SimConfig) -> Result<SimOutput, SimError
     let mut os_heading_err = 0.0f64;
     let mut accel_sum = Vector3::zeros();
     let mut accel_n = 0u32;
+    let mut world_from_device = UnitQuaternion::identity();
     let t_ns = |t: f64| T0_NS + libm::round(t * 1e9) as TimeNs;
 
     for k in 1..=ticks {
@@ -252,7 +253,7 @@ pub fn simulate(plan: &FloorPlan, cfg: &SimConfig) -> Result<SimOutput, SimError
             // Accelerometer: specific force in the device frame, averaged over the sample
             // interval (sub-sampled at 200 Hz) like an IMU's decimation filter, so a low output
             // rate does not alias the heel-strike jerk into a bias.
-            let world_from_device = world_from_torso * carriage.torso_from_device(t, &s);
+            world_from_device = world_from_torso * carriage.torso_from_device(t, &s);
             let a_torso = walker::gait_or_zero(&s) + carriage.lever_accel_torso(&s);
             let a_path = Vector3::new(s.accel_long, s.speed * s.turn_rate, 0.0);
             let a_world = world_from_torso * (a_torso + a_path);
@@ -262,7 +263,7 @@ pub fn simulate(plan: &FloorPlan, cfg: &SimConfig) -> Result<SimOutput, SimError
         if imu_due {
             next_imu += imu_period;
             let tn = t_ns(t);
-            let world_from_device = world_from_torso * carriage.torso_from_device(t, &s);
+            // `world_from_device` was set for this tick by the accelerometer block above.
             let f_dev = accel_sum / accel_n.max(1) as f64;
             accel_sum = Vector3::zeros();
             accel_n = 0;
@@ -300,14 +301,7 @@ pub fn simulate(plan: &FloorPlan, cfg: &SimConfig) -> Result<SimOutput, SimError
             os_heading_err += crate::math::wrap_angle(target - os_heading_err) * (imu_period / 2.0).min(1.0);
             let yaw_err = os_heading_err + n.rotation_vector_noise_rad * gauss(&mut r_sense);
             let q_os = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_err) * world_from_device;
-            events.push(SensorEvent::RotationVector(RotationVectorSample {
-                t_ns: tn,
-                x: q_os.i as f32,
-                y: q_os.j as f32,
-                z: q_os.k as f32,
-                w: Some(q_os.w as f32),
-                accuracy: 3,
-            }));
+            events.push(SensorEvent::RotationVector(RotationVectorSample::from_wxyz(tn, wxyz(&q_os), 3)));
         }
         if t >= next_scan {
             next_scan += cfg.wifi_interval_s * uniform(&mut r_wifi, 0.95, 1.05);

@@ -18,8 +18,7 @@ use core::f64::consts::PI;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use rand::RngExt;
 
-/// Standard gravity (m/s²).
-pub const G: f64 = 9.80665;
+pub use crate::math::G;
 
 /// How the phone is carried.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
