@@ -1,4 +1,4 @@
-//! Odometry on simulated 10-minute walks (hand and pocket, 16 and 50 Hz, seeds 1–3) against
+//! Odometry on simulated 10-minute walks (hand and pocket, 16 and 50 Hz, seeds 1–5) against
 //! the simulator's truth: the numbers quoted in the odometry issue.
 //!
 //!     cargo run --release -p lodestone-core --example odometry_report
@@ -18,7 +18,7 @@ fn main() {
     );
     for carry in [Carry::Hand, Carry::Pocket] {
         for hz in [16.0, 50.0] {
-            for seed in 1..=3 {
+            for seed in 1..=5 {
                 let cfg = SimConfig { seconds: 600.0, carry, imu_hz: hz, seed, ..SimConfig::default() };
                 let out = match simulate(&office_plan(), &cfg) {
                     Ok(o) => o,
@@ -29,7 +29,7 @@ fn main() {
                 };
                 let r = evaluate(&out, GaitConfig::default(), OrientationConfig::default());
                 println!(
-                    "{:<7} {:>4} {:>4} {:>7}/{:<5} {:+5.1}% {:>8.1}/{:<6.1} {:+5.1}% {:>11.1}° {:>8.1}°",
+                    "{:<7} {:>4} {:>4} {:>7}/{:<5} {:+5.1}% {:>8.1}/{:<6.1} {:+5.1}% {:>11.2}° {:>8.1}°",
                     format!("{carry:?}"),
                     hz,
                     seed,

@@ -85,7 +85,7 @@ fn eval_floor_pdr_runs_end_to_end_with_the_contract_fields() {
     // Each test walk is scored at its waypoints after the first.
     assert_eq!(r.summary.waypoints, r.per_trace.iter().map(|t| t.summary.waypoints).sum::<usize>());
     assert!(r.summary.waypoints > 100);
-    // Regression margin (measured 4.48 m mean, 9.03 m p90 with the gait odometry; the
+    // Regression margin (measured 4.45 m mean, 8.89 m p90 with the gait odometry; the
     // surveys select the constant-stride model, cadence weight 0).
     let mean = r.summary.mean_m.unwrap();
     assert!(mean < 5.0, "pdr mean error regressed: {mean:.2} m");
@@ -93,7 +93,7 @@ fn eval_floor_pdr_runs_end_to_end_with_the_contract_fields() {
     let cal = r.calibration.as_ref().unwrap();
     assert!(cal.pairs > 400 && (0.7..1.4).contains(&cal.stride_scale), "{cal:?}");
     assert!(cal.rms_residual_m < 3.0, "{cal:?}");
-    // Our walking heading stays close to the OS rotation vector's (measured median 6°).
+    // Our walking heading stays close to the OS rotation vector's (measured median 4.8°).
     assert!(r.os_heading_diff_median_deg.unwrap() < 12.0);
 }
 

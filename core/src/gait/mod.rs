@@ -23,7 +23,8 @@
 //!   last stride only (fresh after a turn; the half-frequency sway cancels over a stride). The
 //!   direction is kept *relative to the device's own yaw* (its twist about the vertical,
 //!   averaged over the same stride), measured only on straight stretches, and smoothed over
-//!   steps; the heading is the device's current yaw plus that offset. So the gyro
+//!   steps; the heading is the device's yaw over the last stride plus that offset (the
+//!   stride mean cancels the yaw sway of hand and hips at the stride frequency). So the gyro
 //!   carries the heading through turns without the window's lag, and a single wrong phase
 //!   cannot flip it (the thesis's "direction flips" failure, §6.1.3). A persistent
 //!   disagreement (a re-grip) re-seeds the offset. When the phone is held in front (its +y
@@ -52,6 +53,10 @@ use sdft::{Complex, SlidingDft};
 
 /// Vertical amplitude at the last cadence (m/s²) that still counts as stepping slowly.
 const WEAK_STEP_MPS2: f64 = 0.12;
+
+/// Mean resultant length of the device yaw over a stride above which the stride counts as
+/// straight walking (yaw spread within about ±15°).
+const STRAIGHT_RESULTANT: f64 = 0.965;
 
 /// What the person is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -225,8 +230,8 @@ impl GaitOdometry {
         }
     }
 
-    /// The current walking heading (world), once a direction has been seen: the device's
-    /// current yaw plus the smoothed walking direction relative to it.
+    /// The current walking heading (world), once a direction has been seen: the device's yaw
+    /// over the last stride plus the smoothed walking direction relative to it.
     pub fn heading_world_rad(&self) -> Option<f64> {
         let (rc, rs) = match self.relative_dir {
             Some(d) => d,
@@ -240,7 +245,18 @@ impl GaitOdometry {
                 return Some(libm::atan2(y_world.y, y_world.x));
             }
         };
-        let (yc, ys) = self.twist_yaw();
+        // Walking straight, the device's yaw averaged over the last stride: the yaw sway of
+        // hand and hips at the stride frequency cancels. Turning, its current yaw (no lag).
+        let stride = if self.step_hz > 0.0 {
+            libm::round(2.0 * self.cfg.analysis_hz / self.step_hz).max(1.0) as usize
+        } else {
+            0
+        };
+        let (yc, ys) = if stride > 0 && self.yaw_straightness(stride) >= STRAIGHT_RESULTANT {
+            self.mean_yaw(stride)
+        } else {
+            self.twist_yaw()
+        };
         let (c, s) = (yc * rc - ys * rs, ys * rc + yc * rs);
         (c * c + s * s > 1e-9).then(|| libm::atan2(s, c))
     }
@@ -522,7 +538,7 @@ impl GaitOdometry {
         }
         // A turn inside the window mixes two directions: measure only on straight stretches
         // (yaw spread within about ±15°); through turns the gyro carries the heading.
-        if self.relative_dir.is_some() && self.yaw_straightness(m) < 0.965 {
+        if self.relative_dir.is_some() && self.yaw_straightness(m) < STRAIGHT_RESULTANT {
             return;
         }
         let sign = cos.signum();

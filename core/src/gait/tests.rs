@@ -12,8 +12,9 @@ fn sim(seconds: f64, carry: Carry, imu_hz: f64, seed: u64) -> SimOutput {
 
 #[test]
 fn hand_walks_count_steps_and_keep_heading() {
-    // 10-minute walks, phone in hand, 16 and 50 Hz, several seeds (measured: step count
-    // −1.7…−2.2 %, median heading error 3.7–4.9°).
+    // 10-minute walks, phone in hand, 16 and 50 Hz, several seeds (measured with
+    // `--example odometry_report`: step count −0.1…−0.6 %, median heading error 3.0–4.3°,
+    // p90 19–23°). The bounds are the odometry issue's acceptance.
     for hz in [16.0, 50.0] {
         for seed in [1, 2] {
             let r = evaluate(
@@ -22,7 +23,7 @@ fn hand_walks_count_steps_and_keep_heading() {
                 OrientationConfig::default(),
             );
             let step_err = (r.steps_est as f64 / r.steps_true as f64 - 1.0).abs();
-            assert!(step_err < 0.03, "{hz} Hz seed {seed}: steps {} vs {}", r.steps_est, r.steps_true);
+            assert!(step_err < 0.02, "{hz} Hz seed {seed}: steps {} vs {}", r.steps_est, r.steps_true);
             assert!(r.median_heading_err_deg < 5.0, "{hz} Hz seed {seed}: {}°", r.median_heading_err_deg);
             assert!(r.p90_heading_err_deg < 30.0, "{hz} Hz seed {seed}: p90 {}°", r.p90_heading_err_deg);
         }
@@ -31,12 +32,13 @@ fn hand_walks_count_steps_and_keep_heading() {
 
 #[test]
 fn pocket_walks_are_tracked_too() {
-    // Measured: step count −2.3…−3.0 %, median heading error 5.2–9.6°.
+    // Measured (seeds 1–5, 16 and 50 Hz): step count +0.5…+1.3 %, median heading error
+    // 3.9–8.5°.
     let r =
         evaluate(&sim(600.0, Carry::Pocket, 50.0, 3), GaitConfig::default(), OrientationConfig::default());
     let step_err = (r.steps_est as f64 / r.steps_true as f64 - 1.0).abs();
-    assert!(step_err < 0.04, "steps {} vs {}", r.steps_est, r.steps_true);
-    assert!(r.median_heading_err_deg < 12.0, "{}°", r.median_heading_err_deg);
+    assert!(step_err < 0.02, "steps {} vs {}", r.steps_est, r.steps_true);
+    assert!(r.median_heading_err_deg < 8.0, "{}°", r.median_heading_err_deg);
 }
 
 #[test]
@@ -111,8 +113,8 @@ fn one_persons_stride_scale_transfers_between_walks() {
 
 #[test]
 fn works_without_a_gyroscope_in_the_hand() {
-    // The thesis's accelerometer + magnetometer mode at 16 Hz (measured: steps −2.1 %, median
-    // heading error 8.8°, limited by the disturbed compass).
+    // The thesis's accelerometer + magnetometer mode at 16 Hz (measured: steps −0.2 %, median
+    // heading error 8.3°, limited by the disturbed compass).
     let mut out = sim(600.0, Carry::Hand, 16.0, 1);
     out.events.retain(|e| !matches!(e, SensorEvent::Gyro(_)));
     let r = evaluate(&out, GaitConfig::default(), OrientationConfig::default());

@@ -69,7 +69,7 @@ impl Default for OrientationConfig {
     fn default() -> Self {
         OrientationConfig {
             gyro_noise: 0.01,
-            gyro_bias_walk: 3e-5,
+            gyro_bias_walk: 1e-4,
             no_gyro_walk: 0.8,
             accel_noise: 0.03,
             accel_gate_mps2: 4.0,

@@ -4,7 +4,9 @@
 //! pauses at some goals. Cadence follows the constant *walk ratio* model (step length divided
 //! by cadence is nearly constant for a person across speeds: Sekiya & Nagasaki 1998), so
 //! step frequency f = sqrt(v / (60·W)) with W ≈ 0.005–0.0062 m/(steps/min), which gives
-//! 1.5–2.3 Hz over the speed range and step length L = v / f.
+//! 1.5–2.3 Hz over the speed range and step length L = v / f. The same model holds while
+//! speeding up and slowing down: the cadence is the leg's times sqrt(v / v_leg), so a walker
+//! coming to a halt takes fewer, shorter steps rather than tiny steps at full cadence.
 
 use super::rng::{SimRng, uniform};
 use super::route::FreeSpace;
@@ -55,6 +57,8 @@ pub struct TorsoState {
 #[derive(Debug, Clone)]
 pub struct Walker {
     walk_ratio: f64,
+    /// The current leg's cadence at its target speed (Hz).
+    leg_hz: f64,
     path: Vec<Vec2>,
     seg: usize,
     along: f64,
@@ -76,6 +80,7 @@ impl Walker {
         let start = free.free_cell_center(rng.random_range(0..free.free_count().max(1)));
         Walker {
             walk_ratio: uniform(rng, 0.0050, 0.0062),
+            leg_hz: 1.8,
             path: alloc::vec![start],
             seg: 0,
             along: 0.0,
@@ -126,7 +131,7 @@ impl Walker {
                 self.seg = 0;
                 self.along = 0.0;
                 self.state.target_speed = v;
-                self.state.step_hz = f;
+                self.leg_hz = f;
                 self.pause_after = if rng.random::<f64>() < 0.4 { uniform(rng, 1.0, 6.0) } else { 0.3 };
                 self.legs.push(LegInfo {
                     t_start_s: self.t_s,
@@ -196,6 +201,8 @@ impl Walker {
         }
         self.state.accel_long = (self.state.speed - v_old) / dt;
         self.state.envelope = (self.state.speed / self.state.target_speed).clamp(0.0, 1.0);
+        // Walk ratio at the current speed: f ∝ sqrt(v).
+        self.state.step_hz = self.leg_hz * libm::sqrt(self.state.envelope);
         if self.state.envelope > 0.05 {
             let before = libm::floor(self.state.phase);
             self.state.phase += self.state.step_hz * dt;
