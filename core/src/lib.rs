@@ -7,7 +7,9 @@
 //! Modules:
 //! - [`event`]: the sensor event model (time in `i64` nanoseconds, SI units).
 //! - [`geometry`]: 2-D points, segments, polygons and the [`geometry::FloorPlan`] with its wall index.
+//! - [`bundle`]: the `.lsmap` map bundle (floor plan, Wi-Fi and magnetic maps), safe to decode.
 //! - [`eval`]: scoring of position estimates against ground truth (percentiles, time to fix).
+//! - [`field`]: Gaussian-process Wi-Fi and magnetic maps learned from survey walks.
 //! - [`pdr`]: the placeholder dead-reckoning baseline (OS rotation vector + fixed stride).
 //! - `log` (std): MCAP log writer and streaming reader.
 //! - `ilc` (std): importer for Indoor Location Competition 2.0 traces and floors.
@@ -20,8 +22,10 @@
 
 extern crate alloc;
 
+pub mod bundle;
 pub mod eval;
 pub mod event;
+pub mod field;
 pub mod gait;
 pub mod geometry;
 pub mod math;

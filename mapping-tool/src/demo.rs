@@ -44,6 +44,8 @@ pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
         seconds: 180.0,
         carry: Carry::Hand,
         seed: seed.wrapping_add(1000),
+        // Another walk through the same building.
+        world_seed: Some(seed),
         ..SimConfig::default()
     };
     let survey = simulate(&plan, &survey_cfg)?;

@@ -4,6 +4,7 @@
 pub mod demo;
 pub mod eval;
 pub mod import;
+pub mod map;
 pub mod plot;
 pub mod progress;
 pub mod simulate;

@@ -2,10 +2,11 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use lodestone_core::field::survey::Positioning;
 use lodestone_core::sim::SimConfig;
 use lodestone_mapping::eval::{self, FloorEvalOptions, Method, Start, Wifi};
 use lodestone_mapping::simulate::{self, CarryArg};
-use lodestone_mapping::{demo, import, plot};
+use lodestone_mapping::{demo, import, map, plot};
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
@@ -40,12 +41,19 @@ enum Command {
         wifi_interval_s: f64,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Seed of the building (access points, magnetic disturbances); default: --seed. Walks
+        /// with the same world seed walk through the same building (a survey and a test walk).
+        #[arg(long)]
+        world_seed: Option<u64>,
         #[arg(long)]
         out: PathBuf,
     },
     /// Import logs from other formats.
     #[command(subcommand)]
     Import(ImportCmd),
+    /// Signal maps: build from survey logs, plot, evaluate.
+    #[command(subcommand)]
+    Map(MapCmd),
     /// Score an estimate log against the truth of a sensor log.
     Eval {
         /// Sensor log with /truth/waypoint (and optionally /truth/pose).
@@ -85,6 +93,57 @@ enum Command {
 }
 
 #[derive(Subcommand, Debug)]
+enum MapCmd {
+    /// Learn Wi-Fi and magnetic maps from survey logs (with tapped waypoints) into a bundle.
+    Build {
+        #[arg(long)]
+        floorplan: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Survey positions between taps: odometry anchored at both taps, or linear.
+        #[arg(long, value_enum, default_value_t = PositioningArg::Odometry)]
+        positions: PositioningArg,
+        /// BSSIDs with fewer observations get no map.
+        #[arg(long, default_value_t = 20)]
+        min_observations: usize,
+        #[arg(long)]
+        threads: Option<usize>,
+        #[arg(long)]
+        json: Option<PathBuf>,
+        #[arg(required = true)]
+        surveys: Vec<PathBuf>,
+    },
+    /// Heat maps (SVG) of the strongest BSSIDs' maps and of the magnetic field.
+    Plot {
+        bundle: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// BSSIDs to draw (default: the four most observed).
+        #[arg(long)]
+        bssid: Vec<String>,
+    },
+    /// Predict every observation of test logs and score the maps.
+    Eval {
+        bundle: PathBuf,
+        #[arg(required = true)]
+        tests: Vec<PathBuf>,
+        /// Survey logs for the nearest-neighbour baseline (default: those the bundle names).
+        #[arg(long)]
+        surveys: Vec<PathBuf>,
+        #[arg(long)]
+        json: Option<PathBuf>,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum PositioningArg {
+    Odometry,
+    Linear,
+}
+
+#[derive(Subcommand, Debug)]
 enum ImportCmd {
     /// Indoor Location Competition 2.0 floor -> DIR/floorplan.geojson and DIR/logs/<trace>.mcap.
     Ilc {
@@ -109,11 +168,47 @@ fn main() -> Result<()> {
                 anyhow::bail!("{} of {} traces failed to import", report.traces_failed, report.traces.len());
             }
         }
+        Command::Map(MapCmd::Build {
+            floorplan,
+            out,
+            positions,
+            min_observations,
+            threads,
+            json,
+            surveys,
+        }) => {
+            let opts = map::MapBuildOptions {
+                positioning: match positions {
+                    PositioningArg::Odometry => Positioning::Odometry,
+                    PositioningArg::Linear => Positioning::Linear,
+                },
+                wifi: lodestone_core::field::wifi::WifiMapConfig { min_observations, ..Default::default() },
+                threads: threads.unwrap_or_else(import::default_threads),
+                ..Default::default()
+            };
+            let (r, bytes) = map::map_build(&floorplan, &out, &surveys, &opts)?;
+            map::print_build(&r, &out, bytes);
+            if let Some(j) = json {
+                write_json(&j, &r)?;
+            }
+        }
+        Command::Map(MapCmd::Plot { bundle, out, bssid }) => {
+            let files = map::map_plot(&bundle, &out, &bssid)?;
+            println!("{} heat maps in {}", files.len(), out.display());
+        }
+        Command::Map(MapCmd::Eval { bundle, tests, surveys, json, threads }) => {
+            let r =
+                map::map_eval(&bundle, &tests, &surveys, threads.unwrap_or_else(import::default_threads))?;
+            map::print_eval(&r);
+            if let Some(j) = json {
+                write_json(&j, &r)?;
+            }
+        }
         Command::Demo { out, seed } => {
             let r = demo::run_demo(&out, seed)?;
             demo::print_demo(&r, &out);
         }
-        Command::Simulate { plan, seconds, carry, imu_hz, wifi_interval_s, seed, out } => {
+        Command::Simulate { plan, seconds, carry, imu_hz, wifi_interval_s, seed, world_seed, out } => {
             let plan = simulate::load_plan(&plan)?;
             let cfg = SimConfig {
                 seconds,
@@ -121,6 +216,7 @@ fn main() -> Result<()> {
                 carry: carry.into(),
                 wifi_interval_s,
                 seed,
+                world_seed,
                 ..SimConfig::default()
             };
             let sim = simulate::simulate_to_file(&plan, &cfg, &out)?;

@@ -133,3 +133,126 @@ pub fn plot_trace(
     ];
     plot_layers(plan, &layers, title, true, path)
 }
+
+/// Viridis-like colour map: `t` in 0..1 from dark blue through green to yellow.
+pub fn colormap(t: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 6] = [
+        (68.0, 1.0, 84.0),
+        (65.0, 68.0, 135.0),
+        (42.0, 120.0, 142.0),
+        (34.0, 168.0, 132.0),
+        (122.0, 209.0, 81.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let x = t * (STOPS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - i as f64;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    let m = |p: f64, q: f64| (p + (q - p) * f).round() as u8;
+    RGBColor(m(a.0, b.0), m(a.1, b.1), m(a.2, b.2))
+}
+
+/// A scalar field on a regular grid, for [`plot_heatmap`].
+#[derive(Debug, Clone)]
+pub struct Heatmap {
+    pub origin: Vec2,
+    pub cell_m: f64,
+    pub nx: usize,
+    pub ny: usize,
+    /// Row-major from the south-west; NaN cells are left blank.
+    pub values: Vec<f64>,
+    /// Colour scale limits (`None`: the values' own range).
+    pub range: Option<(f64, f64)>,
+    pub unit: String,
+}
+
+/// Colour levels of a heat map: runs of equal level along a row are drawn as one rectangle,
+/// which keeps the SVG small.
+const HEAT_LEVELS: f64 = 64.0;
+
+/// Draws a heat map over the floor plan (walls on top) with a colour bar, as SVG.
+pub fn plot_heatmap(plan: &FloorPlan, map: &Heatmap, title: &str, path: &Path) -> Result<()> {
+    let b = plan.bounds();
+    let (w, h) = (b.width().max(1.0), b.height().max(1.0));
+    let width_px = 1100u32;
+    let height_px = ((width_px as f64 - 200.0) * h / w + 110.0).clamp(250.0, 2400.0) as u32;
+    let root = SVGBackend::new(path, (width_px, height_px)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let (main, bar) = root.split_horizontally(root.dim_in_pixel().0 as i32 - 110);
+    let b = plan.bounds();
+    let (x0, x1, y0, y1) = (b.min.x - 1.0, b.max.x + 1.0, b.min.y - 1.0, b.max.y + 1.0);
+    let finite = map.values.iter().copied().filter(|v| v.is_finite());
+    let (lo, hi) = map
+        .range
+        .unwrap_or_else(|| finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), v| (a.min(v), c.max(v))));
+    let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (0.0, 1.0) };
+    let mut chart = ChartBuilder::on(&main)
+        .caption(title, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(40)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    chart.configure_mesh().disable_mesh().x_desc("x east (m)").y_desc("y north (m)").draw().map_err(err)?;
+    let level = |v: f64| -> Option<u32> {
+        v.is_finite().then(|| (((v - lo) / (hi - lo)).clamp(0.0, 1.0) * (HEAT_LEVELS - 1.0)).round() as u32)
+    };
+    let mut rects = Vec::new();
+    for j in 0..map.ny {
+        let cy = map.origin.y + j as f64 * map.cell_m;
+        let mut i = 0;
+        while i < map.nx {
+            let Some(l) = level(map.values[j * map.nx + i]) else {
+                i += 1;
+                continue;
+            };
+            let start = i;
+            while i + 1 < map.nx && level(map.values[j * map.nx + i + 1]) == Some(l) {
+                i += 1;
+            }
+            let (xa, xb) =
+                (map.origin.x + start as f64 * map.cell_m, map.origin.x + (i + 1) as f64 * map.cell_m);
+            // Only what is in view (plotters does not clip).
+            // A little overlap with the next row and cell hides anti-aliasing seams.
+            let o = 0.15 * map.cell_m;
+            let (xa, xb, ya, yb) = (xa.max(x0), (xb + o).min(x1), cy.max(y0), (cy + map.cell_m + o).min(y1));
+            if xb > xa && yb > ya {
+                rects.push(Rectangle::new(
+                    [(xa, ya), (xb, yb)],
+                    colormap(l as f64 / (HEAT_LEVELS - 1.0)).filled(),
+                ));
+            }
+            i += 1;
+        }
+    }
+    chart.draw_series(rects).map_err(err)?;
+    for wall in plan.walls() {
+        let (color, width) = match wall.kind {
+            WallKind::Hard => (HARD, 2),
+            WallKind::Soft => (RGBColor(235, 235, 235), 1),
+        };
+        chart
+            .draw_series(LineSeries::new(
+                [(wall.segment.a.x, wall.segment.a.y), (wall.segment.b.x, wall.segment.b.y)],
+                color.stroke_width(width),
+            ))
+            .map_err(err)?;
+    }
+    // Colour bar.
+    let (bw, bh) = bar.dim_in_pixel();
+    let (top, bottom) = (50i32, bh as i32 - 50);
+    let steps = 100;
+    for k in 0..steps {
+        let t = k as f64 / (steps - 1) as f64;
+        let y = bottom - ((bottom - top) as f64 * t) as i32;
+        bar.draw(&Rectangle::new([(10, y - 4), (35, y + 4)], colormap(t).filled())).map_err(err)?;
+    }
+    let style = ("sans-serif", 14).into_font();
+    bar.draw(&Text::new(format!("{hi:.1}"), (40, top - 6), style.clone())).map_err(err)?;
+    bar.draw(&Text::new(format!("{lo:.1}"), (40, bottom - 6), style.clone())).map_err(err)?;
+    bar.draw(&Text::new(map.unit.clone(), (10, (top - 30).max(0)), style)).map_err(err)?;
+    let _ = bw;
+    root.present().map_err(err)?;
+    Ok(())
+}

@@ -118,3 +118,54 @@ fn eval_floor_baseline_keeps_its_numbers() {
         r.summary.p90_m
     );
 }
+
+/// The map issue's acceptance on the real floor, through the command-line functions: import,
+/// `map build` from the survey traces (the protocol's split), `map eval` on the test traces.
+#[test]
+fn maps_from_survey_traces_beat_the_baselines_on_test_traces() {
+    let Some(floor_dir) = ilc_floor_or_skip("maps_from_survey_traces_beat_the_baselines_on_test_traces")
+    else {
+        return;
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let report = lodestone_mapping::import::import_ilc_floor(&floor_dir, tmp.path()).unwrap();
+    assert_eq!(report.traces_failed, 0);
+    let mut logs: Vec<std::path::PathBuf> =
+        std::fs::read_dir(tmp.path().join("logs")).unwrap().map(|e| e.unwrap().path()).collect();
+    logs.sort();
+    let (tests, surveys): (Vec<_>, Vec<_>) = logs.iter().cloned().enumerate().partition(|(i, _)| i % 5 == 0);
+    let tests: Vec<_> = tests.into_iter().map(|(_, p)| p).collect();
+    let surveys: Vec<_> = surveys.into_iter().map(|(_, p)| p).collect();
+    let bundle = tmp.path().join("f1.lsmap");
+    let opts = lodestone_mapping::map::MapBuildOptions { threads: 2, ..Default::default() };
+    let (build, bytes) =
+        lodestone_mapping::map::map_build(&tmp.path().join("floorplan.geojson"), &bundle, &surveys, &opts)
+            .unwrap();
+    // Measured: 1,548 BSSIDs kept of 2,380, 2.7 MB.
+    assert!(build.bssids_kept > 1000 && build.bssids_failed == 0, "{build:?}");
+    assert!(bytes <= 5_000_000, "bundle of {bytes} bytes");
+    let r = lodestone_mapping::map::map_eval(&bundle, &tests, &[], 2).unwrap();
+    let json = serde_json::to_value(&r).unwrap();
+    for key in [
+        "observations",
+        "rssi_rmse_db",
+        "rssi_within_2sigma",
+        "nn_rssi_rmse_db",
+        "mag_rmse_ut",
+        "const_mag_rmse_ut",
+    ] {
+        assert!(json[key].is_number(), "{key}: {}", json[key]);
+    }
+    // Measured: RMSE 5.62 dB vs nearest neighbour 6.90 dB; 91.4 % within ±2σ; magnitude
+    // 5.85 µT vs constant 6.60 µT.
+    let (rmse, nn) = (r.rssi_rmse_db.unwrap(), r.nn_rssi_rmse_db.unwrap());
+    assert!(r.observations > 50_000, "{r:?}");
+    assert!(rmse < nn - 0.5 && rmse < 6.2, "GP {rmse:.2} dB vs nearest neighbour {nn:.2} dB");
+    let cover = r.rssi_within_2sigma.unwrap();
+    assert!((0.90..=0.98).contains(&cover), "±2σ coverage {cover:.3}");
+    let (mag, cmag) = (r.mag_rmse_ut.unwrap(), r.const_mag_rmse_ut.unwrap());
+    assert!(mag < 0.95 * cmag, "magnitude {mag:.2} µT vs constant {cmag:.2} µT");
+    // The vertical component needs no heading either and beats the constant too.
+    let (c, k) = (r.mag_component_rmse_ut.unwrap(), r.const_mag_component_rmse_ut.unwrap());
+    assert!(c[2] < k[2], "{c:?} vs {k:?}");
+}

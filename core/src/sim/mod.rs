@@ -79,6 +79,10 @@ pub struct SimConfig {
     pub carry: Carry,
     pub wifi_interval_s: f64,
     pub seed: u64,
+    /// Seed of the building's radio and magnetic world (access points, dipoles); `None`: the
+    /// walk's `seed`. Walks that share a world seed walk through the same building — a survey
+    /// and a later test walk.
+    pub world_seed: Option<u64>,
     /// Surveyor taps every U(lo, hi) seconds.
     pub tap_interval_s: (f64, f64),
     /// Radial RMS error of a tap (m).
@@ -100,6 +104,7 @@ impl Default for SimConfig {
             carry: Carry::Hand,
             wifi_interval_s: 3.0,
             seed: 0,
+            world_seed: None,
             tap_interval_s: (10.0, 20.0),
             tap_error_m: 0.3,
             truth_hz: 100.0,
@@ -199,7 +204,7 @@ pub fn simulate(plan: &FloorPlan, cfg: &SimConfig) -> Result<SimOutput, SimError
     let mut r_walk = rng(cfg.seed, 1);
     let mut r_sense = rng(cfg.seed, 2);
     let mut r_wifi = rng(cfg.seed, 3);
-    let mut r_world = rng(cfg.seed, 4);
+    let mut r_world = rng(cfg.world_seed.unwrap_or(cfg.seed), 4);
     let mut r_tap = rng(cfg.seed, 5);
     let field = MagneticField::indoor(plan.bounds(), &cfg.magnetic, &mut r_world);
     let world = WifiWorld::place(plan, &free, cfg.wifi, &mut r_world);

@@ -1,0 +1,274 @@
+//! GP tests: scikit-learn golden numbers (fixtures/gp/sklearn-golden.json, made by
+//! scripts/gp_golden.py), gradients against finite differences, binning against the unbinned GP.
+
+use super::binning::bin_observations;
+use super::gp::*;
+use alloc::vec::Vec;
+
+const GOLDEN: &str = include_str!("../../../fixtures/gp/sklearn-golden.json");
+
+/// The golden data set, built by the same formula as scripts/gp_golden.py.
+fn dataset(n: usize) -> (Vec<[f64; 2]>, Vec<f64>) {
+    (0..n)
+        .map(|i| {
+            let x = ((i * 37) % 101) as f64 / 101.0 * 20.0;
+            let y = ((i * 61) % 103) as f64 / 103.0 * 15.0;
+            let noise = (((i * 7919) % 1000) as f64 / 1000.0 - 0.5) * 3.0;
+            ([x, y], -60.0 + 8.0 * libm::sin(x / 4.0) + 5.0 * libm::cos(y / 3.0) + noise)
+        })
+        .unzip()
+}
+
+fn hyper(v: &serde_json::Value) -> SeHyper {
+    SeHyper {
+        signal_var: v["signal_var"].as_f64().unwrap(),
+        length_scale_m: v["length_scale_m"].as_f64().unwrap(),
+        noise_var: v["noise_var"].as_f64().unwrap(),
+    }
+}
+
+fn floats(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(1e-12)
+}
+
+fn cases() -> Vec<serde_json::Value> {
+    let golden: serde_json::Value = serde_json::from_str(GOLDEN).unwrap();
+    golden["cases"].as_array().unwrap().clone()
+}
+
+#[test]
+fn golden_data_matches_the_generator() {
+    for case in cases() {
+        let n = case["n"].as_u64().unwrap() as usize;
+        let (x, y) = dataset(n);
+        let gx: Vec<Vec<f64>> = case["x"].as_array().unwrap().iter().map(floats).collect();
+        for (a, b) in x.iter().zip(&gx) {
+            assert!((a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12);
+        }
+        for (a, b) in y.iter().zip(floats(&case["y"])) {
+            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn lml_gradient_and_predictions_match_sklearn_at_fixed_hyper_parameters() {
+    for case in cases() {
+        let (x, y) = dataset(case["n"].as_u64().unwrap() as usize);
+        let data = GpData::from_points(&x, &y);
+        let h = hyper(&case["fixed"]);
+        let mean = MeanMode::Fixed(case["mean"].as_f64().unwrap());
+        let l = log_marginal_likelihood(&data, h, mean).unwrap();
+        let name = case["name"].as_str().unwrap();
+        assert!(rel(l.value, case["fixed_lml"].as_f64().unwrap()) < 1e-9, "{name}: lml {}", l.value);
+        for (g, e) in l.grad_log.iter().zip(floats(&case["fixed_lml_grad_log"])) {
+            assert!((g - e).abs() < 1e-7 * (1.0 + e.abs()), "{name}: grad {g} vs {e}");
+        }
+        let gp = ExactGp::new(&data, h, mean).unwrap();
+        let q: Vec<[f64; 2]> =
+            case["queries"].as_array().unwrap().iter().map(|p| floats(p).try_into().unwrap()).collect();
+        let pred = gp.predict_many(&q);
+        for ((m, v), (em, es)) in
+            pred.iter().zip(floats(&case["fixed_pred_mean"]).into_iter().zip(floats(&case["fixed_pred_std"])))
+        {
+            assert!(rel(*m, em) < 1e-6, "{name}: mean {m} vs {em}");
+            let s = libm::sqrt(v + h.noise_var);
+            assert!(rel(s, es) < 1e-6, "{name}: std {s} vs {es}");
+        }
+    }
+}
+
+/// Optimised hyper-parameters: scikit-learn (L-BFGS-B, 9 starts) and our BFGS find the same
+/// optimum. Tolerance: LML within 1e-6 relative, hyper-parameters within 1e-3 relative,
+/// predictions within 1e-4 relative (both optimisers stop at a gradient tolerance, not at the
+/// exact optimum).
+#[test]
+fn optimised_hyper_parameters_match_sklearn() {
+    for case in cases() {
+        let (x, y) = dataset(case["n"].as_u64().unwrap() as usize);
+        let data = GpData::from_points(&x, &y);
+        let mean = MeanMode::Fixed(case["mean"].as_f64().unwrap());
+        let opts = FitOptions {
+            bounds: GpBounds::SKLEARN,
+            starts: alloc::vec![
+                hyper(&case["fixed"]),
+                SeHyper { signal_var: 1.0, length_scale_m: 1.0, noise_var: 1.0 }
+            ],
+            max_iterations: 200,
+        };
+        let fit = fit_hyper(&data, mean, &opts).unwrap();
+        let name = case["name"].as_str().unwrap();
+        let e = hyper(&case["opt"]);
+        assert!(rel(fit.lml, case["opt_lml"].as_f64().unwrap()) < 1e-6, "{name}: {fit:?}");
+        assert!(rel(fit.hyper.signal_var, e.signal_var) < 1e-3, "{name}: {fit:?} vs {e:?}");
+        assert!(rel(fit.hyper.length_scale_m, e.length_scale_m) < 1e-3, "{name}: {fit:?} vs {e:?}");
+        assert!(rel(fit.hyper.noise_var, e.noise_var) < 1e-3, "{name}: {fit:?} vs {e:?}");
+        let gp = ExactGp::new(&data, fit.hyper, mean).unwrap();
+        let q: Vec<[f64; 2]> =
+            case["queries"].as_array().unwrap().iter().map(|p| floats(p).try_into().unwrap()).collect();
+        for ((m, v), (em, es)) in gp
+            .predict_many(&q)
+            .iter()
+            .zip(floats(&case["opt_pred_mean"]).into_iter().zip(floats(&case["opt_pred_std"])))
+        {
+            assert!(rel(*m, em) < 1e-4, "{name}: mean {m} vs {em}");
+            assert!(rel(libm::sqrt(v + fit.hyper.noise_var), es) < 1e-4, "{name}: std");
+        }
+    }
+}
+
+#[test]
+fn binned_gradient_matches_finite_differences() {
+    let (x, y) = dataset(120);
+    let items: Vec<([f64; 2], f64)> = x.iter().copied().zip(y.iter().copied()).collect();
+    let data = bin_observations(items, 2.0);
+    assert!(data.len() < 120 && data.within_ss > 0.0);
+    let h = SeHyper { signal_var: 20.0, length_scale_m: 3.0, noise_var: 1.5 };
+    for mean in [MeanMode::Fixed(-60.0), MeanMode::Estimated] {
+        let l = log_marginal_likelihood(&data, h, mean).unwrap();
+        let t = [libm::log(h.signal_var), libm::log(h.length_scale_m), libm::log(h.noise_var)];
+        for k in 0..3 {
+            let eps = 1e-5;
+            let at = |d: f64| {
+                let mut u = t;
+                u[k] += d;
+                let hh = SeHyper {
+                    signal_var: libm::exp(u[0]),
+                    length_scale_m: libm::exp(u[1]),
+                    noise_var: libm::exp(u[2]),
+                };
+                log_marginal_likelihood(&data, hh, mean).unwrap().value
+            };
+            let fd = (at(eps) - at(-eps)) / (2.0 * eps);
+            assert!(
+                (fd - l.grad_log[k]).abs() < 1e-5 * (1.0 + fd.abs()),
+                "{mean:?} θ{k}: {fd} vs {}",
+                l.grad_log[k]
+            );
+        }
+    }
+}
+
+#[test]
+fn estimated_mean_maximises_the_likelihood() {
+    let (x, y) = dataset(40);
+    let data = GpData::from_points(&x, &y);
+    let h = SeHyper { signal_var: 30.0, length_scale_m: 4.0, noise_var: 2.0 };
+    let est = log_marginal_likelihood(&data, h, MeanMode::Estimated).unwrap();
+    for d in [-0.5, 0.5] {
+        let other = log_marginal_likelihood(&data, h, MeanMode::Fixed(est.mean + d)).unwrap();
+        assert!(other.value < est.value);
+    }
+}
+
+/// Binning is exact when the points of a bin share one position: the binned and the unbinned
+/// data give the same likelihood and the same predictions.
+#[test]
+fn binning_coincident_points_is_exact() {
+    let (x, y) = dataset(30);
+    let mut xs = Vec::new();
+    let mut ys = Vec::new();
+    for (i, (p, v)) in x.iter().zip(&y).enumerate() {
+        for k in 0..3 {
+            xs.push(*p);
+            ys.push(v + (k as f64 - 1.0) * (0.3 + 0.01 * i as f64));
+        }
+    }
+    let raw = GpData::from_points(&xs, &ys);
+    let binned = bin_observations(xs.iter().copied().zip(ys.iter().copied()), 0.01);
+    assert_eq!(binned.len(), 30);
+    let h = SeHyper { signal_var: 30.0, length_scale_m: 4.0, noise_var: 0.5 };
+    let a = log_marginal_likelihood(&raw, h, MeanMode::Estimated);
+    let b = log_marginal_likelihood(&binned, h, MeanMode::Estimated).unwrap();
+    // The raw matrix has identical rows up to noise: fine for the GP, jitter not needed.
+    let a = a.unwrap();
+    assert!(rel(a.value, b.value) < 1e-9, "{} vs {}", a.value, b.value);
+    for k in 0..3 {
+        assert!((a.grad_log[k] - b.grad_log[k]).abs() < 1e-6 * (1.0 + a.grad_log[k].abs()));
+    }
+    let ga = ExactGp::new(&raw, h, MeanMode::Estimated).unwrap();
+    let gb = ExactGp::new(&binned, h, MeanMode::Estimated).unwrap();
+    for q in [[1.0, 2.0], [10.0, 10.0], [30.0, 0.0]] {
+        let (pa, pb) = (ga.predict(q), gb.predict(q));
+        assert!((pa.0 - pb.0).abs() < 1e-8 && (pa.1 - pb.1).abs() < 1e-8, "{pa:?} {pb:?}");
+    }
+}
+
+#[test]
+fn grid_prediction_equals_pointwise_prediction() {
+    let (x, y) = dataset(50);
+    let gp = ExactGp::new(
+        &GpData::from_points(&x, &y),
+        SeHyper { signal_var: 30.0, length_scale_m: 4.0, noise_var: 2.0 },
+        MeanMode::Estimated,
+    )
+    .unwrap();
+    let (nx, ny) = (23, 17);
+    let grid = gp.predict_grid([-1.0, -2.0], 1.1, nx, ny);
+    assert_eq!(grid.len(), nx * ny);
+    for c in [0, 5, nx + 3, nx * ny - 1, 200] {
+        let p = [-1.0 + (c % nx) as f64 * 1.1 + 0.55, -2.0 + (c / nx) as f64 * 1.1 + 0.55];
+        let (m, v) = gp.predict(p);
+        assert!((m - grid[c].0).abs() < 1e-9 && (v - grid[c].1).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn bad_inputs_are_errors() {
+    assert_eq!(
+        log_marginal_likelihood(
+            &GpData::default(),
+            SeHyper { signal_var: 1.0, length_scale_m: 1.0, noise_var: 1.0 },
+            MeanMode::Estimated
+        ),
+        Err(super::FieldError::NoData)
+    );
+    let d = GpData::from_points(&[[0.0, f64::NAN]], &[1.0]);
+    assert!(
+        ExactGp::new(
+            &d,
+            SeHyper { signal_var: 1.0, length_scale_m: 1.0, noise_var: 1.0 },
+            MeanMode::Estimated
+        )
+        .is_err()
+    );
+    let d = GpData::from_points(&[[0.0, 0.0]], &[1.0]);
+    assert!(
+        ExactGp::new(
+            &d,
+            SeHyper { signal_var: -1.0, length_scale_m: 1.0, noise_var: 1.0 },
+            MeanMode::Estimated
+        )
+        .is_err()
+    );
+    // A singular kernel (duplicate points, no noise) is rescued by jitter.
+    let d = GpData::from_points(&[[0.0, 0.0], [0.0, 0.0]], &[1.0, 1.0]);
+    assert!(
+        ExactGp::new(
+            &d,
+            SeHyper { signal_var: 1.0, length_scale_m: 1.0, noise_var: 1e-300 },
+            MeanMode::Estimated
+        )
+        .is_ok()
+    );
+}
+
+#[test]
+fn mean_grid_equals_full_grid_means() {
+    let (x, y) = dataset(40);
+    let gp = ExactGp::new(
+        &GpData::from_points(&x, &y),
+        SeHyper { signal_var: 30.0, length_scale_m: 4.0, noise_var: 2.0 },
+        MeanMode::Estimated,
+    )
+    .unwrap();
+    let full = gp.predict_grid([0.0, 0.0], 1.5, 9, 7);
+    let means = gp.predict_mean_grid([0.0, 0.0], 1.5, 9, 7);
+    for (a, b) in full.iter().zip(&means) {
+        assert!((a.0 - b).abs() < 1e-9);
+    }
+}

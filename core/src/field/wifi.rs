@@ -1,0 +1,449 @@
+//! Wi-Fi maps: one GP field per BSSID (RSSI mean and variance) plus a detection-probability
+//! map, learned from positioned survey walks.
+//!
+//! - **Observations** are placed at each entry's `last_seen` time, not the scan time (Android
+//!   returns cached entries that are seconds old), and one (BSSID, last_seen) pair counts once.
+//! - **Detection**: a scan *detects* a BSSID when it holds an entry seen since the previous
+//!   scan; otherwise the scan is a non-detection at the scan's position. The detection
+//!   probability is a kernel-smoothed rate with a Beta prior — "not heard" is information the
+//!   particle filter uses, and a GP over RSSI alone cannot say where an AP goes silent.
+//! - **RSSI field**: observations binned (1.5 m cells, grown until ≤ `max_bins`), GP
+//!   hyper-parameters fitted per BSSID by maximum marginal likelihood on an even subset of the
+//!   bins, the posterior from all bins, evaluated on grids over the BSSID's own area.
+
+use super::FieldError;
+use super::binning::{bin_at_most, subsample};
+use super::gp::{ExactGp, FitOptions, GpBounds, MeanMode, SeHyper, fit_hyper};
+use super::grid::GridSpec;
+use super::survey::SurveyTrack;
+use crate::event::{Bssid, SensorEvent, TimeNs};
+use crate::geometry::{Aabb, Vec2};
+use alloc::collections::{BTreeMap, BTreeSet};
+use alloc::vec;
+use alloc::vec::Vec;
+
+/// Cached entries older than this at scan time are ignored (their position is unreliable).
+const MAX_ENTRY_AGE_NS: TimeNs = 30_000_000_000;
+
+/// Quantisation of the RSSI mean: −120 dBm + 0.5 dB steps (u8: up to +7.5 dBm).
+pub const RSSI_OFFSET_DBM: f64 = -120.0;
+pub const RSSI_STEP_DB: f64 = 0.5;
+/// Quantisation of the latent standard deviation: 0.1 dB steps up to 25.5 dB.
+pub const STD_STEP_DB: f64 = 0.1;
+
+/// Tuning of the Wi-Fi map builder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WifiMapConfig {
+    /// BSSIDs with fewer distinct observations get no map.
+    pub min_observations: usize,
+    pub bin_m: f64,
+    pub max_bins: usize,
+    /// Bins used for the hyper-parameter fit (an even subset).
+    pub fit_bins: usize,
+    pub bounds: GpBounds,
+    /// Cell of the RSSI mean grid (m).
+    pub mean_cell_m: f64,
+    /// Cell on which the standard deviation and detection probability are computed before
+    /// being interpolated onto the mean's grid (m).
+    pub coarse_cell_m: f64,
+    /// Margin around the BSSID's observations covered by its grids (m).
+    pub margin_m: f64,
+    /// Width of the detection-rate kernel (m).
+    pub detection_kernel_m: f64,
+    /// Weight (pseudo-scans) of the detection prior.
+    pub detection_prior_weight: f64,
+}
+
+impl Default for WifiMapConfig {
+    fn default() -> Self {
+        WifiMapConfig {
+            min_observations: 20,
+            bin_m: 1.5,
+            max_bins: 250,
+            fit_bins: 100,
+            bounds: GpBounds {
+                signal_var: (1.0, 900.0),
+                length_scale_m: (1.0, 60.0),
+                noise_var: (0.5, 150.0),
+            },
+            mean_cell_m: 2.0,
+            coarse_cell_m: 4.0,
+            margin_m: 10.0,
+            detection_kernel_m: 4.0,
+            detection_prior_weight: 1.0,
+        }
+    }
+}
+
+/// Survey data of all logs, per BSSID: positioned observations and scans.
+#[derive(Debug, Clone, Default)]
+pub struct WifiSurvey {
+    /// Positioned (position, RSSI dBm) per BSSID.
+    pub observations: BTreeMap<Bssid, Vec<([f64; 2], f64)>>,
+    /// Every positioned scan: where, and which BSSIDs it freshly detected (sorted).
+    pub scans: Vec<ScanRecord>,
+    /// Entries dropped: outside the tapped interval, too old, or invalid.
+    pub dropped_entries: u64,
+}
+
+/// One positioned scan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScanRecord {
+    pub p: [f64; 2],
+    pub detected: Vec<Bssid>,
+}
+
+impl WifiSurvey {
+    /// Adds one positioned survey log.
+    pub fn add_log(&mut self, events: &[SensorEvent], track: &SurveyTrack) {
+        let mut scans: Vec<&crate::event::WifiScan> =
+            events.iter().filter_map(|e| if let SensorEvent::Wifi(s) = e { Some(s) } else { None }).collect();
+        scans.sort_by_key(|s| s.t_ns);
+        let mut seen: BTreeSet<(Bssid, TimeNs)> = BTreeSet::new();
+        let mut prev_t: Option<TimeNs> = None;
+        for scan in scans {
+            let mut detected = Vec::new();
+            for e in &scan.entries {
+                let valid = e.rssi_dbm.is_finite()
+                    && (-150.0..=20.0).contains(&e.rssi_dbm)
+                    && e.last_seen_ns <= scan.t_ns + 1_000_000_000
+                    && scan.t_ns - e.last_seen_ns <= MAX_ENTRY_AGE_NS;
+                if !valid {
+                    self.dropped_entries += 1;
+                    continue;
+                }
+                // Fresh: seen since the previous scan (the first scan: within 5 s).
+                let since = prev_t.unwrap_or(scan.t_ns - 5_000_000_000);
+                if e.last_seen_ns > since {
+                    detected.push(e.bssid);
+                }
+                if !seen.insert((e.bssid, e.last_seen_ns)) {
+                    continue;
+                }
+                match track.position_at(e.last_seen_ns) {
+                    Some(p) => {
+                        self.observations.entry(e.bssid).or_default().push(([p.x, p.y], e.rssi_dbm as f64))
+                    }
+                    None => self.dropped_entries += 1,
+                }
+            }
+            prev_t = Some(scan.t_ns);
+            if let Some(p) = track.position_at(scan.t_ns) {
+                detected.sort();
+                detected.dedup();
+                self.scans.push(ScanRecord { p: [p.x, p.y], detected });
+            }
+        }
+    }
+
+    /// BSSIDs with at least `min` observations, most observed first (ties by BSSID).
+    pub fn candidates(&self, min: usize) -> Vec<Bssid> {
+        let mut v: Vec<(usize, Bssid)> =
+            self.observations.iter().filter(|(_, o)| o.len() >= min).map(|(b, o)| (o.len(), *b)).collect();
+        v.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+        v.into_iter().map(|(_, b)| b).collect()
+    }
+}
+
+/// One BSSID's learned map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WifiField {
+    pub bssid: Bssid,
+    pub hyper: SeHyper,
+    /// The GP's constant mean (dBm): the prediction far from all observations.
+    pub mean_dbm: f64,
+    pub observations: u32,
+    /// RSSI mean, latent standard deviation and detection probability, interleaved per cell
+    /// so that one look-up reads one spot of memory. Derived: the mean as learned, the other
+    /// two interpolated from `coarse`.
+    pub grid: WifiGrid,
+    /// The standard deviation and detection probability as learned (smooth fields, kept on
+    /// a coarser grid; this is what a bundle stores).
+    pub coarse: CoarseGrids,
+    /// Detection probability outside the grids.
+    pub p_detect_outside: f64,
+}
+
+/// Per cell: levels of the RSSI mean (`RSSI_OFFSET_DBM + RSSI_STEP_DB·l`), of the latent
+/// standard deviation (`STD_STEP_DB·l`; the observation noise is the field's `noise_var`) and
+/// of the detection probability (`l/255`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WifiGrid {
+    pub spec: GridSpec,
+    pub cells: Vec<[u8; 3]>,
+}
+
+impl WifiGrid {
+    pub fn is_consistent(&self) -> bool {
+        self.spec.is_valid() && self.cells.len() == self.spec.cells()
+    }
+
+    /// The decoded (mean dBm, latent std dB, detection probability) of one cell.
+    pub fn cell(&self, ix: u32, iy: u32) -> (f64, f64, f64) {
+        let c = self.cells[iy as usize * self.spec.nx as usize + ix as usize];
+        (RSSI_OFFSET_DBM + RSSI_STEP_DB * c[0] as f64, STD_STEP_DB * c[1] as f64, c[2] as f64 / 255.0)
+    }
+}
+
+/// The scalar parts of a [`WifiField`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldHead {
+    pub bssid: Bssid,
+    pub hyper: SeHyper,
+    pub mean_dbm: f64,
+    pub observations: u32,
+    pub p_detect_outside: f64,
+}
+
+/// Levels of the latent standard deviation and the detection probability on a coarse grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CoarseGrids {
+    pub spec: GridSpec,
+    pub std: Vec<u8>,
+    pub detect: Vec<u8>,
+}
+
+impl CoarseGrids {
+    pub fn is_consistent(&self) -> bool {
+        self.spec.is_valid() && self.std.len() == self.spec.cells() && self.detect.len() == self.spec.cells()
+    }
+}
+
+/// Quantises a value to a u8 level (non-finite values become level 0).
+fn level(v: f64, offset: f64, step: f64) -> u8 {
+    let l = (v - offset) / step;
+    if l.is_finite() { libm::round(l).clamp(0.0, 255.0) as u8 } else { 0 }
+}
+
+impl WifiField {
+    /// Assembles a field from its learned parts: the mean levels on `fine` and the coarse
+    /// grids, interpolated (bilinearly, in level space) onto the fine grid. Deterministic, so
+    /// a decoded bundle equals the built one.
+    pub fn from_parts(
+        head: FieldHead,
+        fine: GridSpec,
+        mean_levels: Vec<u8>,
+        coarse: CoarseGrids,
+    ) -> WifiField {
+        let FieldHead { bssid, hyper, mean_dbm, observations, p_detect_outside } = head;
+        let interp = |plane: &[u8], p: Vec2| -> u8 {
+            let (idx, w) = coarse.spec.bilinear(p);
+            let v: f32 = (0..4).map(|k| w[k] * plane[idx[k]] as f32).sum();
+            libm::roundf(v).clamp(0.0, 255.0) as u8
+        };
+        let cells = (0..fine.cells())
+            .map(|i| {
+                let c = fine.center(i as u32 % fine.nx, i as u32 / fine.nx);
+                let p = Vec2::new(c[0], c[1]);
+                [mean_levels[i], interp(&coarse.std, p), interp(&coarse.detect, p)]
+            })
+            .collect();
+        WifiField {
+            bssid,
+            hyper,
+            mean_dbm,
+            observations,
+            grid: WifiGrid { spec: fine, cells },
+            coarse,
+            p_detect_outside,
+        }
+    }
+}
+
+/// What a field predicts at one position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WifiPrediction {
+    pub mean_dbm: f64,
+    /// Variance of one observation there (latent + noise, dB²).
+    pub var_db2: f64,
+    pub p_detect: f64,
+}
+
+impl WifiField {
+    /// Prediction at `p`; outside the field's grids, the prior (GP mean, prior variance).
+    #[inline]
+    pub fn predict(&self, p: Vec2) -> WifiPrediction {
+        let Some((idx, w)) = self.grid.spec.bilinear_inside(p) else {
+            return WifiPrediction {
+                mean_dbm: self.mean_dbm,
+                var_db2: self.hyper.signal_var + self.hyper.noise_var,
+                p_detect: self.p_detect_outside,
+            };
+        };
+        let c = &self.grid.cells;
+        let mut acc = [0.0f32; 3];
+        for k in 0..4 {
+            let v = c[idx[k]];
+            acc[0] += w[k] * v[0] as f32;
+            acc[1] += w[k] * v[1] as f32;
+            acc[2] += w[k] * v[2] as f32;
+        }
+        let s = STD_STEP_DB * acc[1] as f64;
+        WifiPrediction {
+            mean_dbm: RSSI_OFFSET_DBM + RSSI_STEP_DB * acc[0] as f64,
+            var_db2: s * s + self.hyper.noise_var,
+            p_detect: acc[2] as f64 * (1.0 / 255.0),
+        }
+    }
+}
+
+/// All BSSID fields of a floor, sorted by BSSID.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct WifiMap {
+    pub fields: Vec<WifiField>,
+}
+
+impl WifiMap {
+    pub fn new(mut fields: Vec<WifiField>) -> WifiMap {
+        fields.sort_by_key(|f| f.bssid);
+        fields.dedup_by_key(|f| f.bssid);
+        WifiMap { fields }
+    }
+
+    /// Index of a BSSID's field (binary search); `None` for BSSIDs without a map.
+    pub fn index_of(&self, bssid: Bssid) -> Option<usize> {
+        self.fields.binary_search_by_key(&bssid, |f| f.bssid).ok()
+    }
+
+    pub fn field(&self, bssid: Bssid) -> Option<&WifiField> {
+        self.index_of(bssid).map(|i| &self.fields[i])
+    }
+}
+
+/// Learns one BSSID's field from the survey. `floor` bounds the grids.
+pub fn build_field(
+    survey: &WifiSurvey,
+    bssid: Bssid,
+    floor: &Aabb,
+    cfg: &WifiMapConfig,
+) -> Result<WifiField, FieldError> {
+    let obs = survey.observations.get(&bssid).ok_or(FieldError::NoData)?;
+    if obs.len() < cfg.min_observations.max(2) {
+        return Err(FieldError::NoData);
+    }
+    let (data, _cell) = bin_at_most(obs, cfg.bin_m, cfg.max_bins);
+    if data.len() < 2 {
+        return Err(FieldError::NoData);
+    }
+    let (_, v) = data.moments();
+    let within = if data.observations() > data.len() as f64 {
+        data.within_ss / (data.observations() - data.len() as f64)
+    } else {
+        v / 4.0
+    };
+    let clamp = |x: f64, b: (f64, f64)| x.clamp(b.0, b.1);
+    let start = SeHyper {
+        signal_var: clamp(v.max(1.0), cfg.bounds.signal_var),
+        length_scale_m: clamp(8.0, cfg.bounds.length_scale_m),
+        noise_var: clamp(within.max(1.0), cfg.bounds.noise_var),
+    };
+    let opts = FitOptions { bounds: cfg.bounds, starts: vec![start], max_iterations: 60 };
+    let fit = fit_hyper(&subsample(&data, cfg.fit_bins), MeanMode::Estimated, &opts)?;
+    let gp = ExactGp::new(&data, fit.hyper, MeanMode::Estimated)?;
+    // The BSSID's area: its observations plus a margin, within the floor.
+    let mut lo = Vec2::new(f64::INFINITY, f64::INFINITY);
+    let mut hi = Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for (p, _) in obs {
+        lo = Vec2::new(lo.x.min(p[0]), lo.y.min(p[1]));
+        hi = Vec2::new(hi.x.max(p[0]), hi.y.max(p[1]));
+    }
+    let (mut lo, mut hi) =
+        (lo - Vec2::new(cfg.margin_m, cfg.margin_m), hi + Vec2::new(cfg.margin_m, cfg.margin_m));
+    if !floor.is_empty() {
+        lo = Vec2::new(lo.x.max(floor.min.x), lo.y.max(floor.min.y));
+        hi = Vec2::new(hi.x.min(floor.max.x), hi.y.min(floor.max.y));
+    }
+    if !(hi.x > lo.x && hi.y > lo.y) {
+        return Err(FieldError::Invalid("observations lie outside the floor"));
+    }
+    let fine = GridSpec::covering(lo, hi, cfg.mean_cell_m);
+    let coarse = GridSpec::covering(lo, hi, cfg.coarse_cell_m);
+    let mean_vals = gp.predict_mean_grid(fine.origin, fine.cell_m, fine.nx as usize, fine.ny as usize);
+    let std_vals: Vec<f64> = gp
+        .predict_grid(coarse.origin, coarse.cell_m, coarse.nx as usize, coarse.ny as usize)
+        .into_iter()
+        .map(|(_, var)| libm::sqrt(var))
+        .collect();
+    let (detect_vals, p_out) = detection_grid(survey, bssid, &coarse, cfg);
+    let coarse = CoarseGrids {
+        spec: coarse,
+        std: std_vals.iter().map(|v| level(*v, 0.0, STD_STEP_DB)).collect(),
+        detect: detect_vals.iter().map(|v| level(*v, 0.0, 1.0 / 255.0)).collect(),
+    };
+    let head = FieldHead {
+        bssid,
+        hyper: fit.hyper,
+        mean_dbm: gp.mean(),
+        observations: obs.len() as u32,
+        p_detect_outside: p_out,
+    };
+    Ok(WifiField::from_parts(
+        head,
+        fine,
+        mean_vals.iter().map(|v| level(*v, RSSI_OFFSET_DBM, RSSI_STEP_DB)).collect(),
+        coarse,
+    ))
+}
+
+/// Kernel-smoothed detection rate on `spec` with a Beta prior at the rate of the scans in the
+/// area; also the rate outside the area.
+fn detection_grid(
+    survey: &WifiSurvey,
+    bssid: Bssid,
+    spec: &GridSpec,
+    cfg: &WifiMapConfig,
+) -> (Vec<f64>, f64) {
+    let (nx, ny) = (spec.nx as usize, spec.ny as usize);
+    let mut hits = vec![0.0f64; nx * ny];
+    let mut weight = vec![0.0f64; nx * ny];
+    let h = cfg.detection_kernel_m.max(0.1);
+    let reach = 3.0 * h;
+    let (mut in_n, mut in_hit, mut out_n, mut out_hit) = (0.0, 0.0, 0.0, 0.0);
+    for s in &survey.scans {
+        let d = s.detected.binary_search(&bssid).is_ok();
+        let p = Vec2::new(s.p[0], s.p[1]);
+        if spec.contains(p) {
+            in_n += 1.0;
+            in_hit += d as u8 as f64;
+        } else {
+            out_n += 1.0;
+            out_hit += d as u8 as f64;
+        }
+        let span = |c: f64, o: f64, n: usize| {
+            let a = libm::floor((c - reach - o) / spec.cell_m).max(0.0) as usize;
+            let b = (libm::ceil((c + reach - o) / spec.cell_m).max(0.0) as usize).min(n);
+            (a.min(n), b)
+        };
+        let (fx0, fx1) = span(s.p[0], spec.origin[0], nx);
+        let (fy0, fy1) = span(s.p[1], spec.origin[1], ny);
+        for iy in fy0..fy1 {
+            for ix in fx0..fx1 {
+                let c = spec.center(ix as u32, iy as u32);
+                let (dx, dy) = (c[0] - s.p[0], c[1] - s.p[1]);
+                let w = libm::exp(-(dx * dx + dy * dy) / (2.0 * h * h));
+                weight[iy * nx + ix] += w;
+                if d {
+                    hits[iy * nx + ix] += w;
+                }
+            }
+        }
+    }
+    let a = cfg.detection_prior_weight;
+    let prior = (in_hit + 0.5) / (in_n + 1.0);
+    let vals = hits.iter().zip(&weight).map(|(hh, w)| (hh + a * prior) / (w + a)).collect();
+    (vals, (out_hit + 0.5 * a * 0.02) / (out_n + a))
+}
+
+/// Builds every field for BSSIDs with enough observations, in the order of
+/// [`WifiSurvey::candidates`]. BSSIDs whose fit fails are skipped (returned count).
+pub fn build_map(survey: &WifiSurvey, floor: &Aabb, cfg: &WifiMapConfig) -> (WifiMap, usize) {
+    let mut failed = 0;
+    let mut fields = Vec::new();
+    for b in survey.candidates(cfg.min_observations) {
+        match build_field(survey, b, floor, cfg) {
+            Ok(f) => fields.push(f),
+            Err(_) => failed += 1,
+        }
+    }
+    (WifiMap::new(fields), failed)
+}
