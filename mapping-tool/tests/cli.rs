@@ -250,3 +250,69 @@ fn demo_prints_a_table_and_writes_plots() {
     assert!(r["results"][0]["dense"]["mean_m"].as_f64().unwrap().is_finite());
     assert!(r["survey_distance_m"].as_f64().unwrap() > 200.0);
 }
+
+/// `map build | eval | plot` through the binary on simulated walks in one building, and a
+/// corrupt bundle refused with a clear message.
+#[test]
+fn map_build_eval_and_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let walk = |name: &str, secs: &str, seed: &str| {
+        let p = d.join(name);
+        run_ok(
+            lodestone()
+                .args([
+                    "simulate",
+                    "--plan",
+                    "office",
+                    "--seconds",
+                    secs,
+                    "--seed",
+                    seed,
+                    "--world-seed",
+                    "5",
+                ])
+                .arg("--out")
+                .arg(&p),
+        );
+        p
+    };
+    let survey = walk("survey.mcap", "240", "5");
+    let test = walk("test.mcap", "90", "6");
+    let plan = d.join("office.geojson");
+    lodestone_core::geojson::write_floorplan(&plan, &lodestone_core::sim::office::office_plan()).unwrap();
+    let bundle = d.join("office.lsmap");
+    let out = run_ok(
+        lodestone().args(["map", "build", "--floorplan"]).arg(&plan).arg("--out").arg(&bundle).arg(&survey),
+    );
+    assert!(out.contains("BSSIDs seen") && out.contains("kept"), "{out}");
+    let json = d.join("eval.json");
+    let out = run_ok(lodestone().args(["map", "eval"]).arg(&bundle).arg(&test).arg("--json").arg(&json));
+    assert!(out.contains("RMSE"), "{out}");
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    for key in [
+        "observations",
+        "rssi_rmse_db",
+        "rssi_within_2sigma",
+        "nn_rssi_rmse_db",
+        "mag_rmse_ut",
+        "const_mag_rmse_ut",
+    ] {
+        assert!(v[key].is_number(), "{key}: {v}");
+    }
+    // The same building: the map predicts the test walk better than the nearest survey reading.
+    assert!(v["rssi_rmse_db"].as_f64().unwrap() < v["nn_rssi_rmse_db"].as_f64().unwrap(), "{v}");
+    let plots = d.join("plots");
+    run_ok(lodestone().args(["map", "plot"]).arg(&bundle).arg("--out").arg(&plots));
+    let svgs = std::fs::read_dir(&plots).unwrap().count();
+    assert_eq!(svgs, 4 * 3 + 3, "four BSSIDs × (mean, std, detection) + three magnetic maps");
+    // A flipped byte: a clear error, no panic.
+    let mut bytes = std::fs::read(&bundle).unwrap();
+    let n = bytes.len();
+    bytes[n / 2] ^= 0x10;
+    std::fs::write(&bundle, &bytes).unwrap();
+    let out = lodestone().args(["map", "eval"]).arg(&bundle).arg(&test).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("checksum") && !err.contains("panicked"), "{err}");
+}
