@@ -10,6 +10,8 @@
 //! - [`bundle`]: the `.lsmap` map bundle (floor plan, Wi-Fi and magnetic maps), safe to decode.
 //! - [`eval`]: scoring of position estimates against ground truth (percentiles, time to fix).
 //! - [`field`]: Gaussian-process Wi-Fi and magnetic maps learned from survey walks.
+//! - [`filter`]: the shared filter toolbox (particle filter).
+//! - [`phone`]: the pedestrian localizer (particle filter with walls, Wi-Fi and magnetic maps).
 //! - [`pdr`]: the placeholder dead-reckoning baseline (OS rotation vector + fixed stride).
 //! - `log` (std): MCAP log writer and streaming reader.
 //! - `ilc` (std): importer for Indoor Location Competition 2.0 traces and floors.
@@ -26,11 +28,13 @@ pub mod bundle;
 pub mod eval;
 pub mod event;
 pub mod field;
+pub mod filter;
 pub mod gait;
 pub mod geometry;
 pub mod math;
 pub mod orientation;
 pub mod pdr;
+pub mod phone;
 pub mod sim;
 
 #[cfg(feature = "std")]

@@ -35,8 +35,13 @@ fn main() -> anyhow::Result<()> {
     let refs: Vec<&[SensorEvent]> = sv.iter().map(|v| v.as_slice()).collect();
     let (wifi, mag, report) = build_maps(&refs, &floor.plan, &opts)?;
     println!("{report:?}");
-    let bundle =
-        MapBundle { plan: floor.plan.clone(), wifi, magnetic: mag, provenance: Provenance::default() };
+    let bundle = MapBundle {
+        plan: floor.plan.clone(),
+        wifi,
+        magnetic: mag,
+        walkable: None,
+        provenance: Provenance::default(),
+    };
     let t1 = Instant::now();
     let bytes = bundle.encode();
     println!("bundle {:.2} MB (encode {:.2} s)", bytes.len() as f64 / 1e6, t1.elapsed().as_secs_f64());

@@ -60,7 +60,26 @@ pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
     let model = calibrate(std::iter::once(survey.events.as_slice()));
     let estimates = run_odometry(&test.events, first, &model).estimates;
     let baseline = run_pdr(&test.events, first);
-    for (name, est) in [("estimates-pdr.mcap", &estimates), ("estimates-baseline.mcap", &baseline)] {
+    // The full pipeline: maps from the survey, the particle filter on the test walk (with
+    // and without Wi-Fi).
+    let build = crate::map::MapBuildOptions { threads: 2, ..Default::default() };
+    let (wifi, magnetic, walkable, _) = crate::map::build_all(&[survey.events.as_slice()], &plan, &build)?;
+    let maps = std::sync::Arc::new(lodestone_core::phone::PhoneMaps::new(
+        plan.clone(),
+        wifi,
+        magnetic,
+        Some(walkable),
+    ));
+    let pf_cfg = lodestone_core::phone::PhoneConfig { seed, ..Default::default() };
+    let (pf, _) = crate::eval::run_pf(&test.events, Some(first), &maps, &model, pf_cfg);
+    let off = lodestone_core::phone::PhoneConfig { wifi: lodestone_core::phone::WifiUse::Off, ..pf_cfg };
+    let (pf_off, _) = crate::eval::run_pf(&test.events, Some(first), &maps, &model, off);
+    for (name, est) in [
+        ("estimates-pf.mcap", &pf),
+        ("estimates-pf-no-wifi.mcap", &pf_off),
+        ("estimates-pdr.mcap", &estimates),
+        ("estimates-baseline.mcap", &baseline),
+    ] {
         let mut est_meta = sim_meta(&plan, &test_cfg);
         est_meta.source = format!("{} ({name})", est_meta.source);
         let est_events: Vec<SensorEvent> = est.iter().map(|e| SensorEvent::Estimate(*e)).collect();
@@ -74,6 +93,16 @@ pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
         Summary::of(&pts.iter().map(|p| p.error_m).collect::<Vec<_>>())
     };
     let results = vec![
+        MethodResult {
+            method: "pf: particle filter, walls + Wi-Fi + magnetic maps".into(),
+            at_taps: err(score_at_waypoints(&test_taps[1..], &pf).0),
+            dense: err(score_at_waypoints(&dense_wps, &pf).0),
+        },
+        MethodResult {
+            method: "pf without Wi-Fi (walls + magnetic)".into(),
+            at_taps: err(score_at_waypoints(&test_taps[1..], &pf_off).0),
+            dense: err(score_at_waypoints(&dense_wps, &pf_off).0),
+        },
         MethodResult {
             method: "pdr: gait odometry, survey-calibrated".into(),
             at_taps: err(score_at_waypoints(&test_taps[1..], &estimates).0),
@@ -98,9 +127,15 @@ pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
                 style: Style::Line,
             },
             Layer {
-                label: "gait odometry".into(),
-                points: estimates.iter().map(|e| Vec2::new(e.x_m, e.y_m)).collect(),
+                label: "particle filter".into(),
+                points: pf.iter().map(|e| Vec2::new(e.x_m, e.y_m)).collect(),
                 color: ESTIMATE,
+                style: Style::Line,
+            },
+            Layer {
+                label: "gait odometry alone".into(),
+                points: estimates.iter().map(|e| Vec2::new(e.x_m, e.y_m)).collect(),
+                color: crate::plot::ODOMETRY,
                 style: Style::Line,
             },
             Layer {

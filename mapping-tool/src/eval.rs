@@ -25,6 +25,9 @@ pub enum Method {
     Pdr,
     /// The placeholder baseline: OS rotation vector heading, fixed 0.7 m stride, step peaks.
     Baseline,
+    /// The particle filter: gait odometry, walls, Wi-Fi and magnetic maps built from the
+    /// survey walks.
+    Pf,
 }
 
 /// How the localizer is started.
@@ -151,6 +154,8 @@ pub struct FloorEvalOptions {
     pub wifi: Wifi,
     pub seed: u64,
     pub threads: usize,
+    /// Particles of `--method pf`.
+    pub particles: usize,
 }
 
 /// One test walk's result.
@@ -407,7 +412,7 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
     if opts.test_every == 0 {
         bail!("--test-every must be at least 1");
     }
-    if opts.start == Start::Unknown {
+    if opts.start == Start::Unknown && opts.method != Method::Pf {
         bail!(
             "--method {:?} is dead reckoning from the first waypoint: it needs --start waypoint",
             opts.method
@@ -419,7 +424,30 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
         bail!("{} has no traces in path_data_files/", opts.floor_dir.display());
     }
     let (tests, surveys) = split_traces(&paths, opts.test_every);
+    let mut maps = None;
     let model = match opts.method {
+        Method::Pf => {
+            // Maps and step model from the surveys only.
+            let pb = crate::progress::bar(surveys.len() as u64, "reading");
+            let events: Vec<Vec<SensorEvent>> = crate::import::par_map(&surveys, opts.threads, |p| {
+                let e = ilc::read_trace(p).map(|t| t.events).unwrap_or_default();
+                pb.inc(1);
+                e
+            });
+            pb.finish_and_clear();
+            let per_survey: Vec<Vec<Vec<DisplacementPair>>> =
+                crate::import::par_map(&events, opts.threads, |e| survey_pairs(e));
+            let refs: Vec<&[SensorEvent]> = events.iter().map(|e| e.as_slice()).collect();
+            let build = crate::map::MapBuildOptions { threads: opts.threads, ..Default::default() };
+            let (wifi, magnetic, walkable, _) = crate::map::build_all(&refs, &floor.plan, &build)?;
+            maps = Some(std::sync::Arc::new(lodestone_core::phone::PhoneMaps::new(
+                floor.plan.clone(),
+                wifi,
+                magnetic,
+                Some(walkable),
+            )));
+            Some(select_step_model(&per_survey).unwrap_or(StepModel::DEFAULT))
+        }
         Method::Pdr => {
             let pb = crate::progress::bar(surveys.len() as u64, "calibrating");
             // Pairs per survey and per cadence weight, computed in parallel.
@@ -440,7 +468,7 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
     let step_model = model.unwrap_or(StepModel::DEFAULT);
     let pb = crate::progress::bar(tests.len() as u64, "localizing");
     let results = crate::import::par_map(&tests, opts.threads, |p| {
-        let r = evaluate_trace(p, opts, &step_model);
+        let r = evaluate_trace(p, opts, &step_model, maps.as_ref());
         pb.inc(1);
         r
     });
@@ -490,7 +518,63 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
     Ok((report, floor.plan))
 }
 
-fn evaluate_trace(path: &Path, opts: &FloorEvalOptions, model: &StepModel) -> Result<TraceEval> {
+/// The particle filter over one walk: started at `start` (tracking) or globally.
+pub fn run_pf(
+    events: &[SensorEvent],
+    start: Option<&Waypoint>,
+    maps: &std::sync::Arc<lodestone_core::phone::PhoneMaps>,
+    model: &StepModel,
+    cfg: lodestone_core::phone::PhoneConfig,
+) -> (Vec<PositionEstimate>, lodestone_core::phone::PhoneStats) {
+    use lodestone_core::phone::PhoneLocalizer;
+    let gait = GaitConfig { cadence_weight: model.cadence_weight, ..GaitConfig::default() };
+    let cfg = lodestone_core::phone::PhoneConfig { global: start.is_none(), ..cfg };
+    let mut loc = PhoneLocalizer::new(std::sync::Arc::clone(maps), cfg, gait, model.calibration);
+    let mut out = Vec::new();
+    let mut started = start.is_none();
+    for ev in events {
+        if !started
+            && let Some(s) = start
+            && ev.t_ns() > s.t_ns
+        {
+            loc.set_position(s.t_ns, Vec2::new(s.x_m, s.y_m), cfg.start_sigma_m);
+            started = true;
+            out.extend(loc.estimate());
+        }
+        if let Some(e) = loc.push(ev)
+            && started
+        {
+            out.push(e);
+        }
+    }
+    if !started && let Some(s) = start {
+        loc.set_position(s.t_ns, Vec2::new(s.x_m, s.y_m), cfg.start_sigma_m);
+        out.extend(loc.estimate());
+    }
+    (out, loc.stats())
+}
+
+/// The localizer's settings for `eval-floor`'s options.
+pub fn pf_config(opts: &FloorEvalOptions) -> lodestone_core::phone::PhoneConfig {
+    use lodestone_core::phone::{PhoneConfig, WifiUse};
+    PhoneConfig {
+        particles: opts.particles.max(1),
+        seed: opts.seed,
+        wifi: match opts.wifi {
+            Wifi::All => WifiUse::All,
+            Wifi::Throttled => WifiUse::Throttled,
+            Wifi::Off => WifiUse::Off,
+        },
+        ..PhoneConfig::default()
+    }
+}
+
+fn evaluate_trace(
+    path: &Path,
+    opts: &FloorEvalOptions,
+    model: &StepModel,
+    maps: Option<&std::sync::Arc<lodestone_core::phone::PhoneMaps>>,
+) -> Result<TraceEval> {
     let trace = ilc::read_trace(path)?;
     let waypoints = trace.waypoints();
     let Some(first) = waypoints.first() else { bail!("trace has no waypoints") };
@@ -502,6 +586,12 @@ fn evaluate_trace(path: &Path, opts: &FloorEvalOptions, model: &StepModel) -> Re
             (t.estimates, t.os_heading_diff_rad)
         }
         Method::Baseline => (run_pdr(&trace.events, first), Vec::new()),
+        Method::Pf => {
+            let Some(maps) = maps else { bail!("no maps for the particle filter") };
+            let start = (opts.start == Start::Waypoint).then_some(first);
+            let (est, _) = run_pf(&trace.events, start, maps, model, pf_config(opts));
+            (est, Vec::new())
+        }
     };
     let cpu_s = cpu.elapsed().as_secs_f64();
     let (points, unscored) = score_at_waypoints(&waypoints[1..], &estimates);

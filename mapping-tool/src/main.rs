@@ -51,6 +51,25 @@ enum Command {
     /// Import logs from other formats.
     #[command(subcommand)]
     Import(ImportCmd),
+    /// Localize a log with a map bundle (particle filter); estimates go to an MCAP log.
+    Locate {
+        #[arg(long)]
+        map: PathBuf,
+        #[arg(long)]
+        log: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, value_enum, default_value_t = Start::Waypoint)]
+        start: Start,
+        #[arg(long, value_enum, default_value_t = Wifi::All)]
+        wifi: Wifi,
+        #[arg(long, default_value_t = 1000)]
+        particles: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
     /// Signal maps: build from survey logs, plot, evaluate.
     #[command(subcommand)]
     Map(MapCmd),
@@ -89,6 +108,9 @@ enum Command {
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// Particles of `--method pf`.
+        #[arg(long, default_value_t = 1000)]
+        particles: usize,
     },
 }
 
@@ -192,6 +214,38 @@ fn main() -> Result<()> {
                 write_json(&j, &r)?;
             }
         }
+        Command::Locate { map: bundle, log, out, start, wifi, particles, seed, json } => {
+            let opts = FloorEvalOptions {
+                floor_dir: PathBuf::new(),
+                test_every: 1,
+                method: Method::Pf,
+                start,
+                wifi,
+                seed,
+                threads: 1,
+                particles,
+            };
+            let lo = map::LocateOptions {
+                start_at_waypoint: start == Start::Waypoint,
+                config: eval::pf_config(&opts),
+            };
+            let r = map::locate(&bundle, &log, &out, &lo)?;
+            println!(
+                "located {} estimates over {} steps, {} Wi-Fi scans used ({} throttled, {} unknown BSSIDs), \
+                 {} recoveries; {:.3} s CPU -> {}",
+                r.estimates,
+                r.steps,
+                r.scans_used,
+                r.scans_throttled,
+                r.unknown_bssids,
+                r.recoveries,
+                r.cpu_s,
+                out.display()
+            );
+            if let Some(j) = json {
+                write_json(&j, &r)?;
+            }
+        }
         Command::Map(MapCmd::Plot { bundle, out, bssid }) => {
             let files = map::map_plot(&bundle, &out, &bssid)?;
             println!("{} heat maps in {}", files.len(), out.display());
@@ -229,7 +283,18 @@ fn main() -> Result<()> {
                 write_json(&j, &r)?;
             }
         }
-        Command::EvalFloor { floor_dir, test_every, method, start, wifi, seed, json, plots, threads } => {
+        Command::EvalFloor {
+            floor_dir,
+            test_every,
+            method,
+            start,
+            wifi,
+            seed,
+            json,
+            plots,
+            threads,
+            particles,
+        } => {
             let opts = FloorEvalOptions {
                 floor_dir,
                 test_every,
@@ -238,6 +303,7 @@ fn main() -> Result<()> {
                 wifi,
                 seed,
                 threads: threads.unwrap_or_else(import::default_threads),
+                particles,
             };
             let (r, plan) = eval::eval_floor(&opts)?;
             eval::print_floor_eval(&r);

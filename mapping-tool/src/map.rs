@@ -2,12 +2,13 @@
 
 use crate::import::par_map;
 use anyhow::{Context, Result, bail};
-use lodestone_core::bundle::{MapBundle, Provenance};
+use lodestone_core::bundle::{MapBundle, Provenance, StepModelRecord};
 use lodestone_core::event::{Bssid, SensorEvent};
 use lodestone_core::field::magnetic::{
     MagneticMap, MagneticMapConfig, build_magnetic_map, positioned_readings,
 };
 use lodestone_core::field::survey::{Positioning, SurveyTrack, position_survey};
+use lodestone_core::field::walkable::WalkableGrid;
 use lodestone_core::field::wifi::{WifiMap, WifiMapConfig, WifiSurvey, build_field};
 use lodestone_core::geometry::{FloorPlan, Vec2};
 use serde::Serialize;
@@ -66,6 +67,16 @@ pub fn build_maps(
     plan: &FloorPlan,
     opts: &MapBuildOptions,
 ) -> Result<(WifiMap, Option<MagneticMap>, BuildReport)> {
+    let (w, m, _, r) = build_all(surveys, plan, opts)?;
+    Ok((w, m, r))
+}
+
+/// [`build_maps`] plus the walkable-area grid (cells within 2 m of a survey path).
+pub fn build_all(
+    surveys: &[&[SensorEvent]],
+    plan: &FloorPlan,
+    opts: &MapBuildOptions,
+) -> Result<(WifiMap, Option<MagneticMap>, WalkableGrid, BuildReport)> {
     let t0 = Instant::now();
     let pb = crate::progress::bar(surveys.len() as u64, "positioning");
     let tracks: Vec<Option<SurveyTrack>> = par_map(surveys, opts.threads, |ev| {
@@ -97,6 +108,7 @@ pub fn build_maps(
     pb.set_message("magnetic map");
     let readings = positioned_readings(&usable);
     let magnetic = build_magnetic_map(&readings, &bounds, &opts.magnetic).ok();
+    let walkable = WalkableGrid::from_tracks(&usable, &bounds, 1.0, 2.0);
     pb.finish_and_clear();
     let report = BuildReport {
         surveys: surveys.len(),
@@ -111,7 +123,7 @@ pub fn build_maps(
         mag_samples: readings.len() as u64,
         seconds: t0.elapsed().as_secs_f64(),
     };
-    Ok((wifi_map, magnetic, report))
+    Ok((wifi_map, magnetic, walkable, report))
 }
 
 /// `map eval` results. The first six fields are the contract; the rest are extensions.
@@ -311,11 +323,18 @@ pub fn map_build(
         .with_context(|| format!("parsing {}", plan_path.display()))?;
     let events = read_logs(logs)?;
     let refs: Vec<&[SensorEvent]> = events.iter().map(|e| e.as_slice()).collect();
-    let (wifi, magnetic, report) = build_maps(&refs, &plan, opts)?;
+    let (wifi, magnetic, walkable, report) = build_all(&refs, &plan, opts)?;
+    let per_survey: Vec<_> = par_map(&refs, opts.threads, |e| crate::eval::survey_pairs(e));
+    let step_model = crate::eval::select_step_model(&per_survey).map(|m| StepModelRecord {
+        cadence_weight: m.cadence_weight,
+        stride_scale: m.calibration.scale,
+        heading_offset_rad: m.calibration.heading_offset_rad,
+    });
     let bundle = MapBundle {
         plan,
         wifi,
         magnetic,
+        walkable: Some(walkable),
         provenance: Provenance {
             // Absolute paths, so that `map eval` can find the surveys for its baseline.
             surveys: logs
@@ -328,6 +347,7 @@ pub fn map_build(
                 .duration_since(std::time::UNIX_EPOCH)
                 .map_or(0, |d| d.as_secs()),
             tool: format!("lodestone {}", lodestone_core::VERSION),
+            step_model,
         },
     };
     let bytes = bundle.encode();
@@ -535,4 +555,90 @@ pub fn map_plot(bundle_path: &Path, out: &Path, bssids: &[String]) -> Result<Vec
         }
     }
     Ok(written)
+}
+
+/// Options of `lodestone locate`.
+#[derive(Debug, Clone)]
+pub struct LocateOptions {
+    /// Start at the log's first waypoint (tracking) instead of globally.
+    pub start_at_waypoint: bool,
+    pub config: lodestone_core::phone::PhoneConfig,
+}
+
+/// What `locate` did.
+#[derive(Debug, Clone, Serialize)]
+pub struct LocateReport {
+    pub estimates: usize,
+    pub steps: u64,
+    pub scans_used: u64,
+    pub scans_throttled: u64,
+    pub unknown_bssids: u64,
+    /// Times every particle died and the filter re-initialised around its last estimate.
+    pub recoveries: u64,
+    pub injections: u64,
+    pub cpu_s: f64,
+}
+
+/// `lodestone locate`: runs the particle filter over a log with a map bundle and writes the
+/// estimates (`/estimate/pose`) to an MCAP log.
+pub fn locate(bundle_path: &Path, log_path: &Path, out: &Path, opts: &LocateOptions) -> Result<LocateReport> {
+    use lodestone_core::gait::calibration::Calibration;
+    let bundle = read_bundle(bundle_path)?;
+    let (log, err) = lodestone_core::log::read_log_recovering(log_path)
+        .with_context(|| format!("reading {}", log_path.display()))?;
+    if let Some(e) = err {
+        eprintln!("warning: {}: {e} (using the {} messages before it)", log_path.display(), log.events.len());
+    }
+    let waypoints = crate::eval::waypoints_of(&log.events);
+    let start = if opts.start_at_waypoint {
+        Some(*waypoints.first().ok_or_else(|| {
+            anyhow::anyhow!("--start waypoint: {} has no /truth/waypoint", log_path.display())
+        })?)
+    } else {
+        None
+    };
+    let model =
+        bundle.provenance.step_model.map_or(crate::eval::StepModel::DEFAULT, |m| crate::eval::StepModel {
+            cadence_weight: m.cadence_weight,
+            calibration: Calibration {
+                scale: m.stride_scale,
+                heading_offset_rad: m.heading_offset_rad,
+                ..Calibration::IDENTITY
+            },
+        });
+    let maps = std::sync::Arc::new(lodestone_core::phone::PhoneMaps::new(
+        bundle.plan,
+        bundle.wifi,
+        bundle.magnetic,
+        bundle.walkable,
+    ));
+    let cpu = cpu_time::ThreadTime::now();
+    let (estimates, stats) = crate::eval::run_pf(&log.events, start.as_ref(), &maps, &model, opts.config);
+    let cpu_s = cpu.elapsed().as_secs_f64();
+    // The estimates keep the sensor log's time base and floor.
+    let meta = match &log.meta {
+        Some(m) => {
+            let mut e = lodestone_core::log::LogMeta::new(m.device.clone(), "lodestone locate", m.time_base);
+            e.floor_id = m.floor_id.clone();
+            e
+        }
+        None => lodestone_core::log::LogMeta::new(
+            "unknown",
+            "lodestone locate",
+            lodestone_core::log::TimeBase::Simulation,
+        ),
+    };
+    let events: Vec<SensorEvent> = estimates.iter().map(|e| SensorEvent::Estimate(*e)).collect();
+    lodestone_core::log::write_log(out, &meta, &events)
+        .with_context(|| format!("writing {}", out.display()))?;
+    Ok(LocateReport {
+        estimates: estimates.len(),
+        steps: stats.steps,
+        scans_used: stats.scans_used,
+        scans_throttled: stats.scans_throttled,
+        unknown_bssids: stats.unknown_bssids,
+        recoveries: stats.recoveries,
+        injections: stats.injections,
+        cpu_s,
+    })
 }

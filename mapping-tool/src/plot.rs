@@ -14,6 +14,8 @@ pub const TRUTH: RGBColor = RGBColor(214, 39, 40);
 pub const ESTIMATE: RGBColor = RGBColor(31, 119, 180);
 /// Colour of a baseline estimate.
 pub const BASELINE: RGBColor = RGBColor(255, 127, 14);
+/// Colour of dead reckoning shown beside a filter.
+pub const ODOMETRY: RGBColor = RGBColor(148, 103, 189);
 /// Colour of dense truth paths.
 pub const TRUE_PATH: RGBColor = RGBColor(44, 160, 44);
 

@@ -302,6 +302,14 @@ fn map_build_eval_and_plot() {
     }
     // The same building: the map predicts the test walk better than the nearest survey reading.
     assert!(v["rssi_rmse_db"].as_f64().unwrap() < v["nn_rssi_rmse_db"].as_f64().unwrap(), "{v}");
+    // locate writes estimates that eval scores.
+    let est = d.join("est.mcap");
+    let out = run_ok(
+        lodestone().args(["locate", "--map"]).arg(&bundle).arg("--log").arg(&test).arg("--out").arg(&est),
+    );
+    assert!(out.contains("located"), "{out}");
+    let out = run_ok(lodestone().args(["eval", "--log"]).arg(&test).arg("--estimates").arg(&est));
+    assert!(out.contains("waypoints scored"), "{out}");
     let plots = d.join("plots");
     run_ok(lodestone().args(["map", "plot"]).arg(&bundle).arg("--out").arg(&plots));
     let svgs = std::fs::read_dir(&plots).unwrap().count();

@@ -48,6 +48,7 @@ fn eval_floor_on_the_exact_fixture_walks_is_accurate() {
         wifi: Wifi::Off,
         seed: 1,
         threads: 1,
+        particles: 1000,
     };
     let (r, _) = eval_floor(&opts).unwrap();
     assert_eq!((r.traces, r.surveys), (2, 0));

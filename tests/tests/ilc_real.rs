@@ -72,6 +72,7 @@ fn eval_floor_pdr_runs_end_to_end_with_the_contract_fields() {
         wifi: Wifi::All,
         seed: 0,
         threads: 2,
+        particles: 1000,
     };
     let (r, _) = eval_floor(&opts).unwrap();
     let json = serde_json::to_value(&r).unwrap();
@@ -108,6 +109,7 @@ fn eval_floor_baseline_keeps_its_numbers() {
         wifi: Wifi::All,
         seed: 0,
         threads: 2,
+        particles: 1000,
     };
     let (r, _) = eval_floor(&opts).unwrap();
     // The placeholder baseline: measured 4.68 m mean, 7.65 m p90.
@@ -168,4 +170,32 @@ fn maps_from_survey_traces_beat_the_baselines_on_test_traces() {
     // The vertical component needs no heading either and beats the constant too.
     let (c, k) = (r.mag_component_rmse_ut.unwrap(), r.const_mag_component_rmse_ut.unwrap());
     assert!(c[2] < k[2], "{c:?} vs {k:?}");
+}
+
+/// `eval-floor --method pf` on the real floor: maps and step model from the surveys, the
+/// particle filter on the test walks, scored causally — with a regression margin.
+#[test]
+fn eval_floor_pf_runs_with_a_regression_margin() {
+    let Some(floor_dir) = ilc_floor_or_skip("eval_floor_pf_runs_with_a_regression_margin") else { return };
+    let opts = FloorEvalOptions {
+        floor_dir,
+        test_every: 5,
+        method: Method::Pf,
+        start: Start::Waypoint,
+        wifi: Wifi::All,
+        seed: 0,
+        threads: 2,
+        particles: 1000,
+    };
+    let (r, _) = eval_floor(&opts).unwrap();
+    let json = serde_json::to_value(&r).unwrap();
+    for key in lodestone_mapping::eval::FLOOR_EVAL_CONTRACT_FIELDS {
+        assert!(json.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(json["method"], "pf");
+    assert_eq!(r.traces, 22);
+    // Measured 3.69 m mean, 7.35 m p90 (seeds 1, 2: 3.36 / 3.38 m) — the goal of
+    // 2.0 m is not reached yet; this bound catches regressions.
+    let (mean, p90) = (r.summary.mean_m.unwrap(), r.summary.p90_m.unwrap());
+    assert!(mean < 4.5 && p90 < 9.0, "pf regressed: mean {mean:.2} m, p90 {p90:.2} m");
 }

@@ -81,7 +81,7 @@ fn simulated_survey_maps_recover_the_true_rssi_field() {
     println!("magnitude RMSE vs true field {mag_rmse:.2} µT (constant {mag_const:.2} µT)");
     assert!(mag_rmse < 0.7 * mag_const, "{mag_rmse:.2} vs {mag_const:.2}");
     // A bundle of it decodes to the same maps.
-    let bundle = MapBundle { plan, wifi, magnetic: Some(m), provenance: Default::default() };
+    let bundle = MapBundle { plan, wifi, magnetic: Some(m), walkable: None, provenance: Default::default() };
     let back = MapBundle::decode(&bundle.encode()).unwrap();
     assert_eq!(back.wifi, bundle.wifi);
     assert_eq!(back.magnetic, bundle.magnetic);

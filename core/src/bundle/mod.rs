@@ -17,6 +17,7 @@
 //!            observations u32, p_detect_outside f64, mean spec, nx·ny u8 RSSI levels,
 //!            coarse spec, nx·ny u8 latent-std levels, nx·ny u8 detection levels
 //!            (spec: origin x f64, y f64, cell f64, nx u32, ny u32; planes row delta-coded)
+//!     "WALK" spec, nx·ny u8 (1: within 2 m of a survey path), optional
 //!     "MAGN" samples u64, then east, north, up, magnitude: σf² f64, ℓ f64, σn² f64, mean f64,
 //!            mean grid (u16), std grid (u8)
 //! grid: origin x f64, y f64, cell f64, nx u32, ny u32, offset f32, step f32, nx·ny values,
@@ -34,6 +35,7 @@ use crate::event::MacAddress;
 use crate::field::gp::SeHyper;
 use crate::field::grid::{GridSpec, Quant, QuantGrid};
 use crate::field::magnetic::{MagComponent, MagneticMap};
+use crate::field::walkable::WalkableGrid;
 use crate::field::wifi::{CoarseGrids, FieldHead, WifiField, WifiMap};
 use crate::geometry::{Area, FloorPlan, Polygon, Wall};
 use alloc::string::{String, ToString};
@@ -77,6 +79,18 @@ pub struct Provenance {
     pub surveys: Vec<String>,
     pub created_unix_s: u64,
     pub tool: String,
+    /// The step-length model and calibration fitted on the survey taps (cadence weight,
+    /// stride scale, heading offset of the floor against magnetic north), for localizers that
+    /// have no survey of their own.
+    pub step_model: Option<StepModelRecord>,
+}
+
+/// A fitted step model as stored in a bundle.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepModelRecord {
+    pub cadence_weight: f64,
+    pub stride_scale: f64,
+    pub heading_offset_rad: f64,
 }
 
 /// A decoded bundle.
@@ -85,6 +99,8 @@ pub struct MapBundle {
     pub plan: FloorPlan,
     pub wifi: WifiMap,
     pub magnetic: Option<MagneticMap>,
+    /// Where the surveys walked (the particle filter's path prior).
+    pub walkable: Option<WalkableGrid>,
     pub provenance: Provenance,
 }
 
@@ -332,6 +348,12 @@ impl MapBundle {
             u8::put_rows(&f.coarse.detect, f.coarse.spec.nx as usize, &mut w.0);
         }
         payload.section(b"WIFI", &w.0);
+        if let Some(g) = &self.walkable {
+            let mut w = Writer(Vec::new());
+            w.spec(&g.spec);
+            u8::put_rows(&g.cells, g.spec.nx as usize, &mut w.0);
+            payload.section(b"WALK", &w.0);
+        }
         if let Some(m) = &self.magnetic {
             let mut w = Writer(Vec::new());
             w.u64(m.samples);
@@ -402,7 +424,7 @@ impl MapBundle {
             return Err(BundleError::Corrupt("payload length differs from the header"));
         }
         let mut r = Reader { b: payload, what: "section" };
-        let (mut prov, mut plan, mut wifi, mut magnetic) = (None, None, None, None);
+        let (mut prov, mut plan, mut wifi, mut magnetic, mut walkable) = (None, None, None, None, None);
         while !r.b.is_empty() {
             let tag = r.take(4)?;
             let n = r.u32()? as usize;
@@ -424,6 +446,12 @@ impl MapBundle {
                 }
                 b"WIFI" => wifi = Some(decode_wifi(body)?),
                 b"MAGN" => magnetic = Some(decode_magnetic(body)?),
+                b"WALK" => {
+                    let mut r = Reader { b: body, what: "WALK section" };
+                    let (spec, n) = r.spec()?;
+                    let cells = u8::get_rows(r.take(n as usize)?, spec.nx as usize);
+                    walkable = Some(WalkableGrid { spec, cells });
+                }
                 _ => {} // a newer writer's optional section
             }
         }
@@ -431,6 +459,7 @@ impl MapBundle {
             plan: plan.ok_or(BundleError::Missing("PLAN"))?,
             wifi: wifi.ok_or(BundleError::Missing("WIFI"))?,
             magnetic,
+            walkable,
             provenance: prov.unwrap_or_default(),
         })
     }

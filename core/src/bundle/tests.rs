@@ -65,7 +65,20 @@ pub(crate) fn sample_bundle() -> MapBundle {
             components: [comp(2.0), comp(25.0), comp(-40.0), comp(47.0)],
             samples: 1234,
         }),
-        provenance: Provenance { surveys: vec!["a.mcap".into()], created_unix_s: 1, tool: "test".into() },
+        walkable: Some(crate::field::walkable::WalkableGrid {
+            spec: GridSpec { origin: [0.0, 0.0], cell_m: 1.0, nx: 20, ny: 20 },
+            cells: (0..400).map(|c| (c % 3 == 0) as u8).collect(),
+        }),
+        provenance: Provenance {
+            surveys: vec!["a.mcap".into()],
+            created_unix_s: 1,
+            tool: "test".into(),
+            step_model: Some(StepModelRecord {
+                cadence_weight: 0.5,
+                stride_scale: 1.02,
+                heading_offset_rad: 0.05,
+            }),
+        },
     }
 }
 
@@ -76,6 +89,7 @@ fn round_trip_is_exact() {
     let d = MapBundle::decode(&bytes).unwrap();
     assert_eq!(d.wifi, b.wifi);
     assert_eq!(d.magnetic, b.magnetic);
+    assert_eq!(d.walkable, b.walkable);
     assert_eq!(d.provenance, b.provenance);
     assert_eq!(d.plan.floor_id, "test/F1");
     assert_eq!(d.plan.walls().len(), b.plan.walls().len());

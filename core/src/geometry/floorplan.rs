@@ -176,6 +176,32 @@ impl FloorPlan {
         })
     }
 
+    /// Both wall tests of a move in one pass over the index: whether it touches a hard wall
+    /// (the pass stops there) and, if not, how many distinct soft segments it touches.
+    pub fn check_move(&self, p: Vec2, q: Vec2) -> (bool, usize) {
+        let step = Segment::new(p, q);
+        let mut soft = [0u32; 16];
+        let mut n = 0usize;
+        let hard = self.index.any_candidate(&step, |i| {
+            let w = &self.walls[i];
+            if !w.segment.intersects(&step) {
+                return false;
+            }
+            match w.kind {
+                WallKind::Hard => true,
+                WallKind::Soft => {
+                    let i = i as u32;
+                    if n < soft.len() && !soft[..n].contains(&i) {
+                        soft[n] = i;
+                        n += 1;
+                    }
+                    false
+                }
+            }
+        });
+        (hard, n)
+    }
+
     /// How many distinct soft wall segments the move `p → q` touches. A move through a corner
     /// shared by two edges touches both.
     pub fn soft_crossings(&self, p: Vec2, q: Vec2) -> usize {
@@ -345,6 +371,11 @@ mod tests {
             let hard_n =
                 p.walls().iter().filter(|w| w.kind == WallKind::Hard && w.segment.intersects(&step)).count();
             assert_eq!(p.crossings(a, b, WallKind::Hard), hard_n);
+            let (h, sc) = p.check_move(a, b);
+            assert_eq!(h, hard);
+            if !hard {
+                assert_eq!(sc, soft.min(16));
+            }
         }
     }
 

@@ -1,0 +1,81 @@
+//! Particle-filter costs at 1000 particles on the office maps: one motion update (odometry
+//! step with walls, path prior and noise), one Wi-Fi update (a real simulated scan).
+//!
+//!     cargo bench -p lodestone-core --bench phone
+
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use lodestone_core::event::SensorEvent;
+use lodestone_core::field::magnetic::{MagneticMapConfig, build_magnetic_map, positioned_readings};
+use lodestone_core::field::survey::{Positioning, position_survey};
+use lodestone_core::field::walkable::WalkableGrid;
+use lodestone_core::field::wifi::{WifiMapConfig, WifiSurvey, build_map};
+use lodestone_core::gait::GaitConfig;
+use lodestone_core::gait::calibration::Calibration;
+use lodestone_core::geometry::Vec2;
+use lodestone_core::phone::{PhoneConfig, PhoneLocalizer, PhoneMaps};
+use lodestone_core::sim::office::office_plan;
+use lodestone_core::sim::{SimConfig, simulate};
+use std::sync::Arc;
+
+fn benches(c: &mut Criterion) {
+    let plan = office_plan();
+    let out = simulate(&plan, &SimConfig { seconds: 360.0, seed: 3, ..SimConfig::default() }).unwrap();
+    let track = position_survey(&out.events, Positioning::Odometry).unwrap();
+    let mut survey = WifiSurvey::default();
+    survey.add_log(&out.events, &track);
+    let (wifi, _) = build_map(&survey, &plan.bounds(), &WifiMapConfig::default());
+    let mag =
+        build_magnetic_map(&positioned_readings(&[&track]), &plan.bounds(), &MagneticMapConfig::default())
+            .ok();
+    let walk = WalkableGrid::from_tracks(&[&track], &plan.bounds(), 1.0, 2.0);
+    let maps = Arc::new(PhoneMaps::new(plan.clone(), wifi, mag, Some(walk)));
+    let scan = out
+        .events
+        .iter()
+        .find_map(
+            |e| if let SensorEvent::Wifi(s) = e { (s.entries.len() > 8).then(|| s.clone()) } else { None },
+        )
+        .unwrap();
+    let fresh = || {
+        let mut loc = PhoneLocalizer::new(
+            Arc::clone(&maps),
+            PhoneConfig::default(),
+            GaitConfig::default(),
+            Calibration::IDENTITY,
+        );
+        loc.set_position(0, Vec2::new(20.0, 11.5), 1.0);
+        loc
+    };
+    let mut g = c.benchmark_group("phone_pf_1000");
+    g.throughput(Throughput::Elements(1));
+    g.bench_function("motion update (one step, walls, path prior)", |b| {
+        let mut t = 0;
+        b.iter_batched_ref(
+            fresh,
+            |loc| {
+                t += 500_000_000;
+                loc.apply_step(t, 0.7, if (t / 500_000_000) % 20 < 10 { 0.0 } else { std::f64::consts::PI });
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    let mut scan = scan.clone();
+    g.bench_function(format!("wifi update ({} entries)", scan.entries.len()), |b| {
+        b.iter_batched_ref(
+            fresh,
+            |loc| {
+                // Fresh readings each time (seen just now).
+                scan.t_ns += 3_000_000_000;
+                for e in scan.entries.iter_mut() {
+                    e.last_seen_ns = scan.t_ns;
+                }
+                loc.push(&SensorEvent::Wifi(scan.clone()))
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    g.finish();
+}
+
+criterion_group!(phone, benches);
+criterion_main!(phone);

@@ -1,0 +1,7 @@
+//! The shared filter toolbox. Frontends (phone, humanoid, conveyor) provide their motion and
+//! sensor models; the filters know them only through closures.
+//!
+//! - [`particle`]: particle filter with log weights, ESS-triggered systematic resampling,
+//!   Mixture-MCL injection, seeded.
+
+pub mod particle;

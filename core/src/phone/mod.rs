@@ -1,0 +1,808 @@
+//! The pedestrian localizer (thesis §6.3): a particle filter over 2-D positions, moved by the
+//! gait odometry, killed by hard walls, penalised by soft ones, weighted by the Wi-Fi maps and
+//! the magnetic map.
+//!
+//! - **State** per particle: position, a heading bias and a stride scale. The thesis's three
+//!   motion noises (heading error, step-length scale error, white translational noise) act
+//!   per step; bias and scale also random-walk slowly, so the cloud learns the walker's stride
+//!   and the orientation filter's heading error instead of only spreading.
+//! - **Walls**: a move that touches a hard wall kills the particle; each soft wall crossed
+//!   multiplies its weight by `soft_wall_penalty` (shop fronts without doors in the data).
+//! - **Wi-Fi**: every fresh entry (seen since the previous scan) of a mapped BSSID, at its
+//!   `last_seen` position — the particle's position then, kept in a short history — scores
+//!   log p_detect + log t_ν(z; μ, σ²) with the map's mean and variance (latent + noise; heavy
+//!   tail, thesis eq. 3.48); mapped BSSIDs the map expects to hear (p_detect ≥ 0.5 at the cloud)
+//!   but the scan did not contribute log(1 − p_detect). The whole scan is tempered by one
+//!   exponent: its readings share the phone's offset and the body's shadowing, so they are not
+//!   independent (see `PhoneConfig::wifi_temper`).
+//! - **Magnetic**: per particle the declination at its position corrects the odometry heading
+//!   (scaled by `declination_gain`), and the field magnitude over the step is scored against the
+//!   map (orientation-free fingerprint).
+//! - **Estimate**: the densest cluster (1.5 m grid, best 3×3 neighbourhood, mean of the
+//!   particles within 3 m of it), not the mean of a multi-modal cloud; accuracy radius and
+//!   confidence come from that cluster.
+//! - **Modes**: tracking from a known start (heading unknown beyond the odometry's), and global
+//!   localization from the first Wi-Fi scan (candidates over the floor weighted by the Wi-Fi
+//!   likelihood), with augmented-MCL injection for recovery; all particles dying re-initialises
+//!   around the last good estimate and is counted.
+
+use crate::event::{Bssid, PositionEstimate, SensorEvent, TimeNs, WifiScan};
+use crate::field::magnetic::MagneticMap;
+use crate::field::wifi::WifiMap;
+use crate::filter::particle::{FilterRng, ParticleConfig, ParticleFilter, gauss, gauss_pair};
+use crate::gait::calibration::Calibration;
+use crate::gait::{GaitConfig, GaitOdometry};
+use crate::geometry::{FloorPlan, Vec2};
+use crate::orientation::OrientationConfig;
+use alloc::collections::{BTreeMap, VecDeque};
+use alloc::sync::Arc;
+use alloc::vec::Vec;
+use rand::RngExt;
+
+/// How Wi-Fi scans are used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WifiUse {
+    All,
+    /// At most 4 scans per 2 minutes (Android 9+ foreground limit).
+    Throttled,
+    Off,
+}
+
+/// Tuning of the localizer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhoneConfig {
+    pub particles: usize,
+    pub seed: u64,
+    pub wifi: WifiUse,
+    /// Per-step heading noise (rad).
+    pub heading_noise_rad: f64,
+    /// Per-step relative step-length noise.
+    pub length_noise: f64,
+    /// White translational noise per step (m) and per second standing (m/√s).
+    pub xy_noise_m: f64,
+    pub standing_noise_m: f64,
+    /// Random walk of the heading bias per step (rad) and its initial spread (rad).
+    pub bias_walk_rad: f64,
+    pub bias_init_rad: f64,
+    /// Random walk of the stride scale per step and its initial spread.
+    pub scale_walk: f64,
+    pub scale_init: f64,
+    /// Weight factor per soft wall crossed.
+    pub soft_wall_penalty: f64,
+    /// Weight factor per step that ends where no survey walked (1: no path prior).
+    pub off_path_penalty: f64,
+    /// Student-t degrees of freedom of the RSSI likelihood.
+    pub wifi_nu: f64,
+    /// Variance added to the map's (dB²): phone-to-phone differences the surveys do not see.
+    pub wifi_extra_var_db2: f64,
+    /// Exponent of a whole scan's likelihood: 1/(effective independent readings per reading).
+    pub wifi_temper: f64,
+    pub use_nondetections: bool,
+    /// Share of the mapped declination applied as a heading correction (0: off).
+    pub declination_gain: f64,
+    /// Exponent of the magnitude likelihood per step (0: off).
+    pub magnitude_temper: f64,
+    /// Initial position spread in tracking mode (m).
+    pub start_sigma_m: f64,
+    /// Global localization: the first informative Wi-Fi scan seeds the cloud. When false the
+    /// filter waits for [`PhoneLocalizer::set_position`].
+    pub global: bool,
+}
+
+impl Default for PhoneConfig {
+    fn default() -> Self {
+        PhoneConfig {
+            particles: 1000,
+            seed: 0,
+            wifi: WifiUse::All,
+            heading_noise_rad: 0.08,
+            length_noise: 0.08,
+            xy_noise_m: 0.05,
+            standing_noise_m: 0.05,
+            bias_walk_rad: 0.01,
+            bias_init_rad: 0.15,
+            scale_walk: 0.005,
+            scale_init: 0.08,
+            soft_wall_penalty: 0.3,
+            off_path_penalty: 0.3,
+            wifi_nu: 4.0,
+            wifi_extra_var_db2: 4.0,
+            wifi_temper: 0.25,
+            use_nondetections: false,
+            declination_gain: 0.0,
+            magnitude_temper: 0.0,
+            start_sigma_m: 0.5,
+            global: false,
+        }
+    }
+}
+
+/// One hypothesis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Particle {
+    pub p: Vec2,
+    pub heading_bias: f64,
+    pub scale: f64,
+}
+
+/// The maps the localizer uses (shared, read-only).
+#[derive(Debug, Clone)]
+pub struct PhoneMaps {
+    pub plan: FloorPlan,
+    pub wifi: WifiMap,
+    pub magnetic: Option<MagneticMap>,
+    /// Where the surveys walked (a soft motion prior), if known.
+    pub walkable: Option<crate::field::walkable::WalkableGrid>,
+    clearance: Clearance,
+}
+
+impl PhoneMaps {
+    pub fn new(
+        plan: FloorPlan,
+        wifi: WifiMap,
+        magnetic: Option<MagneticMap>,
+        walkable: Option<crate::field::walkable::WalkableGrid>,
+    ) -> PhoneMaps {
+        let clearance = Clearance::new(&plan);
+        PhoneMaps { plan, wifi, magnetic, walkable, clearance }
+    }
+
+    /// The wall tests of a move, skipped when the move is shorter than the start point's
+    /// clearance (no wall can be reached): most steps in open space cost one look-up.
+    #[inline]
+    pub fn check_move(&self, p: Vec2, q: Vec2) -> (bool, usize) {
+        let d2 = (q.x - p.x) * (q.x - p.x) + (q.y - p.y) * (q.y - p.y);
+        let c = self.clearance.at(p);
+        if c > 0.0 && d2 < c * c {
+            return (false, 0);
+        }
+        self.plan.check_move(p, q)
+    }
+}
+
+/// A lower bound of the distance to the nearest wall (any kind) per 0.5 m cell: the distance
+/// from the cell centre minus half the cell diagonal (0 outside the plan's bounds).
+#[derive(Debug, Clone)]
+struct Clearance {
+    origin: Vec2,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    d: Vec<f32>,
+}
+
+impl Clearance {
+    const CELL_M: f64 = 0.5;
+    /// Grids beyond this many cells are not built (every move is then tested).
+    const MAX_CELLS: usize = 4_000_000;
+
+    fn new(plan: &FloorPlan) -> Clearance {
+        let b = plan.bounds();
+        let cell = Self::CELL_M;
+        let (nx, ny) = if b.is_empty() {
+            (0, 0)
+        } else {
+            ((libm::ceil(b.width() / cell) as usize).max(1), (libm::ceil(b.height() / cell) as usize).max(1))
+        };
+        if nx.saturating_mul(ny) > Self::MAX_CELLS || nx == 0 {
+            return Clearance { origin: Vec2::default(), cell, nx: 0, ny: 0, d: Vec::new() };
+        }
+        let half_diag = cell * core::f64::consts::FRAC_1_SQRT_2;
+        let d = (0..nx * ny)
+            .map(|i| {
+                let c = Vec2::new(
+                    b.min.x + ((i % nx) as f64 + 0.5) * cell,
+                    b.min.y + ((i / nx) as f64 + 0.5) * cell,
+                );
+                plan.distance_to_nearest_wall(c).map_or(0.0, |d| (d - half_diag).max(0.0) as f32)
+            })
+            .collect();
+        Clearance { origin: b.min, cell, nx, ny, d }
+    }
+
+    #[inline]
+    fn at(&self, p: Vec2) -> f64 {
+        let (gx, gy) = ((p.x - self.origin.x) / self.cell, (p.y - self.origin.y) / self.cell);
+        if !(gx >= 0.0 && gy >= 0.0 && (gx as usize) < self.nx && (gy as usize) < self.ny) {
+            return 0.0;
+        }
+        self.d[gy as usize * self.nx + gx as usize] as f64
+    }
+}
+
+/// Counters: what happened to the input and to the filter.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PhoneStats {
+    pub steps: u64,
+    pub scans_used: u64,
+    pub scans_throttled: u64,
+    /// Scans with no fresh entry of a mapped BSSID (nothing to learn).
+    pub scans_uninformative: u64,
+    pub wifi_readings: u64,
+    pub unknown_bssids: u64,
+    /// Every particle died (walls): re-initialised around the last good estimate.
+    pub recoveries: u64,
+    pub injections: u64,
+    pub resamples: u64,
+}
+
+/// The localizer.
+#[derive(Debug)]
+pub struct PhoneLocalizer {
+    cfg: PhoneConfig,
+    maps: Arc<PhoneMaps>,
+    odo: GaitOdometry,
+    cal: Calibration,
+    pf: Option<ParticleFilter<Particle>>,
+    /// Recent particle positions (time, positions), for Wi-Fi readings placed at `last_seen`.
+    history: VecDeque<(TimeNs, Vec<Vec2>)>,
+    scan_times: VecDeque<TimeNs>,
+    prev_scan_t: Option<TimeNs>,
+    last_step_t: Option<TimeNs>,
+    mag_sum: f64,
+    mag_n: u32,
+    last: Option<PositionEstimate>,
+    stats: PhoneStats,
+    init_rng: FilterRng,
+    cache: CellCache,
+}
+
+/// Cell of the per-scan likelihood cache (m): the maps' mean grids are 2 m, so particles in
+/// the same metre share a prediction (evaluated at the cell centre).
+const CACHE_CELL_M: f64 = 1.0;
+
+/// A dense scratch grid over the cloud's bounding box, memoising a function of the cell.
+#[derive(Debug, Default)]
+struct CellCache {
+    vals: Vec<f64>,
+}
+
+impl CellCache {
+    /// Calls `out(j, f(cell centre of pos[j]))` for every position, evaluating `f` once per
+    /// occupied cell (directly per position when the cloud is too spread for a grid).
+    fn fill(
+        &mut self,
+        pos: &[Vec2],
+        cell: f64,
+        mut f: impl FnMut(Vec2) -> f64,
+        mut out: impl FnMut(usize, f64),
+    ) {
+        let (mut lo, mut hi) =
+            (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+        for p in pos {
+            lo = Vec2::new(lo.x.min(p.x), lo.y.min(p.y));
+            hi = Vec2::new(hi.x.max(p.x), hi.y.max(p.y));
+        }
+        let nx = libm::floor((hi.x - lo.x) / cell) as usize + 1;
+        let ny = libm::floor((hi.y - lo.y) / cell) as usize + 1;
+        if !(lo.x.is_finite() && hi.y.is_finite()) || nx.saturating_mul(ny) > 4 * pos.len().max(1024) {
+            for (j, p) in pos.iter().enumerate() {
+                out(j, f(*p));
+            }
+            return;
+        }
+        self.vals.clear();
+        self.vals.resize(nx * ny, f64::NAN);
+        for (j, p) in pos.iter().enumerate() {
+            let (ix, iy) = (((p.x - lo.x) / cell) as usize, ((p.y - lo.y) / cell) as usize);
+            let c = iy.min(ny - 1) * nx + ix.min(nx - 1);
+            let mut v = self.vals[c];
+            if v.is_nan() {
+                v = f(Vec2::new(lo.x + (ix as f64 + 0.5) * cell, lo.y + (iy as f64 + 0.5) * cell));
+                self.vals[c] = v;
+            }
+            out(j, v);
+        }
+    }
+}
+
+/// How long the position history reaches back (Wi-Fi cache ages beyond are placed at the
+/// oldest entry).
+const HISTORY_NS: TimeNs = 20_000_000_000;
+
+impl PhoneLocalizer {
+    /// A localizer with the step model `gait` (cadence weight, stride scale) and the survey
+    /// calibration `cal` (scale and heading offset applied to every step).
+    pub fn new(maps: Arc<PhoneMaps>, cfg: PhoneConfig, gait: GaitConfig, cal: Calibration) -> Self {
+        use rand::SeedableRng;
+        PhoneLocalizer {
+            cfg,
+            maps,
+            odo: GaitOdometry::new(gait, OrientationConfig::default()),
+            cal,
+            pf: None,
+            history: VecDeque::new(),
+            scan_times: VecDeque::new(),
+            prev_scan_t: None,
+            last_step_t: None,
+            mag_sum: 0.0,
+            mag_n: 0,
+            last: None,
+            stats: PhoneStats::default(),
+            init_rng: FilterRng::seed_from_u64(cfg.seed ^ 0x005E_ED0F_1A17),
+            cache: CellCache::default(),
+        }
+    }
+
+    pub fn stats(&self) -> PhoneStats {
+        let mut s = self.stats;
+        s.resamples = self.pf.as_ref().map_or(0, |p| p.resamples());
+        s
+    }
+
+    pub fn estimate(&self) -> Option<PositionEstimate> {
+        self.last
+    }
+
+    pub fn particles(&self) -> &[Particle] {
+        self.pf.as_ref().map_or(&[], |p| p.particles())
+    }
+
+    /// Starts (or restarts) tracking at a known position with `sigma_m` spread.
+    pub fn set_position(&mut self, t_ns: TimeNs, p: Vec2, sigma_m: f64) {
+        let n = self.cfg.particles.max(1);
+        let sigma = if sigma_m.is_finite() && sigma_m > 0.0 { sigma_m } else { self.cfg.start_sigma_m };
+        let cfg = self.cfg;
+        let plan = &self.maps.plan;
+        let rng = &mut self.init_rng;
+        let particles: Vec<Particle> = (0..n)
+            .map(|_| {
+                let mut q = p;
+                for _ in 0..20 {
+                    q = p + Vec2::new(sigma * gauss(rng), sigma * gauss(rng));
+                    if plan.is_inside(q) {
+                        break;
+                    }
+                }
+                Particle {
+                    p: q,
+                    heading_bias: cfg.bias_init_rad * gauss(rng),
+                    scale: 1.0 + cfg.scale_init * gauss(rng),
+                }
+            })
+            .collect();
+        self.start_filter(particles);
+        self.history.clear();
+        self.record(t_ns);
+        self.extract(t_ns);
+    }
+
+    fn start_filter(&mut self, particles: Vec<Particle>) {
+        match &mut self.pf {
+            Some(pf) => pf.reset(particles),
+            None => self.pf = Some(ParticleFilter::new(particles, ParticleConfig::default(), self.cfg.seed)),
+        }
+    }
+
+    fn record(&mut self, t: TimeNs) {
+        if let Some(pf) = &self.pf {
+            self.history.push_back((t, pf.particles().iter().map(|q| q.p).collect()));
+            while self.history.front().is_some_and(|(h, _)| t - h > HISTORY_NS) {
+                self.history.pop_front();
+            }
+        }
+    }
+
+    /// Feeds one event; returns a new estimate after a step or a Wi-Fi update.
+    pub fn push(&mut self, ev: &SensorEvent) -> Option<PositionEstimate> {
+        if ev.validate().is_err() {
+            // Invalid samples are counted by the orientation filter; nothing to do here.
+            self.odo.push(ev);
+            return None;
+        }
+        if let SensorEvent::Mag(m) = ev {
+            let (x, y, z) = (m.x as f64, m.y as f64, m.z as f64);
+            let n = libm::sqrt(x * x + y * y + z * z);
+            self.mag_sum += n;
+            self.mag_n += 1;
+        }
+        if let Some(step) = self.odo.push(ev) {
+            self.stats.steps += step.steps as u64;
+            if self.pf.is_some() {
+                self.motion(step.t_ns, step.length_m, step.heading_world_rad);
+                return self.extract(step.t_ns);
+            }
+        }
+        if let SensorEvent::Wifi(scan) = ev {
+            return self.wifi(scan);
+        }
+        None
+    }
+
+    /// Moves the cloud by one step of `length` (m) towards `heading` (rad, world, before the
+    /// survey calibration) — what each gait step does; public for external step sources.
+    pub fn apply_step(&mut self, t: TimeNs, length: f64, heading: f64) {
+        if self.pf.is_some() {
+            self.motion(t, length, heading);
+            self.extract(t);
+        }
+    }
+
+    fn motion(&mut self, t: TimeNs, length: f64, heading: f64) {
+        let cfg = self.cfg;
+        let maps = Arc::clone(&self.maps);
+        let dt = self.last_step_t.map_or(0.5, |l| ((t - l) as f64 * 1e-9).clamp(0.0, 5.0));
+        self.last_step_t = Some(t);
+        let mag = (self.mag_n > 0).then(|| self.mag_sum / self.mag_n as f64);
+        (self.mag_sum, self.mag_n) = (0.0, 0);
+        let length = length * self.cal.scale;
+        let heading = heading + self.cal.heading_offset_rad;
+        let soft_log = libm::log(cfg.soft_wall_penalty.clamp(1e-6, 1.0));
+        let off_log = libm::log(cfg.off_path_penalty.clamp(1e-6, 1.0));
+        let Some(pf) = &mut self.pf else { return };
+        let standing = cfg.standing_noise_m * libm::sqrt(dt);
+        pf.predict(|q, r| {
+            let (g0, g1) = gauss_pair(r);
+            let (g2, g3) = gauss_pair(r);
+            let (g4, g5) = gauss_pair(r);
+            q.heading_bias += cfg.bias_walk_rad * g0;
+            q.scale = (q.scale + cfg.scale_walk * g1).clamp(0.5, 1.6);
+            let mut h = heading + q.heading_bias + cfg.heading_noise_rad * g2;
+            if cfg.declination_gain != 0.0
+                && let Some(m) = &maps.magnetic
+            {
+                let (d, sd) = m.predict(q.p).declination();
+                if sd < 0.3 {
+                    // The map's declination is the field's angle east of north; the odometry
+                    // assumed magnetic north is +y, so a field turned east by d turned the
+                    // heading measured from it west by d.
+                    h -= cfg.declination_gain * d;
+                }
+            }
+            let l = length * q.scale * (1.0 + cfg.length_noise * g3);
+            let noise = cfg.xy_noise_m + standing;
+            let (sh, ch) = libm::sincos(h);
+            let to = q.p + Vec2::new(l * ch + noise * g4, l * sh + noise * g5);
+            let (hard, soft) = maps.check_move(q.p, to);
+            if hard {
+                return f64::NEG_INFINITY;
+            }
+            q.p = to;
+            let off = match &maps.walkable {
+                Some(w) if off_log < 0.0 && !w.walked(to) => off_log,
+                _ => 0.0,
+            };
+            soft as f64 * soft_log + off
+        });
+        if cfg.magnitude_temper > 0.0
+            && let (Some(m), Some(z)) = (&maps.magnetic, mag)
+        {
+            let temper = cfg.magnitude_temper;
+            pf.update(|q| {
+                let pr = m.predict(q.p);
+                let v = pr.magnitude_var_ut2.max(1.0);
+                -0.5 * temper * (z - pr.magnitude_ut) * (z - pr.magnitude_ut) / v
+            });
+        }
+        self.settle(t);
+        self.record(t);
+    }
+
+    /// After a weight change: recover from total death, normalise, resample.
+    fn settle(&mut self, t: TimeNs) {
+        let Some(pf) = &mut self.pf else { return };
+        if pf.normalise().is_none() {
+            // Every hypothesis died: start again around the last good estimate.
+            self.stats.recoveries += 1;
+            let (c, s) = match self.last {
+                Some(e) => (Vec2::new(e.x_m, e.y_m), e.accuracy_m.max(2.0)),
+                None => (pf.particles()[0].p, 3.0),
+            };
+            self.set_position(t, c, s);
+            return;
+        }
+        pf.resample_if_needed(false);
+    }
+
+    fn wifi(&mut self, scan: &WifiScan) -> Option<PositionEstimate> {
+        let fresh_since = self.prev_scan_t.unwrap_or(scan.t_ns - 5_000_000_000);
+        self.prev_scan_t = Some(scan.t_ns);
+        match self.cfg.wifi {
+            WifiUse::Off => return None,
+            WifiUse::Throttled => {
+                while self.scan_times.front().is_some_and(|t| scan.t_ns - t >= 120_000_000_000) {
+                    self.scan_times.pop_front();
+                }
+                if self.scan_times.len() >= 4 {
+                    self.stats.scans_throttled += 1;
+                    return None;
+                }
+                self.scan_times.push_back(scan.t_ns);
+            }
+            WifiUse::All => {}
+        }
+        let maps = Arc::clone(&self.maps);
+        // Fresh readings of mapped BSSIDs: (field index, rssi, last_seen).
+        let mut readings: Vec<(usize, f64, TimeNs)> = Vec::new();
+        let mut heard: Vec<Bssid> = Vec::new();
+        for e in &scan.entries {
+            if e.last_seen_ns <= fresh_since || e.last_seen_ns > scan.t_ns + 1_000_000_000 {
+                continue;
+            }
+            heard.push(e.bssid);
+            match maps.wifi.index_of(e.bssid) {
+                Some(k) => readings.push((k, e.rssi_dbm as f64, e.last_seen_ns)),
+                None => self.stats.unknown_bssids += 1,
+            }
+        }
+        if readings.is_empty() {
+            self.stats.scans_uninformative += 1;
+            return None;
+        }
+        self.stats.scans_used += 1;
+        self.stats.wifi_readings += readings.len() as u64;
+        if self.pf.is_none() {
+            if !self.cfg.global {
+                return None;
+            }
+            // Global localization: the first informative scan seeds the cloud.
+            let particles = self.sample_from_wifi(&readings, self.cfg.particles.max(1));
+            self.start_filter(particles);
+            self.record(scan.t_ns);
+            return self.extract(scan.t_ns);
+        }
+        heard.sort();
+        // BSSIDs expected here but not heard: judged at the current estimate.
+        let mut missing: Vec<usize> = Vec::new();
+        if self.cfg.use_nondetections
+            && let Some(e) = self.last
+        {
+            let c = Vec2::new(e.x_m, e.y_m);
+            for (k, f) in maps.wifi.fields.iter().enumerate() {
+                if heard.binary_search(&f.bssid).is_err()
+                    && f.grid.spec.contains(c)
+                    && f.predict(c).p_detect >= 0.5
+                {
+                    missing.push(k);
+                }
+            }
+        }
+        let cfg = self.cfg;
+        // Positions of the particles at each reading's time, by history index.
+        let hist: Vec<Option<usize>> = readings
+            .iter()
+            .map(|(_, _, t)| {
+                let i = self.history.partition_point(|(h, _)| *h <= *t);
+                (!self.history.is_empty()).then(|| if i == 0 { 0 } else { i - 1 })
+            })
+            .collect();
+        let n = self.pf.as_ref().map_or(0, |p| p.len());
+        let mut ll = alloc::vec![0.0f64; n];
+        let current: Vec<Vec2> =
+            self.pf.as_ref().map_or(Vec::new(), |pf| pf.particles().iter().map(|q| q.p).collect());
+        for ((k, z, _), h) in readings.iter().zip(&hist) {
+            let pos: &[Vec2] = match h {
+                Some(i) if self.history[*i].1.len() == n => &self.history[*i].1,
+                _ => &current,
+            };
+            let f = &maps.wifi.fields[*k];
+            // Particles share cells: one prediction per occupied cell.
+            self.cache.fill(pos, CACHE_CELL_M, |c| reading_loglik(f.predict(c), *z, &cfg), |j, v| ll[j] += v);
+        }
+        if let Some(pf) = &self.pf {
+            for &k in &missing {
+                let f = &maps.wifi.fields[k];
+                self.cache.fill(
+                    &current,
+                    CACHE_CELL_M,
+                    |c| libm::log(1.0 - f.predict(c).p_detect.clamp(0.0, 0.95)),
+                    |j, v| ll[j] += v,
+                );
+            }
+            let _ = pf;
+        }
+        let temper = cfg.wifi_temper;
+        let Some(pf) = &mut self.pf else { return None };
+        let mut j = 0;
+        // Mean likelihood (before normalising) for the augmented-MCL averages.
+        let prior: Vec<f64> = pf.weights().collect();
+        pf.update(|_| {
+            let v = temper * ll[j];
+            j += 1;
+            v
+        });
+        // Per reading (a geometric mean), so that scans with many and with few readings are
+        // comparable: the augmented-MCL averages watch how well the cloud explains a reading.
+        let per = 1.0 / (readings.len() + missing.len()) as f64;
+        let mean_lik: f64 = prior.iter().zip(&ll).map(|(w, l)| w * libm::exp(l * per)).sum();
+        pf.observe_likelihood(mean_lik);
+        let share = pf.injection_share();
+        let t = scan.t_ns;
+        self.settle(t);
+        // Recovery by injection where there is no known start to trust (global mode): the
+        // per-scan likelihood is noisy, so only a clear, sustained drop triggers it.
+        if self.cfg.global && share > 0.2 {
+            let k = (share * 0.5 * self.cfg.particles as f64) as usize;
+            let fresh = self.sample_from_wifi(&readings, k.max(1));
+            if let Some(pf) = &mut self.pf {
+                let mut it = fresh.into_iter();
+                let injected = pf.inject(share * 0.5, |_| {
+                    it.next().unwrap_or(Particle { p: Vec2::default(), heading_bias: 0.0, scale: 1.0 })
+                });
+                if injected > 0 {
+                    self.stats.injections += 1;
+                }
+            }
+        }
+        self.record(t);
+        self.extract(t)
+    }
+
+    /// Draws `n` particles over the floor in proportion to the Wi-Fi likelihood of `readings`:
+    /// candidates uniform inside the outline, resampled by likelihood.
+    fn sample_from_wifi(&mut self, readings: &[(usize, f64, TimeNs)], n: usize) -> Vec<Particle> {
+        let maps = Arc::clone(&self.maps);
+        let b = maps.plan.bounds();
+        let cfg = self.cfg;
+        let rng = &mut self.init_rng;
+        let m = (n * 10).clamp(2000, 50_000);
+        let mut cands: Vec<(Vec2, f64)> = Vec::with_capacity(m);
+        let mut tries = 0;
+        while cands.len() < m && tries < 50 * m {
+            tries += 1;
+            let p = Vec2::new(
+                rng.random_range(b.min.x..b.max.x.max(b.min.x + 1e-9)),
+                rng.random_range(b.min.y..b.max.y.max(b.min.y + 1e-9)),
+            );
+            if !maps.plan.is_inside(p) {
+                continue;
+            }
+            let l: f64 = readings
+                .iter()
+                .map(|(k, z, _)| reading_loglik(maps.wifi.fields[*k].predict(p), *z, &cfg))
+                .sum();
+            cands.push((p, cfg.wifi_temper * l));
+        }
+        if cands.is_empty() {
+            return (0..n).map(|_| Particle { p: b.min, heading_bias: 0.0, scale: 1.0 }).collect();
+        }
+        let max = cands.iter().map(|c| c.1).fold(f64::NEG_INFINITY, f64::max);
+        let w: Vec<f64> = cands.iter().map(|c| libm::exp(c.1 - max)).collect();
+        let total: f64 = w.iter().sum();
+        let step = total / n as f64;
+        let mut u = rng.random::<f64>() * step;
+        let (mut c, mut i) = (w[0], 0);
+        let mut out = Vec::with_capacity(n);
+        for _ in 0..n {
+            while u > c && i + 1 < w.len() {
+                i += 1;
+                c += w[i];
+            }
+            let jitter = Vec2::new(0.5 * gauss(rng), 0.5 * gauss(rng));
+            out.push(Particle {
+                p: cands[i].0 + jitter,
+                heading_bias: cfg.bias_init_rad * gauss(rng),
+                scale: 1.0 + cfg.scale_init * gauss(rng),
+            });
+            u += step;
+        }
+        out
+    }
+
+    /// The densest cluster's mean, accuracy radius and confidence.
+    fn extract(&mut self, t: TimeNs) -> Option<PositionEstimate> {
+        // Estimates come out in time order (a step's analysis tick can be a little older than
+        // the Wi-Fi scan just used).
+        let t = self.last.map_or(t, |l| l.t_ns.max(t));
+        let pf = self.pf.as_ref()?;
+        let cell = 1.5;
+        let ws: Vec<f64> = pf.weights().collect();
+        let total: f64 = ws.iter().sum();
+        if total.is_nan() || total <= 0.0 {
+            return None;
+        }
+        // Weight per 1.5 m cell on a dense grid over the cloud (a sorted map when it is spread
+        // over a large area, e.g. right after a global start).
+        let (mut lo, mut hi) =
+            (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+        for q in pf.particles() {
+            lo = Vec2::new(lo.x.min(q.p.x), lo.y.min(q.p.y));
+            hi = Vec2::new(hi.x.max(q.p.x), hi.y.max(q.p.y));
+        }
+        let key =
+            |p: Vec2| (libm::floor((p.x - lo.x) / cell) as i64, libm::floor((p.y - lo.y) / cell) as i64);
+        let (kx, ky) = key(hi);
+        let (nx, ny) = ((kx + 1) as usize, (ky + 1) as usize);
+        let best: (i64, i64) = if nx.saturating_mul(ny) <= 65_536 {
+            let mut grid = alloc::vec![0.0f64; nx * ny];
+            for (q, w) in pf.particles().iter().zip(&ws) {
+                let (i, j) = key(q.p);
+                grid[j as usize * nx + i as usize] += w;
+            }
+            let at = |i: i64, j: i64| {
+                if i < 0 || j < 0 || i >= nx as i64 || j >= ny as i64 {
+                    0.0
+                } else {
+                    grid[j as usize * nx + i as usize]
+                }
+            };
+            let mut best = ((0, 0), f64::NEG_INFINITY);
+            for j in 0..ny as i64 {
+                for i in 0..nx as i64 {
+                    if at(i, j) <= 0.0 {
+                        continue;
+                    }
+                    let s: f64 = (-1..=1)
+                        .flat_map(|di| (-1..=1).map(move |dj| (di, dj)))
+                        .map(|(di, dj)| at(i + di, j + dj))
+                        .sum();
+                    if s > best.1 {
+                        best = ((i, j), s);
+                    }
+                }
+            }
+            best.0
+        } else {
+            let mut cells: BTreeMap<(i64, i64), f64> = BTreeMap::new();
+            for (q, w) in pf.particles().iter().zip(&ws) {
+                *cells.entry(key(q.p)).or_default() += w;
+            }
+            let mut best = ((0, 0), f64::NEG_INFINITY);
+            for &(i, j) in cells.keys() {
+                let s: f64 = (-1..=1)
+                    .flat_map(|di| (-1..=1).map(move |dj| (i + di, j + dj)))
+                    .filter_map(|k| cells.get(&k))
+                    .sum();
+                if s > best.1 {
+                    best = ((i, j), s);
+                }
+            }
+            best.0
+        };
+        let center = Vec2::new(lo.x + (best.0 as f64 + 0.5) * cell, lo.y + (best.1 as f64 + 0.5) * cell);
+        let (mut sw, mut sx, mut sy) = (0.0, 0.0, 0.0);
+        for (q, w) in pf.particles().iter().zip(&ws) {
+            if q.p.distance(center) <= 3.0 {
+                sw += w;
+                sx += w * q.p.x;
+                sy += w * q.p.y;
+            }
+        }
+        if sw <= 0.0 {
+            return None;
+        }
+        let mean = Vec2::new(sx / sw, sy / sw);
+        let var: f64 = pf
+            .particles()
+            .iter()
+            .zip(&ws)
+            .map(|(q, w)| {
+                let d = q.p.distance(mean);
+                w * d * d
+            })
+            .sum::<f64>();
+        let heading = self.odo.heading_world_rad().map(|h| {
+            let b: f64 = pf.particles().iter().zip(&ws).map(|(q, w)| w * q.heading_bias).sum::<f64>() / total;
+            crate::math::wrap_angle(h + self.cal.heading_offset_rad + b)
+        });
+        let e = PositionEstimate {
+            t_ns: t,
+            x_m: mean.x,
+            y_m: mean.y,
+            floor: None,
+            heading_world_rad: heading,
+            accuracy_m: libm::sqrt(var / total).max(0.5),
+            confidence: (sw / total).clamp(0.0, 1.0),
+        };
+        self.last = Some(e);
+        Some(e)
+    }
+}
+
+/// Log-likelihood of one RSSI reading `z` given the map's prediction: detection probability
+/// times a Student-t of the reading around the mapped mean.
+#[inline]
+fn reading_loglik(pr: crate::field::wifi::WifiPrediction, z: f64, cfg: &PhoneConfig) -> f64 {
+    residual_loglik(z - pr.mean_dbm, pr.var_db2 + cfg.wifi_extra_var_db2, pr.p_detect, cfg.wifi_nu)
+}
+
+/// log p_detect + log t_ν(r; 0, var) (up to a constant).
+#[inline]
+fn residual_loglik(r: f64, var: f64, p_detect: f64, nu: f64) -> f64 {
+    libm::log(p_detect.clamp(0.02, 1.0))
+        - 0.5 * libm::log(var)
+        - 0.5 * (nu + 1.0) * libm::log(1.0 + r * r / (var * nu))
+}
+
+#[cfg(test)]
+mod tests;

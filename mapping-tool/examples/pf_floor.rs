@@ -1,0 +1,129 @@
+//! Runs the particle filter on a public-dataset floor's test walks (eval-floor's split) under
+//! several settings at once, building the maps a single time: a tool for studying the
+//! filter, not an evaluation (use `lodestone eval-floor --method pf` for that).
+//!
+//!     cargo run --release -p lodestone-mapping --example pf_floor -- ../shared/data/ilc/site1/F1 [validate] [NAME=VALUE… [-- NAME=VALUE…]…]
+//!
+//! `validate` never touches the test walks: the survey walks are split again (every 5th a
+//! validation walk, maps from the others). Settings are chosen on that split.
+use lodestone_core::event::SensorEvent;
+use lodestone_core::ilc;
+use lodestone_core::phone::{PhoneConfig, PhoneMaps, PhoneStats, WifiUse};
+use lodestone_mapping::eval::{
+    StepModel, run_pf, select_step_model, split_traces, survey_pairs, waypoints_of,
+};
+use std::sync::Arc;
+
+fn apply(cfg: &mut PhoneConfig, kv: &str) {
+    let (k, v) = kv.split_once('=').expect("NAME=VALUE");
+    let f: f64 = v.parse().unwrap_or(0.0);
+    match k {
+        "particles" => cfg.particles = f as usize,
+        "wifi" => {
+            cfg.wifi = match v {
+                "off" => WifiUse::Off,
+                "throttled" => WifiUse::Throttled,
+                _ => WifiUse::All,
+            }
+        }
+        "heading" => cfg.heading_noise_rad = f,
+        "length" => cfg.length_noise = f,
+        "xy" => cfg.xy_noise_m = f,
+        "bias_walk" => cfg.bias_walk_rad = f,
+        "bias_init" => cfg.bias_init_rad = f,
+        "scale_walk" => cfg.scale_walk = f,
+        "scale_init" => cfg.scale_init = f,
+        "soft" => cfg.soft_wall_penalty = f,
+        "offpath" => cfg.off_path_penalty = f,
+        "nu" => cfg.wifi_nu = f,
+        "extra" => cfg.wifi_extra_var_db2 = f,
+        "temper" => cfg.wifi_temper = f,
+        "nondet" => cfg.use_nondetections = f != 0.0,
+        "decl" => cfg.declination_gain = f,
+        "mag" => cfg.magnitude_temper = f,
+        "global" => cfg.global = f != 0.0,
+        "seed" => cfg.seed = f as u64,
+        _ => panic!("unknown setting {k}"),
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    let dir = std::path::PathBuf::from(&args[1]);
+    let floor = ilc::read_floor(&dir)?;
+    let paths = ilc::list_traces(&dir)?;
+    let validate = args.get(2).is_some_and(|a| a == "validate");
+    let (tests, surveys) = split_traces(&paths, 5);
+    let (tests, surveys) = if validate {
+        let owned: Vec<std::path::PathBuf> = surveys.iter().map(|p| (*p).clone()).collect();
+        let (v, s) = split_traces(&owned, 5);
+        (v.into_iter().cloned().collect::<Vec<_>>(), s.into_iter().cloned().collect::<Vec<_>>())
+    } else {
+        (tests.into_iter().cloned().collect(), surveys.into_iter().cloned().collect())
+    };
+    let tests: Vec<&std::path::PathBuf> = tests.iter().collect();
+    let surveys: Vec<&std::path::PathBuf> = surveys.iter().collect();
+    println!(
+        "{} walks scored, maps from {} ({})",
+        tests.len(),
+        surveys.len(),
+        if validate { "validation split of the surveys" } else { "test walks" }
+    );
+    let threads = lodestone_mapping::import::default_threads();
+    let load = |ps: &[&std::path::PathBuf]| -> Vec<Vec<SensorEvent>> {
+        lodestone_mapping::import::par_map(ps, threads, |p| {
+            ilc::read_trace(p).map(|t| t.events).unwrap_or_default()
+        })
+    };
+    let sv = load(&surveys);
+    let tv = load(&tests);
+    let per: Vec<_> = lodestone_mapping::import::par_map(&sv, threads, |e| survey_pairs(e));
+    let model = select_step_model(&per).unwrap_or(StepModel::DEFAULT);
+    let refs: Vec<&[SensorEvent]> = sv.iter().map(|v| v.as_slice()).collect();
+    let (wifi, magnetic, walkable, _) =
+        lodestone_mapping::map::build_all(&refs, &floor.plan, &Default::default())?;
+    let maps = Arc::new(PhoneMaps::new(floor.plan.clone(), wifi, magnetic, Some(walkable)));
+    // Each remaining argument group separated by "--" is one setting; "base" alone is the default.
+    let first = if validate { 3 } else { 2 };
+    let groups: Vec<Vec<String>> =
+        args[first.min(args.len())..].split(|a| a == "--").map(|g| g.to_vec()).collect();
+    let groups = if groups.is_empty() || groups.iter().all(|g| g.is_empty()) { vec![vec![]] } else { groups };
+    for g in groups {
+        let mut cfg = PhoneConfig::default();
+        for kv in &g {
+            apply(&mut cfg, kv);
+        }
+        let t0 = cpu_time::ProcessTime::now();
+        let results: Vec<(Vec<f64>, PhoneStats, f64)> =
+            lodestone_mapping::import::par_map(&tv, threads, |ev| {
+                let wps = waypoints_of(ev);
+                let start = if cfg.global { None } else { wps.first() };
+                let (est, stats) = run_pf(ev, start, &maps, &model, cfg);
+                let (pts, _) = lodestone_core::eval::score_at_waypoints(&wps[1..], &est);
+                let dur =
+                    (ev.last().map_or(0, |e| e.t_ns()) - ev.first().map_or(0, |e| e.t_ns())) as f64 * 1e-9;
+                (pts.iter().map(|p| p.error_m).collect(), stats, dur)
+            });
+        let cpu = t0.elapsed().as_secs_f64();
+        let mut all: Vec<f64> = results.iter().flat_map(|r| r.0.iter().copied()).collect();
+        all.sort_by(f64::total_cmp);
+        let n = all.len();
+        let mean = all.iter().sum::<f64>() / n as f64;
+        let secs: f64 = results.iter().map(|r| r.2).sum();
+        let sum = |f: fn(&PhoneStats) -> u64| results.iter().map(|r| f(&r.1)).sum::<u64>();
+        println!(
+            "{:<40} mean {:.2} median {:.2} p90 {:.2} max {:.1} | cpu {:.3} ms/s | inj {} rec {} scans {} unk {}",
+            if g.is_empty() { "default".to_string() } else { g.join(" ") },
+            mean,
+            all[n / 2],
+            all[(n * 9) / 10],
+            all[n - 1],
+            1000.0 * cpu / secs,
+            sum(|s| s.injections),
+            sum(|s| s.recoveries),
+            sum(|s| s.scans_used),
+            sum(|s| s.unknown_bssids)
+        );
+    }
+    Ok(())
+}
