@@ -4,9 +4,6 @@
 //!     cargo bench -p lodestone-core --bench maps
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use lodestone_core::field::magnetic::{MagneticMapConfig, build_magnetic_map, positioned_readings};
-use lodestone_core::field::survey::{Positioning, position_survey};
-use lodestone_core::field::wifi::{WifiMapConfig, WifiSurvey, build_map};
 use lodestone_core::geometry::Vec2;
 use lodestone_core::sim::office::office_plan;
 use lodestone_core::sim::{SimConfig, simulate};
@@ -16,13 +13,9 @@ use std::hint::black_box;
 fn benches(c: &mut Criterion) {
     let plan = office_plan();
     let out = simulate(&plan, &SimConfig { seconds: 360.0, seed: 3, ..SimConfig::default() }).unwrap();
-    let track = position_survey(&out.events, Positioning::Odometry).unwrap();
-    let mut survey = WifiSurvey::default();
-    survey.add_log(&out.events, &track);
-    let (wifi, _) = build_map(&survey, &plan.bounds(), &WifiMapConfig::default());
-    let mag =
-        build_magnetic_map(&positioned_readings(&[&track]), &plan.bounds(), &MagneticMapConfig::default())
-            .unwrap();
+    let maps =
+        lodestone_core::phone::PhoneMaps::from_surveys(plan.clone(), &[out.events.as_slice()]).unwrap();
+    let (wifi, mag) = (maps.wifi, maps.magnetic.unwrap());
     let b = plan.bounds();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     // Global localization: particles all over the floor. Tracking: a cloud of σ = 3 m.

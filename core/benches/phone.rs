@@ -5,10 +5,6 @@
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use lodestone_core::event::SensorEvent;
-use lodestone_core::field::magnetic::{MagneticMapConfig, build_magnetic_map, positioned_readings};
-use lodestone_core::field::survey::{Positioning, position_survey};
-use lodestone_core::field::walkable::WalkableGrid;
-use lodestone_core::field::wifi::{WifiMapConfig, WifiSurvey, build_map};
 use lodestone_core::gait::GaitConfig;
 use lodestone_core::gait::calibration::Calibration;
 use lodestone_core::geometry::Vec2;
@@ -20,15 +16,7 @@ use std::sync::Arc;
 fn benches(c: &mut Criterion) {
     let plan = office_plan();
     let out = simulate(&plan, &SimConfig { seconds: 360.0, seed: 3, ..SimConfig::default() }).unwrap();
-    let track = position_survey(&out.events, Positioning::Odometry).unwrap();
-    let mut survey = WifiSurvey::default();
-    survey.add_log(&out.events, &track);
-    let (wifi, _) = build_map(&survey, &plan.bounds(), &WifiMapConfig::default());
-    let mag =
-        build_magnetic_map(&positioned_readings(&[&track]), &plan.bounds(), &MagneticMapConfig::default())
-            .ok();
-    let walk = WalkableGrid::from_tracks(&[&track], &plan.bounds(), 1.0, 2.0);
-    let maps = Arc::new(PhoneMaps::new(plan.clone(), wifi, mag, Some(walk)));
+    let maps = Arc::new(PhoneMaps::from_surveys(plan.clone(), &[out.events.as_slice()]).unwrap());
     let scan = out
         .events
         .iter()

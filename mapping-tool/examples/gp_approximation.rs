@@ -7,40 +7,23 @@
 //!     cargo run --release -p lodestone-mapping --example gp_approximation -- ../shared/data/ilc/site1/F1 [N]
 use lodestone_core::event::SensorEvent;
 use lodestone_core::field::gp::{ExactGp, FitOptions, GpData, MeanMode, SeHyper, fit_hyper};
-use lodestone_core::field::survey::Positioning;
-use lodestone_core::field::wifi::{WifiMapConfig, WifiSurvey, build_field};
+use lodestone_core::field::wifi::{WifiMapConfig, build_field};
 use lodestone_core::geometry::Vec2;
-use lodestone_core::ilc;
-use lodestone_mapping::eval::split_traces;
-use lodestone_mapping::map::position_surveys;
+use lodestone_mapping::map::wifi_survey_of;
 use std::time::Instant;
+
+fn as_slices(v: &[Vec<SensorEvent>]) -> Vec<&[SensorEvent]> {
+    v.iter().map(|e| e.as_slice()).collect()
+}
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let dir = std::path::PathBuf::from(args.get(1).map_or("../shared/data/ilc/site1/F1", |s| s.as_str()));
     let n_bssids: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20);
-    let floor = ilc::read_floor(&dir)?;
-    let paths = ilc::list_traces(&dir)?;
-    let (tests, surveys) = split_traces(&paths, 5);
     let threads = lodestone_mapping::import::default_threads();
-    let load = |ps: &[&std::path::PathBuf]| -> Vec<Vec<SensorEvent>> {
-        lodestone_mapping::import::par_map(ps, threads, |p| {
-            ilc::read_trace(p).map(|t| t.events).unwrap_or_default()
-        })
-    };
-    let collect = |events: &[Vec<SensorEvent>]| {
-        let refs: Vec<&[SensorEvent]> = events.iter().map(|v| v.as_slice()).collect();
-        let tracks = position_surveys(&refs, Positioning::Odometry, threads);
-        let mut w = WifiSurvey::default();
-        for (e, t) in refs.iter().zip(&tracks) {
-            if let Some(t) = t {
-                w.add_log(e, t);
-            }
-        }
-        w
-    };
-    let survey = collect(&load(&surveys));
-    let test = collect(&load(&tests));
+    let (floor, test_events, survey_events) = lodestone_mapping::eval::load_floor_split(&dir, 5, threads)?;
+    let survey = wifi_survey_of(&as_slices(&survey_events), threads);
+    let test = wifi_survey_of(&as_slices(&test_events), threads);
     let cfg = WifiMapConfig::default();
     let bounds = floor.plan.bounds();
     let mut rows = Vec::new();

@@ -5,8 +5,6 @@
 use lodestone_core::bundle::{MapBundle, Provenance};
 use lodestone_core::event::SensorEvent;
 use lodestone_core::field::survey::Positioning;
-use lodestone_core::ilc;
-use lodestone_mapping::eval::split_traces;
 use lodestone_mapping::map::{MapBuildOptions, build_maps, eval_maps, print_eval};
 use std::time::Instant;
 
@@ -19,17 +17,8 @@ fn main() -> anyhow::Result<()> {
         Positioning::Odometry
     };
     let t0 = Instant::now();
-    let floor = ilc::read_floor(&dir)?;
-    let paths = ilc::list_traces(&dir)?;
-    let (tests, surveys) = split_traces(&paths, 5);
     let threads = lodestone_mapping::import::default_threads();
-    let load = |ps: &[&std::path::PathBuf]| -> Vec<Vec<SensorEvent>> {
-        lodestone_mapping::import::par_map(ps, threads, |p| {
-            ilc::read_trace(p).map(|t| t.events).unwrap_or_default()
-        })
-    };
-    let sv = load(&surveys);
-    let tv = load(&tests);
+    let (floor, tv, sv) = lodestone_mapping::eval::load_floor_split(&dir, 5, threads)?;
     println!("read {} surveys + {} tests in {:.1} s", sv.len(), tv.len(), t0.elapsed().as_secs_f64());
     let opts = MapBuildOptions { positioning, ..MapBuildOptions::default() };
     let refs: Vec<&[SensorEvent]> = sv.iter().map(|v| v.as_slice()).collect();

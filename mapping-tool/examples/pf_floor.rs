@@ -7,11 +7,8 @@
 //! `validate` never touches the test walks: the survey walks are split again (every 5th a
 //! validation walk, maps from the others). Settings are chosen on that split.
 use lodestone_core::event::SensorEvent;
-use lodestone_core::ilc;
 use lodestone_core::phone::{PhoneConfig, PhoneMaps, PhoneStats, WifiUse};
-use lodestone_mapping::eval::{
-    StepModel, run_pf, select_step_model, split_traces, survey_pairs, waypoints_of,
-};
+use lodestone_mapping::eval::{StepModel, run_pf, select_step_model, survey_pairs, waypoints_of};
 use std::sync::Arc;
 
 fn apply(cfg: &mut PhoneConfig, kv: &str) {
@@ -42,6 +39,8 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "decl" => cfg.declination_gain = f,
         "mag" => cfg.magnitude_temper = f,
         "global" => cfg.global = f != 0.0,
+        "inject" => cfg.inject_when_tracking = f != 0.0,
+        "inject_at" => cfg.injection_threshold = f,
         "seed" => cfg.seed = f as u64,
         _ => panic!("unknown setting {k}"),
     }
@@ -50,33 +49,25 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let dir = std::path::PathBuf::from(&args[1]);
-    let floor = ilc::read_floor(&dir)?;
-    let paths = ilc::list_traces(&dir)?;
     let validate = args.get(2).is_some_and(|a| a == "validate");
-    let (tests, surveys) = split_traces(&paths, 5);
-    let (tests, surveys) = if validate {
-        let owned: Vec<std::path::PathBuf> = surveys.iter().map(|p| (*p).clone()).collect();
-        let (v, s) = split_traces(&owned, 5);
-        (v.into_iter().cloned().collect::<Vec<_>>(), s.into_iter().cloned().collect::<Vec<_>>())
+    let threads = lodestone_mapping::import::default_threads();
+    let (floor, tv, sv) = if validate {
+        // The surveys split again: every 5th a validation walk, maps from the others.
+        let (floor, _, surveys) = lodestone_mapping::eval::load_floor_split(&dir, 5, threads)?;
+        let (mut v, mut s) = (Vec::new(), Vec::new());
+        for (i, e) in surveys.into_iter().enumerate() {
+            if i % 5 == 0 { v.push(e) } else { s.push(e) }
+        }
+        (floor, v, s)
     } else {
-        (tests.into_iter().cloned().collect(), surveys.into_iter().cloned().collect())
+        lodestone_mapping::eval::load_floor_split(&dir, 5, threads)?
     };
-    let tests: Vec<&std::path::PathBuf> = tests.iter().collect();
-    let surveys: Vec<&std::path::PathBuf> = surveys.iter().collect();
     println!(
         "{} walks scored, maps from {} ({})",
-        tests.len(),
-        surveys.len(),
+        tv.len(),
+        sv.len(),
         if validate { "validation split of the surveys" } else { "test walks" }
     );
-    let threads = lodestone_mapping::import::default_threads();
-    let load = |ps: &[&std::path::PathBuf]| -> Vec<Vec<SensorEvent>> {
-        lodestone_mapping::import::par_map(ps, threads, |p| {
-            ilc::read_trace(p).map(|t| t.events).unwrap_or_default()
-        })
-    };
-    let sv = load(&surveys);
-    let tv = load(&tests);
     let per: Vec<_> = lodestone_mapping::import::par_map(&sv, threads, |e| survey_pairs(e));
     let model = select_step_model(&per).unwrap_or(StepModel::DEFAULT);
     let refs: Vec<&[SensorEvent]> = sv.iter().map(|v| v.as_slice()).collect();

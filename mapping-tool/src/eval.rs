@@ -400,6 +400,25 @@ fn median_time_to_fix(times: &[Option<f64>]) -> Option<f64> {
     m.is_finite().then_some(m)
 }
 
+/// The events of one walk.
+pub type Walk = Vec<SensorEvent>;
+
+/// Reads a public-dataset floor and the events of its test and survey walks (the protocol's
+/// split, every `k`-th trace a test walk); unreadable traces come back empty.
+pub fn load_floor_split(
+    floor_dir: &Path,
+    k: usize,
+    threads: usize,
+) -> Result<(ilc::IlcFloor, Vec<Walk>, Vec<Walk>)> {
+    let floor = ilc::read_floor(floor_dir)?;
+    let paths = ilc::list_traces(floor_dir)?;
+    let (tests, surveys) = split_traces(&paths, k.max(1));
+    let load = |ps: &[&PathBuf]| -> Vec<Vec<SensorEvent>> {
+        crate::import::par_map(ps, threads, |p| ilc::read_trace(p).map(|t| t.events).unwrap_or_default())
+    };
+    Ok((floor, load(&tests), load(&surveys)))
+}
+
 /// The protocol's split: sorted traces, every `k`-th (from index 0) a test walk, the rest
 /// surveys.
 pub fn split_traces(sorted: &[PathBuf], k: usize) -> (Vec<&PathBuf>, Vec<&PathBuf>) {

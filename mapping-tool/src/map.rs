@@ -428,24 +428,39 @@ pub fn map_eval(
     let survey_events = read_logs(&survey_paths)?;
     let survey_wifi = (!survey_events.is_empty()).then(|| {
         let refs: Vec<&[SensorEvent]> = survey_events.iter().map(|e| e.as_slice()).collect();
-        let tracks = position_surveys(&refs, Positioning::Odometry, threads);
-        let mut w = WifiSurvey::default();
-        for (e, t) in refs.iter().zip(&tracks) {
-            if let Some(t) = t {
-                w.add_log(e, t);
-            }
-        }
-        w
+        wifi_survey_of(&refs, threads)
     });
     let refs: Vec<&[SensorEvent]> = test_events.iter().map(|e| e.as_slice()).collect();
     Ok(eval_maps(&bundle.wifi, bundle.magnetic.as_ref(), survey_wifi.as_ref(), &refs, threads))
+}
+
+fn heatmap(
+    origin: Vec2,
+    (nx, ny, cell_m): (usize, usize, f64),
+    values: Vec<f64>,
+    unit: &str,
+    range: Option<(f64, f64)>,
+) -> crate::plot::Heatmap {
+    crate::plot::Heatmap { origin, cell_m, nx, ny, values, range, unit: unit.into() }
+}
+
+/// The Wi-Fi observations and scans of positioned logs (every log with two taps).
+pub fn wifi_survey_of(logs: &[&[SensorEvent]], threads: usize) -> WifiSurvey {
+    let tracks = position_surveys(logs, Positioning::Odometry, threads);
+    let mut w = WifiSurvey::default();
+    for (e, t) in logs.iter().zip(&tracks) {
+        if let Some(t) = t {
+            w.add_log(e, t);
+        }
+    }
+    w
 }
 
 /// `lodestone map plot`: SVG heat maps of mean and standard deviation (and detection
 /// probability) for the given BSSIDs — by default the four most observed — and of the
 /// magnetic field's magnitude, declination and uncertainty. Returns the files written.
 pub fn map_plot(bundle_path: &Path, out: &Path, bssids: &[String]) -> Result<Vec<PathBuf>> {
-    use crate::plot::{Heatmap, plot_heatmap};
+    use crate::plot::plot_heatmap;
     let bundle = read_bundle(bundle_path)?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let plan = &bundle.plan;
@@ -491,14 +506,8 @@ pub fn map_plot(bundle_path: &Path, out: &Path, bssids: &[String]) -> Result<Vec
             }
         }
         let tag = f.bssid.to_string().replace(':', "");
-        let h = |values: Vec<f64>, unit: &str, range: Option<(f64, f64)>| Heatmap {
-            origin: b.min,
-            cell_m: cell,
-            nx,
-            ny,
-            values,
-            range,
-            unit: unit.into(),
+        let h = |values: Vec<f64>, unit: &str, range: Option<(f64, f64)>| {
+            heatmap(b.min, (nx, ny, cell), values, unit, range)
         };
         let title = |what: &str| {
             format!("{} {what} ({} obs., ℓ = {:.1} m)", f.bssid, f.observations, f.hyper.length_scale_m)
@@ -535,14 +544,8 @@ pub fn map_plot(bundle_path: &Path, out: &Path, bssids: &[String]) -> Result<Vec
                 }
             }
         }
-        let h = |values: Vec<f64>, unit: &str, range: Option<(f64, f64)>| Heatmap {
-            origin: b.min,
-            cell_m: cell,
-            nx,
-            ny,
-            values,
-            range,
-            unit: unit.into(),
+        let h = |values: Vec<f64>, unit: &str, range: Option<(f64, f64)>| {
+            heatmap(b.min, (nx, ny, cell), values, unit, range)
         };
         for (name, map, what) in [
             ("magnitude", h(mag, "µT", None), "magnetic field magnitude"),

@@ -6,6 +6,21 @@ use lodestone_mapping::eval::{FloorEvalOptions, Method, Start, Wifi, eval_floor}
 use lodestone_mapping::import::import_ilc_floor;
 use lodestone_tests::{ilc_floor_or_skip, python_topic_counts, rust_topic_counts};
 
+/// The evaluation protocol's options (every 5th trace a test walk, start at the first
+/// waypoint, all Wi-Fi, seed 0, two threads, 1000 particles).
+fn protocol(floor_dir: std::path::PathBuf, method: Method) -> FloorEvalOptions {
+    FloorEvalOptions {
+        floor_dir,
+        test_every: 5,
+        method,
+        start: Start::Waypoint,
+        wifi: Wifi::All,
+        seed: 0,
+        threads: 2,
+        particles: 1000,
+    }
+}
+
 #[test]
 fn imports_every_trace_and_python_reader_agrees() {
     let Some(floor) = ilc_floor_or_skip("imports_every_trace_and_python_reader_agrees") else { return };
@@ -64,16 +79,7 @@ fn eval_floor_pdr_runs_end_to_end_with_the_contract_fields() {
     let Some(floor_dir) = ilc_floor_or_skip("eval_floor_pdr_runs_end_to_end_with_the_contract_fields") else {
         return;
     };
-    let opts = FloorEvalOptions {
-        floor_dir,
-        test_every: 5,
-        method: Method::Pdr,
-        start: Start::Waypoint,
-        wifi: Wifi::All,
-        seed: 0,
-        threads: 2,
-        particles: 1000,
-    };
+    let opts = protocol(floor_dir, Method::Pdr);
     let (r, _) = eval_floor(&opts).unwrap();
     let json = serde_json::to_value(&r).unwrap();
     for key in lodestone_mapping::eval::FLOOR_EVAL_CONTRACT_FIELDS {
@@ -101,16 +107,7 @@ fn eval_floor_pdr_runs_end_to_end_with_the_contract_fields() {
 #[test]
 fn eval_floor_baseline_keeps_its_numbers() {
     let Some(floor_dir) = ilc_floor_or_skip("eval_floor_baseline_keeps_its_numbers") else { return };
-    let opts = FloorEvalOptions {
-        floor_dir,
-        test_every: 5,
-        method: Method::Baseline,
-        start: Start::Waypoint,
-        wifi: Wifi::All,
-        seed: 0,
-        threads: 2,
-        particles: 1000,
-    };
+    let opts = protocol(floor_dir, Method::Baseline);
     let (r, _) = eval_floor(&opts).unwrap();
     // The placeholder baseline: measured 4.68 m mean, 7.65 m p90.
     assert!(
@@ -177,16 +174,7 @@ fn maps_from_survey_traces_beat_the_baselines_on_test_traces() {
 #[test]
 fn eval_floor_pf_runs_with_a_regression_margin() {
     let Some(floor_dir) = ilc_floor_or_skip("eval_floor_pf_runs_with_a_regression_margin") else { return };
-    let opts = FloorEvalOptions {
-        floor_dir,
-        test_every: 5,
-        method: Method::Pf,
-        start: Start::Waypoint,
-        wifi: Wifi::All,
-        seed: 0,
-        threads: 2,
-        particles: 1000,
-    };
+    let opts = protocol(floor_dir, Method::Pf);
     let (r, _) = eval_floor(&opts).unwrap();
     let json = serde_json::to_value(&r).unwrap();
     for key in lodestone_mapping::eval::FLOOR_EVAL_CONTRACT_FIELDS {

@@ -87,6 +87,11 @@ pub struct PhoneConfig {
     /// Global localization: the first informative Wi-Fi scan seeds the cloud. When false the
     /// filter waits for [`PhoneLocalizer::set_position`].
     pub global: bool,
+    /// Augmented-MCL injection from the Wi-Fi proposal also when tracking from a known start
+    /// (always on in global mode).
+    pub inject_when_tracking: bool,
+    /// Inject when 1 − w_fast/w_slow exceeds this (augmented MCL).
+    pub injection_threshold: f64,
 }
 
 impl Default for PhoneConfig {
@@ -113,6 +118,8 @@ impl Default for PhoneConfig {
             magnitude_temper: 0.0,
             start_sigma_m: 0.5,
             global: false,
+            inject_when_tracking: false,
+            injection_threshold: 0.2,
         }
     }
 }
@@ -145,6 +152,31 @@ impl PhoneMaps {
     ) -> PhoneMaps {
         let clearance = Clearance::new(&plan);
         PhoneMaps { plan, wifi, magnetic, walkable, clearance }
+    }
+
+    /// Maps learned from survey walks with the default settings, in one thread (the mapping
+    /// tool builds the same in parallel): Wi-Fi fields, the magnetic map and the walkable
+    /// grid. `None` when no survey has two waypoints.
+    pub fn from_surveys(plan: FloorPlan, surveys: &[&[SensorEvent]]) -> Option<PhoneMaps> {
+        use crate::field::{magnetic, survey, walkable, wifi};
+        let mut w = wifi::WifiSurvey::default();
+        let mut tracks: Vec<survey::SurveyTrack> = Vec::new();
+        for e in surveys {
+            if let Some(t) = survey::position_survey(e, survey::Positioning::Odometry) {
+                w.add_log(e, &t);
+                tracks.push(t);
+            }
+        }
+        if tracks.is_empty() {
+            return None;
+        }
+        let b = plan.bounds();
+        let (wifi_map, _) = wifi::build_map(&w, &b, &wifi::WifiMapConfig::default());
+        let refs: Vec<&survey::SurveyTrack> = tracks.iter().collect();
+        let mag =
+            magnetic::build_magnetic_map(&magnetic::positioned_readings(&refs), &b, &Default::default()).ok();
+        let walk = walkable::WalkableGrid::from_tracks(&refs, &b, 1.0, 2.0);
+        Some(PhoneMaps::new(plan, wifi_map, mag, Some(walk)))
     }
 
     /// The wall tests of a move, skipped when the move is shorter than the start point's
@@ -611,7 +643,7 @@ impl PhoneLocalizer {
         self.settle(t);
         // Recovery by injection where there is no known start to trust (global mode): the
         // per-scan likelihood is noisy, so only a clear, sustained drop triggers it.
-        if self.cfg.global && share > 0.2 {
+        if (self.cfg.global || self.cfg.inject_when_tracking) && share > self.cfg.injection_threshold {
             let k = (share * 0.5 * self.cfg.particles as f64) as usize;
             let fresh = self.sample_from_wifi(&readings, k.max(1));
             if let Some(pf) = &mut self.pf {

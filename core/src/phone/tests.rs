@@ -3,25 +3,13 @@
 
 use super::*;
 use crate::eval::score_at_waypoints;
-use crate::field::magnetic::{MagneticMapConfig, build_magnetic_map, positioned_readings};
-use crate::field::survey::{Positioning, position_survey};
-use crate::field::wifi::{WifiMapConfig, WifiSurvey, build_map};
 use crate::sim::office::office_plan;
 use crate::sim::{SimConfig, simulate};
 
 fn maps(seed: u64) -> Arc<PhoneMaps> {
     let plan = office_plan();
     let out = simulate(&plan, &SimConfig { seconds: 360.0, seed, ..SimConfig::default() }).unwrap();
-    let track = position_survey(&out.events, Positioning::Odometry).unwrap();
-    let mut survey = WifiSurvey::default();
-    survey.add_log(&out.events, &track);
-    let (wifi, _) = build_map(&survey, &plan.bounds(), &WifiMapConfig::default());
-    let magnetic =
-        build_magnetic_map(&positioned_readings(&[&track]), &plan.bounds(), &MagneticMapConfig::default())
-            .ok();
-    let walkable =
-        Some(crate::field::walkable::WalkableGrid::from_tracks(&[&track], &plan.bounds(), 1.0, 2.0));
-    Arc::new(PhoneMaps::new(plan, wifi, magnetic, walkable))
+    Arc::new(PhoneMaps::from_surveys(plan, &[out.events.as_slice()]).unwrap())
 }
 
 fn run(
