@@ -41,6 +41,8 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "global" => cfg.global = f != 0.0,
         "inject" => cfg.inject_when_tracking = f != 0.0,
         "inject_at" => cfg.injection_threshold = f,
+        "rough_h" => cfg.roughen_heading_rad = f,
+        "rough_m" => cfg.roughen_m = f,
         "seed" => cfg.seed = f as u64,
         _ => panic!("unknown setting {k}"),
     }
@@ -96,6 +98,19 @@ fn main() -> anyhow::Result<()> {
                 (pts.iter().map(|p| p.error_m).collect(), stats, dur)
             });
         let cpu = t0.elapsed().as_secs_f64();
+        if std::env::var("PER_WALK").is_ok() {
+            for (i, (r, ev)) in results.iter().zip(&tv).enumerate() {
+                let wps = waypoints_of(ev);
+                let pdr = lodestone_mapping::eval::run_odometry(ev, &wps[0], &model).estimates;
+                let (pp, _) = lodestone_core::eval::score_at_waypoints(&wps[1..], &pdr);
+                let f = |v: &[f64]| v.iter().map(|e| format!("{e:.1}")).collect::<Vec<_>>().join(" ");
+                println!(
+                    "walk {i:2}: pf [{}]  pdr [{}]",
+                    f(&r.0),
+                    f(&pp.iter().map(|p| p.error_m).collect::<Vec<_>>())
+                );
+            }
+        }
         let mut all: Vec<f64> = results.iter().flat_map(|r| r.0.iter().copied()).collect();
         all.sort_by(f64::total_cmp);
         let n = all.len();

@@ -182,7 +182,7 @@ fn eval_floor_pf_runs_with_a_regression_margin() {
     }
     assert_eq!(json["method"], "pf");
     assert_eq!(r.traces, 22);
-    // Measured 3.69 m mean, 7.35 m p90 (seeds 1, 2: 3.36 / 3.38 m) — the goal of
+    // Measured 3.57 m mean, 6.97 m p90 (seeds 1, 2: 3.30 / 3.81 m) — the goal of
     // 2.0 m is not reached yet; this bound catches regressions.
     let (mean, p90) = (r.summary.mean_m.unwrap(), r.summary.p90_m.unwrap());
     assert!(mean < 4.5 && p90 < 9.0, "pf regressed: mean {mean:.2} m, p90 {p90:.2} m");

@@ -25,14 +25,11 @@ pub fn gauss(r: &mut FilterRng) -> f64 {
     libm::sqrt(-2.0 * libm::log(u1)) * libm::cos(2.0 * core::f64::consts::PI * u2)
 }
 
-/// Two independent standard normal samples from one Box–Muller draw.
+/// A standard normal sample by the ziggurat method (rand_distr): a few nanoseconds, against
+/// tens for Box–Muller's logarithm and trigonometry — it matters at thousands of particles.
 #[inline]
-pub fn gauss_pair(r: &mut FilterRng) -> (f64, f64) {
-    let u1 = r.random::<f64>().max(f64::MIN_POSITIVE);
-    let u2 = r.random::<f64>();
-    let m = libm::sqrt(-2.0 * libm::log(u1));
-    let (s, c) = libm::sincos(2.0 * core::f64::consts::PI * u2);
-    (m * c, m * s)
+pub fn normal(r: &mut FilterRng) -> f64 {
+    r.sample(rand_distr::StandardNormal)
 }
 
 /// Tuning of the generic filter.
@@ -56,6 +53,8 @@ impl Default for ParticleConfig {
 pub struct ParticleFilter<S> {
     particles: Vec<S>,
     log_w: Vec<f64>,
+    /// exp(log_w), valid after `normalise` until the next weight change.
+    w: Vec<f64>,
     rng: FilterRng,
     cfg: ParticleConfig,
     w_fast: f64,
@@ -70,6 +69,7 @@ impl<S: Clone> ParticleFilter<S> {
         ParticleFilter {
             particles,
             log_w: alloc::vec![0.0; n],
+            w: alloc::vec![1.0 / n.max(1) as f64; n],
             rng: FilterRng::seed_from_u64(seed),
             cfg,
             w_fast: 0.0,
@@ -101,6 +101,7 @@ impl<S: Clone> ParticleFilter<S> {
     /// Replaces every particle (equal weights) — a re-initialisation.
     pub fn reset(&mut self, particles: Vec<S>) {
         self.log_w = alloc::vec![0.0; particles.len()];
+        self.w = alloc::vec![1.0 / particles.len().max(1) as f64; particles.len()];
         self.particles = particles;
         self.w_fast = 0.0;
         self.w_slow = 0.0;
@@ -139,17 +140,22 @@ impl<S: Clone> ParticleFilter<S> {
         if max == f64::NEG_INFINITY || max.is_nan() {
             return None;
         }
-        let sum: f64 = self.log_w.iter().map(|w| libm::exp(w - max)).sum();
+        self.w.clear();
+        self.w.extend(self.log_w.iter().map(|w| libm::exp(w - max)));
+        let sum: f64 = self.w.iter().sum();
         let lse = max + libm::log(sum);
-        for w in self.log_w.iter_mut() {
-            *w -= lse;
+        let inv = 1.0 / sum;
+        for (lw, w) in self.log_w.iter_mut().zip(self.w.iter_mut()) {
+            *lw -= lse;
+            *w *= inv;
         }
         Some(lse)
     }
 
-    /// Normalised weights (call after [`normalise`](Self::normalise)).
+    /// Normalised weights (call after [`normalise`](Self::normalise); they are the weights of
+    /// that call, a later `predict` or `update` is not reflected until the next one).
     pub fn weights(&self) -> impl Iterator<Item = f64> + '_ {
-        self.log_w.iter().map(|w| libm::exp(*w))
+        self.w.iter().copied()
     }
 
     /// Effective sample size of the normalised weights.
@@ -201,6 +207,7 @@ impl<S: Clone> ParticleFilter<S> {
         self.particles = out;
         let lw = -libm::log(n as f64);
         self.log_w.iter_mut().for_each(|w| *w = lw);
+        self.w.iter_mut().for_each(|w| *w = step);
         self.resamples += 1;
         true
     }

@@ -29,7 +29,7 @@
 use crate::event::{Bssid, PositionEstimate, SensorEvent, TimeNs, WifiScan};
 use crate::field::magnetic::MagneticMap;
 use crate::field::wifi::WifiMap;
-use crate::filter::particle::{FilterRng, ParticleConfig, ParticleFilter, gauss, gauss_pair};
+use crate::filter::particle::{FilterRng, ParticleConfig, ParticleFilter, gauss, normal};
 use crate::gait::calibration::Calibration;
 use crate::gait::{GaitConfig, GaitOdometry};
 use crate::geometry::{FloorPlan, Vec2};
@@ -92,6 +92,10 @@ pub struct PhoneConfig {
     pub inject_when_tracking: bool,
     /// Inject when 1 − w_fast/w_slow exceeds this (augmented MCL).
     pub injection_threshold: f64,
+    /// Roughening after each resampling (regularised particle filter): heading-bias (rad) and
+    /// position (m) jitter, so that copies of one particle spread again at once.
+    pub roughen_heading_rad: f64,
+    pub roughen_m: f64,
 }
 
 impl Default for PhoneConfig {
@@ -120,6 +124,8 @@ impl Default for PhoneConfig {
             global: false,
             inject_when_tracking: false,
             injection_threshold: 0.2,
+            roughen_heading_rad: 0.0,
+            roughen_m: 0.0,
         }
     }
 }
@@ -282,6 +288,39 @@ pub struct PhoneLocalizer {
 /// Cell of the per-scan likelihood cache (m): the maps' mean grids are 2 m, so particles in
 /// the same metre share a prediction (evaluated at the cell centre).
 const CACHE_CELL_M: f64 = 1.0;
+
+/// The occupied cells of a set of positions: each position's cell, and the cell centres.
+#[derive(Debug, Default)]
+struct Cells {
+    of_particle: Vec<u32>,
+    centres: Vec<Vec2>,
+}
+
+impl Cells {
+    fn of(pos: &[Vec2], cell: f64) -> Cells {
+        let mut ids: BTreeMap<(i64, i64), u32> = BTreeMap::new();
+        let mut out = Cells { of_particle: Vec::with_capacity(pos.len()), centres: Vec::new() };
+        // Consecutive particles are often in the same cell (resampling copies): remember the last.
+        let mut last: Option<((i64, i64), u32)> = None;
+        for p in pos {
+            let key = (libm::floor(p.x / cell) as i64, libm::floor(p.y / cell) as i64);
+            let id = match last {
+                Some((k, id)) if k == key => id,
+                _ => {
+                    let next = ids.len() as u32;
+                    let id = *ids.entry(key).or_insert(next);
+                    if id == next {
+                        out.centres.push(Vec2::new((key.0 as f64 + 0.5) * cell, (key.1 as f64 + 0.5) * cell));
+                    }
+                    id
+                }
+            };
+            last = Some((key, id));
+            out.of_particle.push(id);
+        }
+        out
+    }
+}
 
 /// A dense scratch grid over the cloud's bounding box, memoising a function of the cell.
 #[derive(Debug, Default)]
@@ -464,9 +503,8 @@ impl PhoneLocalizer {
         let Some(pf) = &mut self.pf else { return };
         let standing = cfg.standing_noise_m * libm::sqrt(dt);
         pf.predict(|q, r| {
-            let (g0, g1) = gauss_pair(r);
-            let (g2, g3) = gauss_pair(r);
-            let (g4, g5) = gauss_pair(r);
+            let (g0, g1, g2) = (normal(r), normal(r), normal(r));
+            let (g3, g4, g5) = (normal(r), normal(r), normal(r));
             q.heading_bias += cfg.bias_walk_rad * g0;
             q.scale = (q.scale + cfg.scale_walk * g1).clamp(0.5, 1.6);
             let mut h = heading + q.heading_bias + cfg.heading_noise_rad * g2;
@@ -523,7 +561,18 @@ impl PhoneLocalizer {
             self.set_position(t, c, s);
             return;
         }
-        pf.resample_if_needed(false);
+        let (rh, rm) = (self.cfg.roughen_heading_rad, self.cfg.roughen_m);
+        if pf.resample_if_needed(false) && (rh > 0.0 || rm > 0.0) {
+            let plan = &self.maps.plan;
+            pf.predict(|q, r| {
+                q.heading_bias += rh * normal(r);
+                let to = q.p + Vec2::new(rm * normal(r), rm * normal(r));
+                if plan.is_inside(to) {
+                    q.p = to;
+                }
+                0.0
+            });
+        }
     }
 
     fn wifi(&mut self, scan: &WifiScan) -> Option<PositionEstimate> {
@@ -602,14 +651,30 @@ impl PhoneLocalizer {
         let mut ll = alloc::vec![0.0f64; n];
         let current: Vec<Vec2> =
             self.pf.as_ref().map_or(Vec::new(), |pf| pf.particles().iter().map(|q| q.p).collect());
-        for ((k, z, _), h) in readings.iter().zip(&hist) {
+        // Readings are grouped by the history entry their time falls on: the particles' cells
+        // are found once per group, then each reading is evaluated once per occupied cell.
+        let mut order: Vec<usize> = (0..readings.len()).collect();
+        order.sort_by_key(|&r| hist[r]);
+        let mut at = 0;
+        while at < order.len() {
+            let h = hist[order[at]];
+            let end = at + order[at..].iter().take_while(|&&r| hist[r] == h).count();
             let pos: &[Vec2] = match h {
-                Some(i) if self.history[*i].1.len() == n => &self.history[*i].1,
+                Some(i) if self.history[i].1.len() == n => &self.history[i].1,
                 _ => &current,
             };
-            let f = &maps.wifi.fields[*k];
-            // Particles share cells: one prediction per occupied cell.
-            self.cache.fill(pos, CACHE_CELL_M, |c| reading_loglik(f.predict(c), *z, &cfg), |j, v| ll[j] += v);
+            let cells = Cells::of(pos, CACHE_CELL_M);
+            let mut vals: Vec<f64> = Vec::with_capacity(cells.centres.len());
+            for &r in &order[at..end] {
+                let (k, z, _) = readings[r];
+                let f = &maps.wifi.fields[k];
+                vals.clear();
+                vals.extend(cells.centres.iter().map(|c| reading_loglik(f.predict(*c), z, &cfg)));
+                for (l, &c) in ll.iter_mut().zip(&cells.of_particle) {
+                    *l += vals[c as usize];
+                }
+            }
+            at = end;
         }
         if let Some(pf) = &self.pf {
             for &k in &missing {
