@@ -174,6 +174,9 @@ pub struct TraceEval {
     pub estimates: Vec<PositionEstimate>,
     #[serde(skip)]
     pub waypoints: Vec<Waypoint>,
+    /// Particle positions (a sample) at each waypoint time, for `--method pf` plots.
+    #[serde(skip)]
+    pub clouds: Vec<Vec<Vec2>>,
 }
 
 /// A trace that could not be used.
@@ -545,13 +548,34 @@ pub fn run_pf(
     model: &StepModel,
     cfg: lodestone_core::phone::PhoneConfig,
 ) -> (Vec<PositionEstimate>, lodestone_core::phone::PhoneStats) {
+    let (e, s, _) = run_pf_with_clouds(events, start, maps, model, cfg, &[]);
+    (e, s)
+}
+
+/// [`run_pf`], also keeping (up to 300 of) the particle positions at each of `snapshot_ns`.
+pub fn run_pf_with_clouds(
+    events: &[SensorEvent],
+    start: Option<&Waypoint>,
+    maps: &std::sync::Arc<lodestone_core::phone::PhoneMaps>,
+    model: &StepModel,
+    cfg: lodestone_core::phone::PhoneConfig,
+    snapshot_ns: &[TimeNs],
+) -> (Vec<PositionEstimate>, lodestone_core::phone::PhoneStats, Vec<Vec<Vec2>>) {
     use lodestone_core::phone::PhoneLocalizer;
+    let mut clouds = Vec::new();
+    let mut next_snap = 0;
     let gait = GaitConfig { cadence_weight: model.cadence_weight, ..GaitConfig::default() };
     let cfg = lodestone_core::phone::PhoneConfig { global: start.is_none(), ..cfg };
     let mut loc = PhoneLocalizer::new(std::sync::Arc::clone(maps), cfg, gait, model.calibration);
     let mut out = Vec::new();
     let mut started = start.is_none();
     for ev in events {
+        while next_snap < snapshot_ns.len() && ev.t_ns() > snapshot_ns[next_snap] {
+            let ps = loc.particles();
+            let stride = (ps.len() / 300).max(1);
+            clouds.push(ps.iter().step_by(stride).map(|q| q.p).collect());
+            next_snap += 1;
+        }
         if !started
             && let Some(s) = start
             && ev.t_ns() > s.t_ns
@@ -570,7 +594,7 @@ pub fn run_pf(
         loc.set_position(s.t_ns, Vec2::new(s.x_m, s.y_m), cfg.start_sigma_m);
         out.extend(loc.estimate());
     }
-    (out, loc.stats())
+    (out, loc.stats(), clouds)
 }
 
 /// The localizer's settings for `eval-floor`'s options.
@@ -599,6 +623,7 @@ fn evaluate_trace(
     let Some(first) = waypoints.first() else { bail!("trace has no waypoints") };
     let t0: TimeNs = trace.events.first().map_or(first.t_ns, SensorEvent::t_ns);
     let cpu = cpu_time::ThreadTime::now();
+    let mut clouds = Vec::new();
     let (estimates, os_heading_diff_rad) = match opts.method {
         Method::Pdr => {
             let t = run_odometry(&trace.events, first, model);
@@ -608,7 +633,9 @@ fn evaluate_trace(
         Method::Pf => {
             let Some(maps) = maps else { bail!("no maps for the particle filter") };
             let start = (opts.start == Start::Waypoint).then_some(first);
-            let (est, _) = run_pf(&trace.events, start, maps, model, pf_config(opts));
+            let times: Vec<TimeNs> = waypoints.iter().map(|w| w.t_ns).collect();
+            let (est, _, c) = run_pf_with_clouds(&trace.events, start, maps, model, pf_config(opts), &times);
+            clouds = c;
             (est, Vec::new())
         }
     };
@@ -625,6 +652,7 @@ fn evaluate_trace(
         os_heading_diff_rad,
         estimates,
         waypoints,
+        clouds,
     })
 }
 

@@ -323,6 +323,7 @@ fn main() -> Result<()> {
                         &plan,
                         &t.waypoints,
                         &t.estimates,
+                        &t.clouds,
                         &title,
                         &dir.join(format!("{}.svg", t.trace)),
                     )?;

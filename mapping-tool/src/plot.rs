@@ -29,6 +29,8 @@ pub enum Style {
     Line,
     /// Dots joined by a thin line.
     Dots,
+    /// Small unjoined points (particle clouds).
+    Points,
 }
 
 /// One set of points to draw over the plan.
@@ -90,6 +92,13 @@ pub fn plot_layers(plan: &FloorPlan, layers: &[Layer], title: &str, zoom: bool, 
                     .label(l.label.clone())
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
             }
+            Style::Points => {
+                chart
+                    .draw_series(pts.map(|p| Circle::new(p, 1, color.mix(0.5).filled())))
+                    .map_err(err)?
+                    .label(l.label.clone())
+                    .legend(move |(x, y)| Circle::new((x + 10, y), 2, color.filled()));
+            }
             Style::Dots => {
                 chart.draw_series(LineSeries::new(pts.clone(), color.stroke_width(1))).map_err(err)?;
                 chart
@@ -110,16 +119,24 @@ pub fn plot_layers(plan: &FloorPlan, layers: &[Layer], title: &str, zoom: bool, 
     Ok(())
 }
 
-/// Draws the waypoints (red, joined in time order) and the estimated path (blue), zoomed onto
+/// Draws the waypoints (red, joined in time order), the estimated path (blue) and, when given,
+/// particle clouds (green points), zoomed onto
 /// the walk.
 pub fn plot_trace(
     plan: &FloorPlan,
     waypoints: &[Waypoint],
     estimates: &[PositionEstimate],
+    clouds: &[Vec<Vec2>],
     title: &str,
     path: &Path,
 ) -> Result<()> {
-    let layers = [
+    let cloud = Layer {
+        label: "particles at the waypoints".into(),
+        points: clouds.iter().flatten().copied().collect(),
+        color: TRUE_PATH,
+        style: Style::Points,
+    };
+    let mut layers = vec![
         Layer {
             label: "estimate".into(),
             points: estimates.iter().map(|e| Vec2::new(e.x_m, e.y_m)).collect(),
@@ -133,6 +150,9 @@ pub fn plot_trace(
             style: Style::Dots,
         },
     ];
+    if !cloud.points.is_empty() {
+        layers.insert(0, cloud);
+    }
     plot_layers(plan, &layers, title, true, path)
 }
 
