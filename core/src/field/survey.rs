@@ -72,8 +72,8 @@ impl SurveyTrack {
             return Some(last.p);
         }
         let (a, b) = (self.points[i - 1], self.points[i]);
-        let span = (b.t_ns - a.t_ns) as f64;
-        let f = if span > 0.0 { (t - a.t_ns) as f64 / span } else { 0.0 };
+        let span = b.t_ns.saturating_sub(a.t_ns) as f64;
+        let f = if span > 0.0 { t.saturating_sub(a.t_ns) as f64 / span } else { 0.0 };
         Some(a.p + (b.p - a.p) * f)
     }
 }
@@ -93,8 +93,8 @@ fn odometry_at(path: &[OdoPoint], t: TimeNs) -> Vec2 {
         return path[path.len() - 1].p;
     }
     let (a, b) = (path[i - 1], path[i]);
-    let span = (b.t_ns - a.t_ns) as f64;
-    let f = if span > 0.0 { (t - a.t_ns) as f64 / span } else { 0.0 };
+    let span = b.t_ns.saturating_sub(a.t_ns) as f64;
+    let f = if span > 0.0 { t.saturating_sub(a.t_ns) as f64 / span } else { 0.0 };
     a.p + (b.p - a.p) * f
 }
 

@@ -106,14 +106,14 @@ impl WifiSurvey {
             for e in &scan.entries {
                 let valid = e.rssi_dbm.is_finite()
                     && (-150.0..=20.0).contains(&e.rssi_dbm)
-                    && e.last_seen_ns <= scan.t_ns + 1_000_000_000
-                    && scan.t_ns - e.last_seen_ns <= MAX_ENTRY_AGE_NS;
+                    && e.last_seen_ns <= scan.t_ns.saturating_add(1_000_000_000)
+                    && scan.t_ns.saturating_sub(e.last_seen_ns) <= MAX_ENTRY_AGE_NS;
                 if !valid {
                     self.dropped_entries += 1;
                     continue;
                 }
                 // Fresh: seen since the previous scan (the first scan: within 5 s).
-                let since = prev_t.unwrap_or(scan.t_ns - 5_000_000_000);
+                let since = prev_t.unwrap_or(scan.t_ns.saturating_sub(5_000_000_000));
                 if e.last_seen_ns > since {
                     detected.push(e.bssid);
                 }

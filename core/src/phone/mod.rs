@@ -258,6 +258,8 @@ pub struct PhoneStats {
     pub scans_uninformative: u64,
     pub wifi_readings: u64,
     pub unknown_bssids: u64,
+    /// Scans refused for their time: before the previous scan, or far from the IMU's clock.
+    pub scans_bad_time: u64,
     /// Every particle died (walls): re-initialised around the last good estimate.
     pub recoveries: u64,
     pub injections: u64,
@@ -277,6 +279,8 @@ pub struct PhoneLocalizer {
     scan_times: VecDeque<TimeNs>,
     prev_scan_t: Option<TimeNs>,
     last_step_t: Option<TimeNs>,
+    /// Latest valid IMU sample time (the clock Wi-Fi scans are checked against).
+    last_imu_t: Option<TimeNs>,
     mag_sum: f64,
     mag_n: u32,
     last: Option<PositionEstimate>,
@@ -386,6 +390,7 @@ impl PhoneLocalizer {
             scan_times: VecDeque::new(),
             prev_scan_t: None,
             last_step_t: None,
+            last_imu_t: None,
             mag_sum: 0.0,
             mag_n: 0,
             last: None,
@@ -448,7 +453,7 @@ impl PhoneLocalizer {
     fn record(&mut self, t: TimeNs) {
         if let Some(pf) = &self.pf {
             self.history.push_back((t, pf.particles().iter().map(|q| q.p).collect()));
-            while self.history.front().is_some_and(|(h, _)| t - h > HISTORY_NS) {
+            while self.history.front().is_some_and(|(h, _)| t.saturating_sub(*h) > HISTORY_NS) {
                 self.history.pop_front();
             }
         }
@@ -460,6 +465,9 @@ impl PhoneLocalizer {
             // Invalid samples are counted by the orientation filter; nothing to do here.
             self.odo.push(ev);
             return None;
+        }
+        if matches!(ev, SensorEvent::Accel(_) | SensorEvent::Gyro(_) | SensorEvent::Mag(_)) {
+            self.last_imu_t = Some(self.last_imu_t.map_or(ev.t_ns(), |l| l.max(ev.t_ns())));
         }
         if let SensorEvent::Mag(m) = ev {
             let (x, y, z) = (m.x as f64, m.y as f64, m.z as f64);
@@ -492,7 +500,7 @@ impl PhoneLocalizer {
     fn motion(&mut self, t: TimeNs, length: f64, heading: f64) {
         let cfg = self.cfg;
         let maps = Arc::clone(&self.maps);
-        let dt = self.last_step_t.map_or(0.5, |l| ((t - l) as f64 * 1e-9).clamp(0.0, 5.0));
+        let dt = self.last_step_t.map_or(0.5, |l| (t.saturating_sub(l) as f64 * 1e-9).clamp(0.0, 5.0));
         self.last_step_t = Some(t);
         let mag = (self.mag_n > 0).then(|| self.mag_sum / self.mag_n as f64);
         (self.mag_sum, self.mag_n) = (0.0, 0);
@@ -576,12 +584,20 @@ impl PhoneLocalizer {
     }
 
     fn wifi(&mut self, scan: &WifiScan) -> Option<PositionEstimate> {
-        let fresh_since = self.prev_scan_t.unwrap_or(scan.t_ns - 5_000_000_000);
+        // A scan out of order, or a minute away from the IMU clock, is a corrupt timestamp:
+        // refused, so that it cannot poison the freshness test of the scans after it.
+        let off_clock = self.last_imu_t.is_some_and(|t| scan.t_ns.saturating_sub(t).abs() > 60_000_000_000);
+        if self.prev_scan_t.is_some_and(|p| scan.t_ns < p) || off_clock {
+            self.stats.scans_bad_time += 1;
+            return None;
+        }
+        let fresh_since = self.prev_scan_t.unwrap_or(scan.t_ns.saturating_sub(5_000_000_000));
         self.prev_scan_t = Some(scan.t_ns);
         match self.cfg.wifi {
             WifiUse::Off => return None,
             WifiUse::Throttled => {
-                while self.scan_times.front().is_some_and(|t| scan.t_ns - t >= 120_000_000_000) {
+                while self.scan_times.front().is_some_and(|t| scan.t_ns.saturating_sub(*t) >= 120_000_000_000)
+                {
                     self.scan_times.pop_front();
                 }
                 if self.scan_times.len() >= 4 {
@@ -597,7 +613,7 @@ impl PhoneLocalizer {
         let mut readings: Vec<(usize, f64, TimeNs)> = Vec::new();
         let mut heard: Vec<Bssid> = Vec::new();
         for e in &scan.entries {
-            if e.last_seen_ns <= fresh_since || e.last_seen_ns > scan.t_ns + 1_000_000_000 {
+            if e.last_seen_ns <= fresh_since || e.last_seen_ns > scan.t_ns.saturating_add(1_000_000_000) {
                 continue;
             }
             heard.push(e.bssid);

@@ -106,8 +106,26 @@ fn bad_input_is_counted_and_survived() {
     assert_eq!(loc.push(&SensorEvent::Wifi(WifiScan { t_ns: 2_000_000_000, entries: alloc::vec![] })), None);
     let nan = Vec3Sample { t_ns: 2_100_000_000, x: f32::NAN, y: 0.0, z: 9.8, accuracy: 3 };
     assert_eq!(loc.push(&SensorEvent::Accel(nan)), None);
+    let ok = Vec3Sample { t_ns: 2_200_000_000, x: 0.0, y: 0.0, z: 9.8, accuracy: 3 };
+    assert_eq!(loc.push(&SensorEvent::Accel(ok)), None);
+    // Absurd timestamps (a corrupt log) are refused without overflow.
+    let absurd = WifiScan {
+        t_ns: i64::MAX,
+        entries: alloc::vec![WifiEntry {
+            bssid: m.wifi.fields[0].bssid,
+            ssid: String::new(),
+            rssi_dbm: -60.0,
+            freq_mhz: 2412,
+            last_seen_ns: i64::MIN,
+        }],
+    };
+    assert_eq!(loc.push(&SensorEvent::Wifi(absurd.clone())), None);
+    let mut survey = crate::field::wifi::WifiSurvey::default();
+    let track = crate::field::survey::SurveyTrack::default();
+    survey.add_log(&[SensorEvent::Wifi(absurd)], &track);
+    assert_eq!(survey.dropped_entries, 1);
     let s = loc.stats();
-    assert_eq!((s.unknown_bssids, s.scans_uninformative, s.scans_used), (1, 2, 0));
+    assert_eq!((s.unknown_bssids, s.scans_uninformative, s.scans_used, s.scans_bad_time), (1, 2, 0, 1));
     // Every particle pushed into a wall: the filter starts again around its last estimate.
     let before = loc.estimate().unwrap();
     for _ in 0..3 {
