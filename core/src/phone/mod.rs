@@ -286,7 +286,6 @@ pub struct PhoneLocalizer {
     last: Option<PositionEstimate>,
     stats: PhoneStats,
     init_rng: FilterRng,
-    cache: CellCache,
 }
 
 /// Cell of the per-scan likelihood cache (m): the maps' mean grids are 2 m, so particles in
@@ -326,51 +325,6 @@ impl Cells {
     }
 }
 
-/// A dense scratch grid over the cloud's bounding box, memoising a function of the cell.
-#[derive(Debug, Default)]
-struct CellCache {
-    vals: Vec<f64>,
-}
-
-impl CellCache {
-    /// Calls `out(j, f(cell centre of pos[j]))` for every position, evaluating `f` once per
-    /// occupied cell (directly per position when the cloud is too spread for a grid).
-    fn fill(
-        &mut self,
-        pos: &[Vec2],
-        cell: f64,
-        mut f: impl FnMut(Vec2) -> f64,
-        mut out: impl FnMut(usize, f64),
-    ) {
-        let (mut lo, mut hi) =
-            (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
-        for p in pos {
-            lo = Vec2::new(lo.x.min(p.x), lo.y.min(p.y));
-            hi = Vec2::new(hi.x.max(p.x), hi.y.max(p.y));
-        }
-        let nx = libm::floor((hi.x - lo.x) / cell) as usize + 1;
-        let ny = libm::floor((hi.y - lo.y) / cell) as usize + 1;
-        if !(lo.x.is_finite() && hi.y.is_finite()) || nx.saturating_mul(ny) > 4 * pos.len().max(1024) {
-            for (j, p) in pos.iter().enumerate() {
-                out(j, f(*p));
-            }
-            return;
-        }
-        self.vals.clear();
-        self.vals.resize(nx * ny, f64::NAN);
-        for (j, p) in pos.iter().enumerate() {
-            let (ix, iy) = (((p.x - lo.x) / cell) as usize, ((p.y - lo.y) / cell) as usize);
-            let c = iy.min(ny - 1) * nx + ix.min(nx - 1);
-            let mut v = self.vals[c];
-            if v.is_nan() {
-                v = f(Vec2::new(lo.x + (ix as f64 + 0.5) * cell, lo.y + (iy as f64 + 0.5) * cell));
-                self.vals[c] = v;
-            }
-            out(j, v);
-        }
-    }
-}
-
 /// How long the position history reaches back (Wi-Fi cache ages beyond are placed at the
 /// oldest entry).
 const HISTORY_NS: TimeNs = 20_000_000_000;
@@ -396,7 +350,6 @@ impl PhoneLocalizer {
             last: None,
             stats: PhoneStats::default(),
             init_rng: FilterRng::seed_from_u64(cfg.seed ^ 0x005E_ED0F_1A17),
-            cache: CellCache::default(),
         }
     }
 
@@ -692,17 +645,19 @@ impl PhoneLocalizer {
             }
             at = end;
         }
-        if let Some(pf) = &self.pf {
+        if !missing.is_empty() {
+            let cells = Cells::of(&current, CACHE_CELL_M);
             for &k in &missing {
                 let f = &maps.wifi.fields[k];
-                self.cache.fill(
-                    &current,
-                    CACHE_CELL_M,
-                    |c| libm::log(1.0 - f.predict(c).p_detect.clamp(0.0, 0.95)),
-                    |j, v| ll[j] += v,
-                );
+                let vals: Vec<f64> = cells
+                    .centres
+                    .iter()
+                    .map(|c| libm::log(1.0 - f.predict(*c).p_detect.clamp(0.0, 0.95)))
+                    .collect();
+                for (l, &c) in ll.iter_mut().zip(&cells.of_particle) {
+                    *l += vals[c as usize];
+                }
             }
-            let _ = pf;
         }
         let temper = cfg.wifi_temper;
         let Some(pf) = &mut self.pf else { return None };
