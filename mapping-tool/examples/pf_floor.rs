@@ -43,6 +43,7 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "inject_at" => cfg.injection_threshold = f,
         "rough_h" => cfg.roughen_heading_rad = f,
         "rough_m" => cfg.roughen_m = f,
+        "radius" => cfg.cluster_radius_m = f,
         "seed" => cfg.seed = f as u64,
         _ => panic!("unknown setting {k}"),
     }

@@ -96,6 +96,8 @@ pub struct PhoneConfig {
     /// position (m) jitter, so that copies of one particle spread again at once.
     pub roughen_heading_rad: f64,
     pub roughen_m: f64,
+    /// Particles within this distance of the densest cell make the estimate (m).
+    pub cluster_radius_m: f64,
 }
 
 impl Default for PhoneConfig {
@@ -126,6 +128,7 @@ impl Default for PhoneConfig {
             injection_threshold: 0.2,
             roughen_heading_rad: 0.0,
             roughen_m: 0.0,
+            cluster_radius_m: 3.0,
         }
     }
 }
@@ -818,9 +821,10 @@ impl PhoneLocalizer {
             best.0
         };
         let center = Vec2::new(lo.x + (best.0 as f64 + 0.5) * cell, lo.y + (best.1 as f64 + 0.5) * cell);
+        let radius = self.cfg.cluster_radius_m;
         let (mut sw, mut sx, mut sy) = (0.0, 0.0, 0.0);
         for (q, w) in pf.particles().iter().zip(&ws) {
-            if q.p.distance(center) <= 3.0 {
+            if q.p.distance(center) <= radius {
                 sw += w;
                 sx += w * q.p.x;
                 sy += w * q.p.y;
