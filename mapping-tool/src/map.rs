@@ -85,12 +85,7 @@ pub fn build_all(
         t
     });
     pb.finish_and_clear();
-    let mut wifi = WifiSurvey::default();
-    for (ev, t) in surveys.iter().zip(&tracks) {
-        if let Some(t) = t {
-            wifi.add_log(ev, t);
-        }
-    }
+    let wifi = WifiSurvey::from_logs(surveys, &tracks);
     let usable: Vec<&SurveyTrack> = tracks.iter().flatten().collect();
     if usable.is_empty() {
         bail!("no survey log has two waypoints: nothing to position the samples with");
@@ -219,12 +214,7 @@ pub fn eval_maps(
     threads: usize,
 ) -> MapEval {
     let tracks = position_surveys(tests, Positioning::Odometry, threads);
-    let mut test_wifi = WifiSurvey::default();
-    for (ev, t) in tests.iter().zip(&tracks) {
-        if let Some(t) = t {
-            test_wifi.add_log(ev, t);
-        }
-    }
+    let test_wifi = WifiSurvey::from_logs(tests, &tracks);
     let nn = survey_wifi.map(Nearest::new);
     let (mut wsq, mut nn_sq, mut inside, mut unmapped) = (Vec::new(), Vec::new(), 0usize, 0usize);
     for (b, obs) in &test_wifi.observations {
@@ -446,14 +436,7 @@ fn heatmap(
 
 /// The Wi-Fi observations and scans of positioned logs (every log with two taps).
 pub fn wifi_survey_of(logs: &[&[SensorEvent]], threads: usize) -> WifiSurvey {
-    let tracks = position_surveys(logs, Positioning::Odometry, threads);
-    let mut w = WifiSurvey::default();
-    for (e, t) in logs.iter().zip(&tracks) {
-        if let Some(t) = t {
-            w.add_log(e, t);
-        }
-    }
-    w
+    WifiSurvey::from_logs(logs, &position_surveys(logs, Positioning::Odometry, threads))
 }
 
 /// `lodestone map plot`: SVG heat maps of mean and standard deviation (and detection

@@ -3,6 +3,7 @@
 use anyhow::{Result, anyhow};
 use lodestone_core::event::{PositionEstimate, Waypoint};
 use lodestone_core::geometry::{Aabb, FloorPlan, Vec2, WallKind};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -21,6 +22,43 @@ pub const TRUE_PATH: RGBColor = RGBColor(44, 160, 44);
 
 fn err(e: impl std::fmt::Display) -> anyhow::Error {
     anyhow!("plotting: {e}")
+}
+
+type PlanChart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A titled chart in metres over the view `[lo, hi]`, with the axes drawn.
+fn plan_chart<'a, 'b>(
+    area: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    title: &str,
+    lo: Vec2,
+    hi: Vec2,
+) -> Result<PlanChart<'a, 'b>> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(40)
+        .build_cartesian_2d(lo.x..hi.x, lo.y..hi.y)
+        .map_err(err)?;
+    chart.configure_mesh().disable_mesh().x_desc("x east (m)").y_desc("y north (m)").draw().map_err(err)?;
+    Ok(chart)
+}
+
+/// The plan's walls that touch the view: hard ones dark and thick, soft ones in `soft`.
+fn draw_walls(chart: &mut PlanChart, plan: &FloorPlan, lo: Vec2, hi: Vec2, soft: RGBColor) -> Result<()> {
+    for w in plan.walls().iter().filter(|w| w.segment.touches_box(lo, hi)) {
+        let (color, width) = match w.kind {
+            WallKind::Hard => (HARD, 2),
+            WallKind::Soft => (soft, 1),
+        };
+        chart
+            .draw_series(LineSeries::new(
+                [(w.segment.a.x, w.segment.a.y), (w.segment.b.x, w.segment.b.y)],
+                color.stroke_width(width),
+            ))
+            .map_err(err)?;
+    }
+    Ok(())
 }
 
 /// How a layer is drawn.
@@ -61,26 +99,8 @@ pub fn plot_layers(plan: &FloorPlan, layers: &[Layer], title: &str, zoom: bool, 
     let height_px = ((width_px as f64 - 80.0) * (y1 - y0) / (x1 - x0) + 110.0).clamp(200.0, 2400.0) as u32;
     let root = SVGBackend::new(path, (width_px, height_px)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 18))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
-    chart.configure_mesh().disable_mesh().x_desc("x east (m)").y_desc("y north (m)").draw().map_err(err)?;
-    for w in plan.walls().iter().filter(|w| w.segment.touches_box(lo, hi)) {
-        let (color, width) = match w.kind {
-            WallKind::Hard => (HARD, 2),
-            WallKind::Soft => (SOFT, 1),
-        };
-        chart
-            .draw_series(LineSeries::new(
-                [(w.segment.a.x, w.segment.a.y), (w.segment.b.x, w.segment.b.y)],
-                color.stroke_width(width),
-            ))
-            .map_err(err)?;
-    }
+    let mut chart = plan_chart(&root, title, lo, hi)?;
+    draw_walls(&mut chart, plan, lo, hi, SOFT)?;
     for l in layers {
         let color = l.color;
         let pts = l.points.iter().map(|p| (p.x, p.y));
@@ -202,21 +222,14 @@ pub fn plot_heatmap(plan: &FloorPlan, map: &Heatmap, title: &str, path: &Path) -
     let root = SVGBackend::new(path, (width_px, height_px)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let (main, bar) = root.split_horizontally(root.dim_in_pixel().0 as i32 - 110);
-    let b = plan.bounds();
     let (x0, x1, y0, y1) = (b.min.x - 1.0, b.max.x + 1.0, b.min.y - 1.0, b.max.y + 1.0);
+    let (view_lo, view_hi) = (Vec2::new(x0, y0), Vec2::new(x1, y1));
     let finite = map.values.iter().copied().filter(|v| v.is_finite());
     let (lo, hi) = map
         .range
         .unwrap_or_else(|| finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), v| (a.min(v), c.max(v))));
     let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (0.0, 1.0) };
-    let mut chart = ChartBuilder::on(&main)
-        .caption(title, ("sans-serif", 18))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
-    chart.configure_mesh().disable_mesh().x_desc("x east (m)").y_desc("y north (m)").draw().map_err(err)?;
+    let mut chart = plan_chart(&main, title, view_lo, view_hi)?;
     let level = |v: f64| -> Option<u32> {
         v.is_finite().then(|| (((v - lo) / (hi - lo)).clamp(0.0, 1.0) * (HEAT_LEVELS - 1.0)).round() as u32)
     };
@@ -249,20 +262,10 @@ pub fn plot_heatmap(plan: &FloorPlan, map: &Heatmap, title: &str, path: &Path) -
         }
     }
     chart.draw_series(rects).map_err(err)?;
-    for wall in plan.walls() {
-        let (color, width) = match wall.kind {
-            WallKind::Hard => (HARD, 2),
-            WallKind::Soft => (RGBColor(235, 235, 235), 1),
-        };
-        chart
-            .draw_series(LineSeries::new(
-                [(wall.segment.a.x, wall.segment.a.y), (wall.segment.b.x, wall.segment.b.y)],
-                color.stroke_width(width),
-            ))
-            .map_err(err)?;
-    }
+    // Soft walls light, so that they show over dark and bright colours alike.
+    draw_walls(&mut chart, plan, view_lo, view_hi, RGBColor(235, 235, 235))?;
     // Colour bar.
-    let (bw, bh) = bar.dim_in_pixel();
+    let (_, bh) = bar.dim_in_pixel();
     let (top, bottom) = (50i32, bh as i32 - 50);
     let steps = 100;
     for k in 0..steps {
@@ -274,7 +277,6 @@ pub fn plot_heatmap(plan: &FloorPlan, map: &Heatmap, title: &str, path: &Path) -
     bar.draw(&Text::new(format!("{hi:.1}"), (40, top - 6), style.clone())).map_err(err)?;
     bar.draw(&Text::new(format!("{lo:.1}"), (40, bottom - 6), style.clone())).map_err(err)?;
     bar.draw(&Text::new(map.unit.clone(), (10, (top - 30).max(0)), style)).map_err(err)?;
-    let _ = bw;
     root.present().map_err(err)?;
     Ok(())
 }

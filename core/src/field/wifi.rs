@@ -136,6 +136,17 @@ impl WifiSurvey {
         }
     }
 
+    /// The survey of many logs, each with its track (`None`: not positionable, skipped).
+    pub fn from_logs(logs: &[&[SensorEvent]], tracks: &[Option<SurveyTrack>]) -> WifiSurvey {
+        let mut w = WifiSurvey::default();
+        for (ev, t) in logs.iter().zip(tracks) {
+            if let Some(t) = t {
+                w.add_log(ev, t);
+            }
+        }
+        w
+    }
+
     /// BSSIDs with at least `min` observations, most observed first (ties by BSSID).
     pub fn candidates(&self, min: usize) -> Vec<Bssid> {
         let mut v: Vec<(usize, Bssid)> =

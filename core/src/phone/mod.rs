@@ -168,20 +168,15 @@ impl PhoneMaps {
     /// grid. `None` when no survey has two waypoints.
     pub fn from_surveys(plan: FloorPlan, surveys: &[&[SensorEvent]]) -> Option<PhoneMaps> {
         use crate::field::{magnetic, survey, walkable, wifi};
-        let mut w = wifi::WifiSurvey::default();
-        let mut tracks: Vec<survey::SurveyTrack> = Vec::new();
-        for e in surveys {
-            if let Some(t) = survey::position_survey(e, survey::Positioning::Odometry) {
-                w.add_log(e, &t);
-                tracks.push(t);
-            }
-        }
-        if tracks.is_empty() {
+        let tracks: Vec<Option<survey::SurveyTrack>> =
+            surveys.iter().map(|e| survey::position_survey(e, survey::Positioning::Odometry)).collect();
+        let refs: Vec<&survey::SurveyTrack> = tracks.iter().flatten().collect();
+        if refs.is_empty() {
             return None;
         }
+        let w = wifi::WifiSurvey::from_logs(surveys, &tracks);
         let b = plan.bounds();
         let (wifi_map, _) = wifi::build_map(&w, &b, &wifi::WifiMapConfig::default());
-        let refs: Vec<&survey::SurveyTrack> = tracks.iter().collect();
         let mag =
             magnetic::build_magnetic_map(&magnetic::positioned_readings(&refs), &b, &Default::default()).ok();
         let walk = walkable::WalkableGrid::from_tracks(&refs, &b, 1.0, 2.0);
