@@ -272,3 +272,65 @@ fn mean_grid_equals_full_grid_means() {
         assert!((a.0 - b).abs() < 1e-9);
     }
 }
+
+/// The detection-probability map against a known answer: a BSSID heard in every scan west
+/// of x = 20 m and in none east of it, scans uniform. With a Gaussian kernel of width h (4 m)
+/// the smoothed rate at distance d past the edge is Φ(−d/h): ≈ 1 % at 9 m, ≈ 99 % 14 m before
+/// it (the Beta prior's pull is one pseudo-scan against dozens); in between it falls.
+#[test]
+fn detection_probability_recovers_a_known_edge() {
+    use super::wifi::{ScanRecord, WifiMapConfig, WifiSurvey, build_field};
+    use crate::event::MacAddress;
+    use crate::geometry::{Aabb, Vec2};
+    let b = MacAddress(0x0200_0000_0001);
+    let mut survey = WifiSurvey::default();
+    for i in 0..80 {
+        for j in 0..4 {
+            let p = [0.5 * i as f64, 2.0 + 2.0 * j as f64];
+            let heard = p[0] < 20.0;
+            survey.scans.push(ScanRecord { p, detected: if heard { alloc::vec![b] } else { alloc::vec![] } });
+            if heard {
+                survey.observations.entry(b).or_default().push((p, -60.0 - 0.5 * p[0]));
+            }
+        }
+    }
+    let floor = Aabb { min: Vec2::new(0.0, 0.0), max: Vec2::new(40.0, 10.0) };
+    let f = build_field(&survey, b, &floor, &WifiMapConfig::default()).unwrap();
+    let at = |x: f64| f.predict(Vec2::new(x, 5.0)).p_detect;
+    assert!(at(6.0) > 0.95, "west {}", at(6.0));
+    assert!(at(29.0) < 0.05, "east {}", at(29.0));
+    assert!(at(14.0) > at(20.0) && at(20.0) > at(26.0));
+    // The RSSI mean follows the linear trend where the BSSID is heard.
+    assert!((f.predict(Vec2::new(10.0, 5.0)).mean_dbm - (-65.0)).abs() < 1.5);
+}
+
+/// Survey positions against the simulator's truth: odometry anchored at both taps, and the
+/// linear fallback, which must be worse where the walk turns between taps (measured 0.76 m
+/// vs 2.30 m on this walk).
+#[test]
+fn survey_positions_follow_the_true_path() {
+    use super::survey::{Positioning, position_survey};
+    use crate::event::SensorEvent;
+    use crate::sim::office::office_plan;
+    use crate::sim::{SimConfig, simulate};
+    let out =
+        simulate(&office_plan(), &SimConfig { seconds: 240.0, seed: 4, ..SimConfig::default() }).unwrap();
+    let err = |mode| {
+        let track = position_survey(&out.events, mode).unwrap();
+        let e: Vec<f64> = out
+            .events
+            .iter()
+            .filter_map(|e| if let SensorEvent::TruthPose(p) = e { Some(*p) } else { None })
+            .step_by(25)
+            .filter_map(|p| {
+                track.position_at(p.t_ns).map(|q| q.distance(crate::geometry::Vec2::new(p.x_m, p.y_m)))
+            })
+            .collect();
+        (e.iter().sum::<f64>() / e.len() as f64, track.legs_odometry, track.legs_linear)
+    };
+    let (odo, used, fell_back) = err(Positioning::Odometry);
+    let (lin, _, _) = err(Positioning::Linear);
+    println!("odometry-anchored {odo:.2} m ({used} legs, {fell_back} linear), linear {lin:.2} m");
+    assert!(used > fell_back);
+    assert!(odo < 1.2 && odo < lin, "odometry {odo:.2} m vs linear {lin:.2} m");
+}
