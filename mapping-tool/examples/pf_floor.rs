@@ -5,7 +5,10 @@
 //!     cargo run --release -p lodestone-mapping --example pf_floor -- ../shared/data/ilc/site1/F1 [validate] [NAME=VALUE… [-- NAME=VALUE…]…]
 //!
 //! `validate` never touches the test walks: the survey walks are split again (every 5th a
-//! validation walk, maps from the others). Settings are chosen on that split.
+//! validation walk, maps from the others; `FOLD=k` picks the k-th fifth). Settings are chosen
+//! on that split. Diagnostics: `PER_WALK=1` prints each walk's errors, `PDR=1` scores the
+//! odometry alone, `ORACLE=1` gives each walk its true heading offset (from its own taps — an
+//! upper bound on what learning the heading could gain, never a result).
 use lodestone_core::event::SensorEvent;
 use lodestone_core::phone::{PhoneConfig, PhoneMaps, PhoneStats, WifiUse};
 use lodestone_mapping::eval::{StepModel, run_pf, select_step_model, survey_pairs, waypoints_of};
@@ -34,7 +37,7 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "offpath" => cfg.off_path_penalty = f,
         "nu" => cfg.wifi_nu = f,
         "extra" => cfg.wifi_extra_var_db2 = f,
-        "temper" => cfg.wifi_temper = f,
+        "rho" => cfg.wifi_correlation = f,
         "nondet" => cfg.use_nondetections = f != 0.0,
         "decl" => cfg.declination_gain = f,
         "mag" => cfg.magnitude_temper = f,
@@ -58,8 +61,9 @@ fn main() -> anyhow::Result<()> {
         // The surveys split again: every 5th a validation walk, maps from the others.
         let (floor, _, surveys) = lodestone_mapping::eval::load_floor_split(&dir, 5, threads)?;
         let (mut v, mut s) = (Vec::new(), Vec::new());
+        let fold: usize = std::env::var("FOLD").map_or(0, |f| f.parse().expect("FOLD=0..4"));
         for (i, e) in surveys.into_iter().enumerate() {
-            if i % 5 == 0 { v.push(e) } else { s.push(e) }
+            if i % 5 == fold { v.push(e) } else { s.push(e) }
         }
         (floor, v, s)
     } else {
@@ -92,10 +96,38 @@ fn main() -> anyhow::Result<()> {
             lodestone_mapping::import::par_map(&tv, threads, |ev| {
                 let wps = waypoints_of(ev);
                 let start = if cfg.global { None } else { wps.first() };
+                let mut model = model;
+                if std::env::var("ORACLE").is_ok() {
+                    // Diagnostic only: the walk's true heading offset from its own taps.
+                    let od = lodestone_mapping::eval::run_odometry(ev, &wps[0], &model).estimates;
+                    let at = |t: i64| {
+                        let k = od.partition_point(|e| e.t_ns <= t);
+                        (k > 0).then(|| (od[k - 1].x_m, od[k - 1].y_m))
+                    };
+                    let (mut ss, mut cc) = (0.0, 0.0);
+                    for w in wps.windows(2) {
+                        let (dx, dy) = (w[1].x_m - w[0].x_m, w[1].y_m - w[0].y_m);
+                        if (dx * dx + dy * dy).sqrt() < 4.0 {
+                            continue;
+                        }
+                        let (Some(a), Some(b)) = (at(w[0].t_ns), at(w[1].t_ns)) else { continue };
+                        let d = (b.1 - a.1).atan2(b.0 - a.0) - dy.atan2(dx);
+                        ss += d.sin();
+                        cc += d.cos();
+                    }
+                    if ss != 0.0 || cc != 0.0 {
+                        model.calibration.heading_offset_rad -= ss.atan2(cc);
+                    }
+                }
                 let (est, stats) = run_pf(ev, start, &maps, &model, cfg);
                 let (pts, _) = lodestone_core::eval::score_at_waypoints(&wps[1..], &est);
                 let dur =
                     (ev.last().map_or(0, |e| e.t_ns()) - ev.first().map_or(0, |e| e.t_ns())) as f64 * 1e-9;
+                if std::env::var("PDR").is_ok() {
+                    let od = lodestone_mapping::eval::run_odometry(ev, &wps[0], &model).estimates;
+                    let (pp, _) = lodestone_core::eval::score_at_waypoints(&wps[1..], &od);
+                    return (pp.iter().map(|p| p.error_m).collect(), stats, dur);
+                }
                 (pts.iter().map(|p| p.error_m).collect(), stats, dur)
             });
         let cpu = t0.elapsed().as_secs_f64();

@@ -182,8 +182,9 @@ fn eval_floor_pf_runs_with_a_regression_margin() {
     }
     assert_eq!(json["method"], "pf");
     assert_eq!(r.traces, 22);
-    // Measured 3.57 m mean, 6.97 m p90 (seeds 1, 2: 3.30 / 3.81 m) — the goal of
-    // 2.0 m is not reached yet; this bound catches regressions.
+    // Measured 3.07 m mean, 6.03 m p90 (seeds 1, 2: 3.01 / 3.23 m mean, 5.87 / 6.45 m p90) —
+    // the goal of 2.0 m is not reached; this bound catches regressions (the peers on
+    // this split: 3.51 / 6.96 m and 3.67 / 7.60 m).
     let (mean, p90) = (r.summary.mean_m.unwrap(), r.summary.p90_m.unwrap());
-    assert!(mean < 4.5 && p90 < 9.0, "pf regressed: mean {mean:.2} m, p90 {p90:.2} m");
+    assert!(mean < 3.7 && p90 < 7.5, "pf regressed: mean {mean:.2} m, p90 {p90:.2} m");
 }

@@ -8,14 +8,15 @@
 //!   particles by draws from a proposal (e.g. the Wi-Fi likelihood), for recovery after a
 //!   wrong convergence or a kidnapping; the augmented-MCL averages ([`ParticleFilter::
 //!   observe_likelihood`]) say when.
-//! - Deterministic: one seeded ChaCha8 generator drives every random draw.
+//! - Deterministic: one seeded Xoshiro256++ generator drives every random draw (a fixed,
+//!   documented algorithm, so a seed gives the same stream on every platform and release;
+//!   not cryptographic, which a filter does not need, and about twice as fast as ChaCha8).
 
 use alloc::vec::Vec;
 use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
 /// The generator every stochastic step of a filter draws from.
-pub type FilterRng = ChaCha8Rng;
+pub type FilterRng = rand::rngs::Xoshiro256PlusPlus;
 
 /// Standard normal sample (Box–Muller).
 #[inline]

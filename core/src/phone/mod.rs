@@ -13,8 +13,12 @@
 //!   log p_detect + log t_ν(z; μ, σ²) with the map's mean and variance (latent + noise; heavy
 //!   tail, thesis eq. 3.48); mapped BSSIDs the map expects to hear (p_detect ≥ 0.5 at the cloud)
 //!   but the scan did not contribute log(1 − p_detect). The whole scan is tempered by one
-//!   exponent: its readings share the phone's offset and the body's shadowing, so they are not
-//!   independent (see `PhoneConfig::wifi_temper`).
+//!   exponent: its readings share the phone's offset, the body's shadowing and the map's
+//!   spatially correlated errors, so they are not independent. With an equal correlation ρ
+//!   between the residuals of n readings, they carry the information of n/(1 + (n−1)ρ)
+//!   independent ones, so the scan's summed log-likelihood is scaled by 1/(1 + (n−1)ρ)
+//!   (`PhoneConfig::wifi_correlation`): a scan of 14 readings keeps much of its weight, one of
+//!   180 (a mall) is not 13 times as certain.
 //! - **Magnetic**: per particle the declination at its position corrects the odometry heading
 //!   (scaled by `declination_gain`), and the field magnitude over the step is scored against the
 //!   map (orientation-free fingerprint).
@@ -75,8 +79,10 @@ pub struct PhoneConfig {
     pub wifi_nu: f64,
     /// Variance added to the map's (dB²): phone-to-phone differences the surveys do not see.
     pub wifi_extra_var_db2: f64,
-    /// Exponent of a whole scan's likelihood: 1/(effective independent readings per reading).
-    pub wifi_temper: f64,
+    /// Correlation ρ between the RSSI residuals of one scan's readings: a scan of n readings
+    /// is weighted as n/(1 + (n−1)ρ) independent ones (its log-likelihood times
+    /// 1/(1 + (n−1)ρ)).
+    pub wifi_correlation: f64,
     pub use_nondetections: bool,
     /// Share of the mapped declination applied as a heading correction (0: off).
     pub declination_gain: f64,
@@ -115,10 +121,10 @@ impl Default for PhoneConfig {
             scale_walk: 0.005,
             scale_init: 0.08,
             soft_wall_penalty: 0.3,
-            off_path_penalty: 0.3,
+            off_path_penalty: 0.6,
             wifi_nu: 4.0,
             wifi_extra_var_db2: 4.0,
-            wifi_temper: 0.25,
+            wifi_correlation: 0.13,
             use_nondetections: false,
             declination_gain: 0.0,
             magnitude_temper: 0.0,
@@ -330,6 +336,15 @@ const HISTORY_NS: TimeNs = 20_000_000_000;
 impl PhoneLocalizer {
     /// A localizer with the step model `gait` (cadence weight, stride scale) and the survey
     /// calibration `cal` (scale and heading offset applied to every step).
+    /// A localizer over a decoded map bundle: its maps, and the step model fitted on its
+    /// surveys (cadence weight, stride scale, heading offset) when the bundle carries one.
+    /// `lodestone locate` and the phone SDK both start here, so they agree bit for bit.
+    pub fn from_bundle(bundle: crate::bundle::MapBundle, cfg: PhoneConfig) -> Self {
+        let (gait, cal) = step_model_of(bundle.provenance.step_model);
+        let maps = Arc::new(PhoneMaps::new(bundle.plan, bundle.wifi, bundle.magnetic, bundle.walkable));
+        PhoneLocalizer::new(maps, cfg, gait, cal)
+    }
+
     pub fn new(maps: Arc<PhoneMaps>, cfg: PhoneConfig, gait: GaitConfig, cal: Calibration) -> Self {
         use rand::SeedableRng;
         PhoneLocalizer {
@@ -657,7 +672,7 @@ impl PhoneLocalizer {
                 }
             }
         }
-        let temper = cfg.wifi_temper;
+        let temper = scan_temper(readings.len() + missing.len(), cfg.wifi_correlation);
         let Some(pf) = &mut self.pf else { return None };
         let mut j = 0;
         // Mean likelihood (before normalising) for the augmented-MCL averages.
@@ -702,6 +717,7 @@ impl PhoneLocalizer {
         let cfg = self.cfg;
         let rng = &mut self.init_rng;
         let m = (n * 10).clamp(2000, 50_000);
+        let temper = scan_temper(readings.len(), cfg.wifi_correlation);
         let mut cands: Vec<(Vec2, f64)> = Vec::with_capacity(m);
         let mut tries = 0;
         while cands.len() < m && tries < 50 * m {
@@ -717,7 +733,7 @@ impl PhoneLocalizer {
                 .iter()
                 .map(|(k, z, _)| reading_loglik(maps.wifi.fields[*k].predict(p), *z, &cfg))
                 .sum();
-            cands.push((p, cfg.wifi_temper * l));
+            cands.push((p, temper * l));
         }
         if cands.is_empty() {
             return (0..n).map(|_| Particle { p: b.min, heading_bias: 0.0, scale: 1.0 }).collect();
@@ -854,6 +870,28 @@ impl PhoneLocalizer {
         self.last = Some(e);
         Some(e)
     }
+}
+
+/// Gait configuration and calibration from a bundle's stored step model (defaults without).
+pub fn step_model_of(m: Option<crate::bundle::StepModelRecord>) -> (GaitConfig, Calibration) {
+    match m {
+        Some(m) => (
+            GaitConfig { cadence_weight: m.cadence_weight, ..GaitConfig::default() },
+            Calibration {
+                scale: m.stride_scale,
+                heading_offset_rad: m.heading_offset_rad,
+                ..Calibration::IDENTITY
+            },
+        ),
+        None => (GaitConfig::default(), Calibration::IDENTITY),
+    }
+}
+
+/// The exponent of a scan of `n` readings whose residuals correlate by `rho`: 1/(1 + (n−1)ρ),
+/// the effective number of independent readings per reading.
+#[inline]
+fn scan_temper(n: usize, rho: f64) -> f64 {
+    1.0 / (1.0 + n.saturating_sub(1) as f64 * rho.clamp(0.0, 1.0))
 }
 
 /// Log-likelihood of one RSSI reading `z` given the map's prediction: detection probability

@@ -60,8 +60,8 @@ fn same_seed_same_result() {
 
 #[test]
 fn office_walk_errors_stay_bounded_with_and_without_wifi() {
-    // Measured (seeds 1, 2, 3 of the demo's setting): 1.31 / 2.68 / 3.69 m with Wi-Fi,
-    // 1.31 / 5.72 / 2.32 m without — the filter is not yet better than its odometry on every
+    // Measured (seeds 1, 2, 3 of the demo's setting): 1.16 / 2.76 / 4.07 m with Wi-Fi,
+    // 1.33 / 5.33 / 3.93 m without — the filter is not yet better than its odometry on every
     // walk (see the localization issue); this is a regression bound on the good case.
     let m = maps(1);
     let (with, _) = run(&m, 1001, 1, PhoneConfig { seed: 1, ..PhoneConfig::default() }, true);

@@ -1,0 +1,216 @@
+//! How much one Wi-Fi scan says about position, on held-out surveys of a public-dataset floor
+//! (the surveys of eval-floor's split, every 5th validating, maps from the others — the test
+//! walks are never read). Prints the RSSI residual at the true positions (overall, after a
+//! per-walk and a per-scan offset), the error of the single-scan maximum-likelihood position
+//! on a 2 m grid, and for a range of scan exponents the mean log density of the true position
+//! under the tempered one-scan posterior: the exponent that maximises it is the calibrated one.
+//!
+//!     cargo run --release -p lodestone-mapping --example diag_wifi -- ../shared/data/ilc/site1/F1
+//!
+//! Environment: NU, EXTRA (Student-t ν, added variance), SB (σ of a per-scan offset marginalised
+//! out, Gaussian), MINR / TOPK (drop weak readings / keep the K strongest), LOCAL (only cells
+//! within this many metres of the truth: the posterior as a tracking filter sees it).
+use lodestone_core::event::SensorEvent;
+use lodestone_core::geometry::Vec2;
+use lodestone_mapping::eval::waypoints_of;
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    let dir = std::path::PathBuf::from(&args[1]);
+    let threads = lodestone_mapping::import::default_threads();
+    let (floor, _, surveys) = lodestone_mapping::eval::load_floor_split(&dir, 5, threads)?;
+    let (mut v, mut s) = (Vec::new(), Vec::new());
+    for (i, e) in surveys.into_iter().enumerate() {
+        if i % 5 == 0 { v.push(e) } else { s.push(e) }
+    }
+    let refs: Vec<&[SensorEvent]> = s.iter().map(|v| v.as_slice()).collect();
+    let (wifi, _, _, _) = lodestone_mapping::map::build_all(&refs, &floor.plan, &Default::default())?;
+    let (mut all, mut walk_means, mut after_walk, mut after_scan) = (vec![], vec![], vec![], vec![]);
+    for ev in &v {
+        let wps = waypoints_of(ev);
+        let truth = |t: i64| -> Option<Vec2> {
+            let k = wps.partition_point(|w| w.t_ns <= t);
+            if k == 0 || k == wps.len() {
+                return None;
+            }
+            let (a, b) = (&wps[k - 1], &wps[k]);
+            let u = (t - a.t_ns) as f64 / (b.t_ns - a.t_ns) as f64;
+            Some(Vec2::new(a.x_m + u * (b.x_m - a.x_m), a.y_m + u * (b.y_m - a.y_m)))
+        };
+        let mut prev = None;
+        let mut wr = vec![];
+        let mut scans: Vec<Vec<f64>> = vec![];
+        for e in ev {
+            if let SensorEvent::Wifi(sc) = e {
+                let since = prev.unwrap_or(sc.t_ns - 5_000_000_000);
+                prev = Some(sc.t_ns);
+                let mut sr = vec![];
+                for en in &sc.entries {
+                    if en.last_seen_ns <= since {
+                        continue;
+                    }
+                    let Some(k) = wifi.index_of(en.bssid) else { continue };
+                    let Some(p) = truth(en.last_seen_ns) else { continue };
+                    let pr = wifi.fields[k].predict(p);
+                    if pr.p_detect < 0.3 {
+                        continue;
+                    }
+                    let r = en.rssi_dbm as f64 - pr.mean_dbm;
+                    sr.push(r);
+                }
+                wr.extend(sr.iter().copied());
+                if !sr.is_empty() {
+                    scans.push(sr)
+                }
+            }
+        }
+        if wr.len() < 10 {
+            continue;
+        }
+        let m = wr.iter().sum::<f64>() / wr.len() as f64;
+        walk_means.push(m);
+        all.extend(wr.iter().copied());
+        after_walk.extend(wr.iter().map(|r| r - m));
+        for sr in &scans {
+            let sm = sr.iter().sum::<f64>() / sr.len() as f64;
+            after_scan.extend(sr.iter().map(|r| r - sm));
+        }
+    }
+    // Scan-level localisation on a 2 m grid.
+    let b = floor.plan.bounds();
+    let mut cells = vec![];
+    let mut y = b.min.y + 1.0;
+    while y < b.max.y {
+        let mut x = b.min.x + 1.0;
+        while x < b.max.x {
+            let p = Vec2::new(x, y);
+            if floor.plan.is_inside(p) {
+                cells.push(p)
+            }
+            x += 2.0
+        }
+        y += 2.0
+    }
+    let nu: f64 = std::env::var("NU").map(|v| v.parse().unwrap()).unwrap_or(4.0);
+    let extra: f64 = std::env::var("EXTRA").map(|v| v.parse().unwrap()).unwrap_or(4.0);
+    let minr: f64 = std::env::var("MINR").map(|v| v.parse().unwrap()).unwrap_or(-200.0);
+    let topk: usize = std::env::var("TOPK").map(|v| v.parse().unwrap()).unwrap_or(10000);
+    let sb2: f64 = std::env::var("SB").map(|v| v.parse::<f64>().unwrap().powi(2)).unwrap_or(0.0);
+    let mut errs = vec![];
+    let mut nread = 0usize;
+    const TEMPERS: [f64; 8] = [0.005, 0.01, 0.02, 0.035, 0.05, 0.1, 0.25, 1.0];
+    let (mut lpd, mut spread, mut merr) = ([0.0; 8], [0.0; 8], [0.0; 8]);
+    for ev in &v {
+        let wps = waypoints_of(ev);
+        let mut prev = None;
+        for e in ev {
+            if let SensorEvent::Wifi(sc) = e {
+                let since = prev.unwrap_or(sc.t_ns - 5_000_000_000);
+                prev = Some(sc.t_ns);
+                let k = wps.partition_point(|w| w.t_ns <= sc.t_ns);
+                if k == 0 || k == wps.len() {
+                    continue;
+                }
+                let (a, bb) = (&wps[k - 1], &wps[k]);
+                let u = (sc.t_ns - a.t_ns) as f64 / (bb.t_ns - a.t_ns) as f64;
+                let tp = Vec2::new(a.x_m + u * (bb.x_m - a.x_m), a.y_m + u * (bb.y_m - a.y_m));
+                let mut rd: Vec<(usize, f64)> = sc
+                    .entries
+                    .iter()
+                    .filter(|en| en.last_seen_ns > since && en.rssi_dbm as f64 >= minr)
+                    .filter_map(|en| wifi.index_of(en.bssid).map(|k| (k, en.rssi_dbm as f64)))
+                    .collect();
+                rd.sort_by(|a, b| b.1.total_cmp(&a.1));
+                rd.truncate(topk);
+                nread += rd.len();
+                if rd.is_empty() {
+                    continue;
+                }
+                let mut best = (f64::NEG_INFINITY, tp);
+                let mut lls: Vec<f64> = Vec::with_capacity(cells.len());
+                let local: f64 = std::env::var("LOCAL").map_or(1e9, |v| v.parse().unwrap());
+                let cells: Vec<Vec2> = cells.iter().copied().filter(|c| c.distance(tp) <= local).collect();
+                for &c in &cells {
+                    let (mut l, mut sr, mut si) = (0.0, 0.0, 0.0);
+                    for &(k, z) in &rd {
+                        let pr = wifi.fields[k].predict(c);
+                        let var = pr.var_db2 + extra;
+                        let r = z - pr.mean_dbm;
+                        if sb2 > 0.0 {
+                            let rc = r.clamp(-3.0 * var.sqrt(), 3.0 * var.sqrt());
+                            l += pr.p_detect.clamp(0.02, 1.0).ln() - 0.5 * var.ln() - 0.5 * rc * rc / var;
+                            sr += rc / var;
+                            si += 1.0 / var;
+                        } else {
+                            l += pr.p_detect.clamp(0.02, 1.0).ln()
+                                - 0.5 * var.ln()
+                                - 0.5 * (nu + 1.0) * (1.0 + r * r / (var * nu)).ln();
+                        }
+                    }
+                    if sb2 > 0.0 {
+                        l += 0.5 * sr * sr / (1.0 / sb2 + si) - 0.5 * (1.0 + sb2 * si).ln();
+                    }
+                    lls.push(l);
+                    if l > best.0 {
+                        best = (l, c)
+                    }
+                }
+                // truth cell index (nearest cell centre)
+                let ti = cells
+                    .iter()
+                    .enumerate()
+                    .min_by(|a, b| a.1.distance(tp).total_cmp(&b.1.distance(tp)))
+                    .map(|x| x.0)
+                    .unwrap();
+                for (j, &tau) in TEMPERS.iter().enumerate() {
+                    let m = lls.iter().fold(f64::NEG_INFINITY, |a, &l| a.max(tau * l));
+                    let z: f64 = lls.iter().map(|&l| (tau * l - m).exp()).sum();
+                    let lp = tau * lls[ti] - m - z.ln() - (4.0f64).ln();
+                    let (mut sx, mut sy) = (0.0, 0.0);
+                    for (c, &l) in cells.iter().zip(&lls) {
+                        let w = (tau * l - m).exp() / z;
+                        sx += w * c.x;
+                        sy += w * c.y;
+                    }
+                    let mut sd = 0.0;
+                    for (c, &l) in cells.iter().zip(&lls) {
+                        let w = (tau * l - m).exp() / z;
+                        sd += w * ((c.x - sx).powi(2) + (c.y - sy).powi(2));
+                    }
+                    lpd[j] += lp;
+                    spread[j] += sd;
+                    merr[j] += (sx - tp.x).powi(2) + (sy - tp.y).powi(2);
+                }
+                errs.push(((best.1.x - tp.x).powi(2) + (best.1.y - tp.y).powi(2)).sqrt());
+            }
+        }
+    }
+    errs.sort_by(f64::total_cmp);
+    println!(
+        "readings/scan {:.0} n {} mean {:.2} median {:.2} p90 {:.2}",
+        nread as f64 / errs.len() as f64,
+        errs.len(),
+        errs.iter().sum::<f64>() / errs.len() as f64,
+        errs[errs.len() / 2],
+        errs[errs.len() * 9 / 10]
+    );
+    for j in 0..8 {
+        let n = errs.len() as f64;
+        println!(
+            "temper {:.3}: mean log density of truth {:.2}  posterior rms spread {:.1} m  rms error of posterior mean {:.1} m",
+            TEMPERS[j],
+            lpd[j] / n,
+            (spread[j] / n).sqrt(),
+            (merr[j] / n).sqrt()
+        );
+    }
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+    println!(
+        "readings {} rms {:.2} | walk means {:?} | rms after walk offset {:.2} after scan offset {:.2}",
+        all.len(),
+        rms(&all),
+        walk_means.iter().map(|m| (m * 10.0).round() / 10.0).collect::<Vec<_>>(),
+        rms(&after_walk),
+        rms(&after_scan)
+    );
+    Ok(())
+}
