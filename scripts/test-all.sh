@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs every check and test of Lodestone. On a fresh machine it first installs what the
 # tests need (the official Python MCAP reader, used as a second, independent reader of our
-# logs). Tests on the public ILC data read it from ../shared/data/ilc (or $LODESTONE_ILC_DIR)
+# logs; kotlinc from npm and JNA/JUnit from apt for the binding tests, see test-bindings.sh). Tests on the public ILC data read it from ../shared/data/ilc (or $LODESTONE_ILC_DIR)
 # and skip with a message when it is absent.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,3 +23,6 @@ RUSTDOCFLAGS="-D warnings" cargo doc -p lodestone-core --no-deps --locked
 
 echo "== tests"
 cargo test --workspace --locked
+
+echo "== phone SDK bindings: Kotlin (desktop JVM, JNI batch path) and Python"
+RUST_BACKTRACE=0 bash scripts/test-bindings.sh

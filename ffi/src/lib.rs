@@ -1,10 +1,26 @@
-//! lodestone-ffi: the phone-facing SDK.
+//! lodestone-ffi: the phone-facing SDK over `lodestone-core`.
 //!
-//! At this stage it exports only the version; the positioning session, survey recorder, map
-//! builder and the JNI batch path are built over `lodestone-core` in the SDK issue. Exported
-//! items are thin wrappers: all logic stays in core.
+//! - [`session::PositioningSession`]: push sensor data, get positions (uniffi: Kotlin package
+//!   `dev.lodestone`, Python, Swift).
+//! - [`recorder::SurveyRecorder`]: record a survey walk with position taps into an MCAP log.
+//! - [`jni_batch`]: the JNI fast path for high-rate IMU batches (`dev.lodestone.NativeSensors`).
+//!
+//! Thin by rule: records here mirror core's types so that core never depends on uniffi or JNI;
+//! all positioning logic stays in core. Errors: [`error::LodestoneError`]. A Rust panic in an
+//! exported call becomes `InternalException` on the foreign side (uniffi catches it).
 
 uniffi::setup_scaffolding!();
+
+pub mod error;
+pub mod jni_batch;
+pub mod recorder;
+pub mod session;
+
+pub use error::LodestoneError;
+pub use recorder::SurveyRecorder;
+pub use session::{
+    Position, PositionListener, PositioningSession, SessionConfig, SessionStats, WifiMode, WifiReading,
+};
 
 /// The Lodestone version this library was built from.
 #[uniffi::export]
@@ -12,11 +28,12 @@ pub fn lodestone_version() -> String {
     lodestone_core::VERSION.to_string()
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn version_matches_core() {
-        assert_eq!(super::lodestone_version(), lodestone_core::VERSION);
-        assert!(!super::lodestone_version().is_empty());
-    }
+/// Test hook: panics inside an exported call, so that binding tests can check that a Rust
+/// panic arrives as an internal exception and the library keeps working afterwards.
+#[uniffi::export]
+pub fn lodestone_test_panic(message: String) {
+    panic!("{message}");
 }
+
+#[cfg(test)]
+mod tests;

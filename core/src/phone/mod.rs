@@ -336,15 +336,6 @@ const HISTORY_NS: TimeNs = 20_000_000_000;
 impl PhoneLocalizer {
     /// A localizer with the step model `gait` (cadence weight, stride scale) and the survey
     /// calibration `cal` (scale and heading offset applied to every step).
-    /// A localizer over a decoded map bundle: its maps, and the step model fitted on its
-    /// surveys (cadence weight, stride scale, heading offset) when the bundle carries one.
-    /// `lodestone locate` and the phone SDK both start here, so they agree bit for bit.
-    pub fn from_bundle(bundle: crate::bundle::MapBundle, cfg: PhoneConfig) -> Self {
-        let (gait, cal) = step_model_of(bundle.provenance.step_model);
-        let maps = Arc::new(PhoneMaps::new(bundle.plan, bundle.wifi, bundle.magnetic, bundle.walkable));
-        PhoneLocalizer::new(maps, cfg, gait, cal)
-    }
-
     pub fn new(maps: Arc<PhoneMaps>, cfg: PhoneConfig, gait: GaitConfig, cal: Calibration) -> Self {
         use rand::SeedableRng;
         PhoneLocalizer {
@@ -872,7 +863,8 @@ impl PhoneLocalizer {
     }
 }
 
-/// Gait configuration and calibration from a bundle's stored step model (defaults without).
+/// Gait configuration and calibration from a bundle's stored step model (defaults without):
+/// what `lodestone locate` and the phone SDK both build their localizer with.
 pub fn step_model_of(m: Option<crate::bundle::StepModelRecord>) -> (GaitConfig, Calibration) {
     match m {
         Some(m) => (

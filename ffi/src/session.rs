@@ -1,0 +1,489 @@
+//! `PositioningSession`: a map bundle, the phone's sensor streams in, positions out.
+//!
+//! Thin over `lodestone_core::phone::PhoneLocalizer`: this module validates what the app
+//! pushes (finite values, per-stream time order), counts what it refuses, and serialises
+//! access from the sensor thread, the Wi-Fi receiver and the UI behind one mutex. Listeners are
+//! called after the lock is released, so a listener may call back into the session.
+
+use crate::error::LodestoneError;
+use lodestone_core::bundle::MapBundle;
+use lodestone_core::event::{
+    MacAddress, PositionEstimate, PressureSample, SensorEvent, TimeNs, UncalibratedSample, Vec3Sample,
+    WifiEntry, WifiScan,
+};
+use lodestone_core::gait::GaitConfig;
+use lodestone_core::gait::calibration::Calibration;
+use lodestone_core::geometry::Vec2;
+use lodestone_core::phone::{PhoneConfig, PhoneLocalizer, PhoneMaps, WifiUse};
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicI64, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock, Weak};
+
+/// How Wi-Fi scans are used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, uniffi::Enum)]
+pub enum WifiMode {
+    /// Every scan.
+    All,
+    /// At most 4 scans per 2 minutes, as Android 9+ allows a foreground app.
+    Throttled,
+    /// Ignore Wi-Fi (odometry, walls and the magnetic map only).
+    Off,
+}
+
+/// Settings of a session. `SessionConfig.default()` in Kotlin is [`session_config_default`].
+#[derive(Debug, Clone, Copy, PartialEq, uniffi::Record)]
+pub struct SessionConfig {
+    /// Particles of the filter (1000 is the tested setting; cost is linear in it).
+    pub particles: u32,
+    /// Seed of every random draw: the same sensor data and seed give the same positions.
+    pub seed: u64,
+    pub wifi: WifiMode,
+    /// Start without a known position: the first informative Wi-Fi scan seeds the filter.
+    /// When false, positions start with [`PositioningSession::set_position`].
+    pub global_start: bool,
+}
+
+/// The default settings: 1000 particles, seed 0, every Wi-Fi scan, start from `setPosition`.
+#[uniffi::export]
+pub fn session_config_default() -> SessionConfig {
+    let d = PhoneConfig::default();
+    SessionConfig { particles: d.particles as u32, seed: d.seed, wifi: WifiMode::All, global_start: false }
+}
+
+impl SessionConfig {
+    fn to_core(self) -> Result<PhoneConfig, LodestoneError> {
+        if self.particles == 0 || self.particles > 100_000 {
+            return Err(LodestoneError::input(format!(
+                "particles must be 1..=100000, not {}",
+                self.particles
+            )));
+        }
+        Ok(PhoneConfig {
+            particles: self.particles as usize,
+            seed: self.seed,
+            wifi: match self.wifi {
+                WifiMode::All => WifiUse::All,
+                WifiMode::Throttled => WifiUse::Throttled,
+                WifiMode::Off => WifiUse::Off,
+            },
+            global: self.global_start,
+            ..PhoneConfig::default()
+        })
+    }
+}
+
+/// One access point of a Wi-Fi scan, as Android's `ScanResult` gives it.
+#[derive(Debug, Clone, PartialEq, uniffi::Record)]
+pub struct WifiReading {
+    /// `aa:bb:cc:dd:ee:ff`.
+    pub bssid: String,
+    pub ssid: String,
+    pub rssi_dbm: f32,
+    pub frequency_mhz: u32,
+    /// When the OS last saw the AP (ns, the sensors' clock): Android returns cached entries
+    /// seconds old, and the RSSI belongs to this time.
+    pub last_seen_ns: i64,
+}
+
+/// A position on the floor plan.
+#[derive(Debug, Clone, Copy, PartialEq, uniffi::Record)]
+pub struct Position {
+    /// Time of the estimate (ns, the sensors' clock).
+    pub t_ns: i64,
+    /// Metres east / north in the floor plan's frame.
+    pub x_m: f64,
+    pub y_m: f64,
+    pub floor: Option<i32>,
+    /// Walking heading, radians counter-clockwise from east; `null` until known.
+    pub heading_rad: Option<f64>,
+    /// Radius (m) of the likely area around (x, y).
+    pub accuracy_m: f64,
+    /// 0..1: the share of the filter's belief behind this position.
+    pub confidence: f64,
+}
+
+impl From<PositionEstimate> for Position {
+    fn from(e: PositionEstimate) -> Self {
+        Position {
+            t_ns: e.t_ns,
+            x_m: e.x_m,
+            y_m: e.y_m,
+            floor: e.floor,
+            heading_rad: e.heading_world_rad,
+            accuracy_m: e.accuracy_m,
+            confidence: e.confidence,
+        }
+    }
+}
+
+/// What the session accepted and refused, and what its filter did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, uniffi::Record)]
+pub struct SessionStats {
+    pub events_accepted: u64,
+    /// NaN or infinite values.
+    pub rejected_non_finite: u64,
+    /// A timestamp before the previous one of the same stream.
+    pub rejected_out_of_order: u64,
+    /// Wi-Fi entries with an unreadable BSSID.
+    pub rejected_bad_bssid: u64,
+    pub steps: u64,
+    pub wifi_scans_used: u64,
+    /// Entries of BSSIDs the map does not know.
+    pub unknown_bssids: u64,
+    /// Times every particle died (walls) and the filter restarted around its last estimate.
+    pub recoveries: u64,
+}
+
+/// Receives each new position (implemented in Kotlin / Swift / Python).
+#[uniffi::export(with_foreign)]
+pub trait PositionListener: Send + Sync {
+    fn on_position(&self, position: Position);
+}
+
+/// Sensor ids of [`PositioningSession::push_imu_batch`] and of the JNI batch path, with the
+/// floats per sample.
+pub(crate) mod sensor {
+    pub const ACCELEROMETER: i32 = 1;
+    pub const GYROSCOPE: i32 = 2;
+    pub const MAGNETOMETER: i32 = 3;
+    pub const MAGNETOMETER_UNCALIBRATED: i32 = 4;
+    pub const GYROSCOPE_UNCALIBRATED: i32 = 5;
+    pub const PRESSURE: i32 = 6;
+
+    /// Values per sample, `None` for an unknown id.
+    pub fn stride(id: i32) -> Option<usize> {
+        match id {
+            ACCELEROMETER | GYROSCOPE | MAGNETOMETER => Some(3),
+            MAGNETOMETER_UNCALIBRATED | GYROSCOPE_UNCALIBRATED => Some(6),
+            PRESSURE => Some(1),
+            _ => None,
+        }
+    }
+}
+
+/// Floats per sample of a sensor id (`None`: unknown id).
+pub(crate) fn sensor_stride(id: i32) -> Option<usize> {
+    sensor::stride(id)
+}
+
+/// Streams whose time order is checked, by index.
+const STREAMS: usize = 7;
+
+struct State {
+    loc: PhoneLocalizer,
+    maps: Arc<PhoneMaps>,
+    cfg: PhoneConfig,
+    gait: GaitConfig,
+    cal: Calibration,
+    last_t: [Option<TimeNs>; STREAMS],
+    stats: SessionStats,
+}
+
+impl State {
+    fn fresh(&mut self) {
+        self.loc = PhoneLocalizer::new(Arc::clone(&self.maps), self.cfg, self.gait, self.cal);
+        self.last_t = [None; STREAMS];
+    }
+
+    /// Feeds one event after the session's own checks; returns a new position, if any.
+    fn push(&mut self, stream: usize, ev: SensorEvent) -> Result<Option<Position>, LodestoneError> {
+        if let Err(e) = ev.validate() {
+            self.stats.rejected_non_finite += 1;
+            return Err(e.into());
+        }
+        let t = ev.t_ns();
+        if self.last_t[stream].is_some_and(|l| t < l) {
+            self.stats.rejected_out_of_order += 1;
+            return Err(LodestoneError::input(format!(
+                "timestamp {t} ns is before the stream's previous one ({} ns)",
+                self.last_t[stream].unwrap_or_default()
+            )));
+        }
+        self.last_t[stream] = Some(t);
+        self.stats.events_accepted += 1;
+        Ok(self.loc.push(&ev).map(Position::from))
+    }
+}
+
+/// Shared by the session object and the native-handle registry.
+pub(crate) struct SessionCore {
+    state: Mutex<State>,
+    listener: Mutex<Option<Arc<dyn PositionListener>>>,
+}
+
+impl SessionCore {
+    fn lock(&self) -> MutexGuard<'_, State> {
+        // A panic inside a push (a bug) poisons the mutex; the state is still consistent
+        // enough to read and the next push proceeds, rather than every later call failing.
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    fn notify(&self, p: Option<Position>) {
+        if let Some(p) = p {
+            let l = self.listener.lock().unwrap_or_else(|e| e.into_inner()).clone();
+            if let Some(l) = l {
+                l.on_position(p);
+            }
+        }
+    }
+
+    /// One batch of one sensor: `timestamps_ns[i]` and `values[i*stride..]`. Valid samples are
+    /// used even when others are refused; the first refusal is returned after the batch.
+    pub(crate) fn push_batch(&self, sensor: i32, ts: &[i64], values: &[f32]) -> Result<u32, LodestoneError> {
+        let stride = sensor::stride(sensor)
+            .ok_or_else(|| LodestoneError::input(format!("unknown sensor id {sensor}")))?;
+        if values.len() != ts.len() * stride {
+            return Err(LodestoneError::input(format!(
+                "{} timestamps need {} values for sensor {sensor}, got {}",
+                ts.len(),
+                ts.len() * stride,
+                values.len()
+            )));
+        }
+        let mut last = None;
+        let mut first_err = None;
+        let mut accepted = 0u32;
+        {
+            let mut st = self.lock();
+            for (i, &t) in ts.iter().enumerate() {
+                let v = &values[i * stride..(i + 1) * stride];
+                let (stream, ev) = batch_event(sensor, t, v);
+                match st.push(stream, ev) {
+                    Ok(p) => {
+                        accepted += 1;
+                        last = p.or(last);
+                    }
+                    Err(e) => {
+                        first_err.get_or_insert(e);
+                    }
+                }
+            }
+        }
+        self.notify(last);
+        match first_err {
+            Some(LodestoneError::InvalidInput { reason }) => Err(LodestoneError::InvalidInput {
+                reason: format!(
+                    "{} of {} samples refused; first: {reason}",
+                    ts.len() - accepted as usize,
+                    ts.len()
+                ),
+            }),
+            Some(e) => Err(e),
+            None => Ok(accepted),
+        }
+    }
+
+    fn push_one(&self, stream: usize, ev: SensorEvent) -> Result<(), LodestoneError> {
+        let p = self.lock().push(stream, ev)?;
+        self.notify(p);
+        Ok(())
+    }
+}
+
+fn v3(t: i64, v: &[f32]) -> Vec3Sample {
+    Vec3Sample { t_ns: t, x: v[0], y: v[1], z: v[2], accuracy: 3 }
+}
+
+fn unc(t: i64, v: &[f32]) -> UncalibratedSample {
+    UncalibratedSample {
+        t_ns: t,
+        x: v[0],
+        y: v[1],
+        z: v[2],
+        bias_x: v[3],
+        bias_y: v[4],
+        bias_z: v[5],
+        accuracy: 3,
+    }
+}
+
+/// The event of one batch sample (`v` has the sensor's stride) and its stream index.
+fn batch_event(sensor: i32, t: i64, v: &[f32]) -> (usize, SensorEvent) {
+    match sensor {
+        sensor::ACCELEROMETER => (0, SensorEvent::Accel(v3(t, v))),
+        sensor::GYROSCOPE => (1, SensorEvent::Gyro(v3(t, v))),
+        sensor::MAGNETOMETER => (2, SensorEvent::Mag(v3(t, v))),
+        sensor::MAGNETOMETER_UNCALIBRATED => (2, SensorEvent::MagUncalibrated(unc(t, v))),
+        sensor::GYROSCOPE_UNCALIBRATED => (1, SensorEvent::GyroUncalibrated(unc(t, v))),
+        _ => (3, SensorEvent::Pressure(PressureSample { t_ns: t, hpa: v[0] })),
+    }
+}
+
+/// Live sessions by native handle: weak, so a handle never keeps a closed session alive and a
+/// stale or forged one resolves to nothing.
+fn registry() -> &'static Mutex<BTreeMap<i64, Weak<SessionCore>>> {
+    static R: OnceLock<Mutex<BTreeMap<i64, Weak<SessionCore>>>> = OnceLock::new();
+    R.get_or_init(|| Mutex::new(BTreeMap::new()))
+}
+
+static NEXT_HANDLE: AtomicI64 = AtomicI64::new(1);
+
+/// The live session behind `handle`.
+pub(crate) fn resolve(handle: i64) -> Result<Arc<SessionCore>, LodestoneError> {
+    registry()
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .get(&handle)
+        .and_then(Weak::upgrade)
+        .ok_or(LodestoneError::StaleHandle { handle })
+}
+
+/// A positioning session on one floor's map. Thread-safe: push from the sensor thread while
+/// the UI thread reads [`estimate`](Self::estimate).
+#[derive(uniffi::Object)]
+pub struct PositioningSession {
+    core: Arc<SessionCore>,
+    handle: i64,
+}
+
+impl std::fmt::Debug for PositioningSession {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PositioningSession").field("handle", &self.handle).finish_non_exhaustive()
+    }
+}
+
+#[uniffi::export]
+impl PositioningSession {
+    /// Opens a session on a map bundle (`.lsmap` bytes, as `lodestone map build` writes them).
+    #[uniffi::constructor]
+    pub fn new(map_bundle: Vec<u8>, config: SessionConfig) -> Result<Arc<Self>, LodestoneError> {
+        let cfg = config.to_core()?;
+        let bundle = MapBundle::decode(&map_bundle)?;
+        let (gait, cal) = lodestone_core::phone::step_model_of(bundle.provenance.step_model);
+        let maps = Arc::new(PhoneMaps::new(bundle.plan, bundle.wifi, bundle.magnetic, bundle.walkable));
+        let loc = PhoneLocalizer::new(Arc::clone(&maps), cfg, gait, cal);
+        let state =
+            State { loc, maps, cfg, gait, cal, last_t: [None; STREAMS], stats: SessionStats::default() };
+        let core = Arc::new(SessionCore { state: Mutex::new(state), listener: Mutex::new(None) });
+        let handle = NEXT_HANDLE.fetch_add(1, Ordering::Relaxed);
+        registry().lock().unwrap_or_else(|p| p.into_inner()).insert(handle, Arc::downgrade(&core));
+        Ok(Arc::new(PositioningSession { core, handle }))
+    }
+
+    /// Accelerometer sample (m/s², device frame, gravity included), `TYPE_ACCELEROMETER`.
+    pub fn push_accelerometer(&self, t_ns: i64, x: f32, y: f32, z: f32) -> Result<(), LodestoneError> {
+        self.core.push_one(0, SensorEvent::Accel(v3(t_ns, &[x, y, z])))
+    }
+
+    /// Gyroscope sample (rad/s), `TYPE_GYROSCOPE`.
+    pub fn push_gyroscope(&self, t_ns: i64, x: f32, y: f32, z: f32) -> Result<(), LodestoneError> {
+        self.core.push_one(1, SensorEvent::Gyro(v3(t_ns, &[x, y, z])))
+    }
+
+    /// Calibrated magnetometer sample (µT), `TYPE_MAGNETIC_FIELD`.
+    pub fn push_magnetometer(&self, t_ns: i64, x: f32, y: f32, z: f32) -> Result<(), LodestoneError> {
+        self.core.push_one(2, SensorEvent::Mag(v3(t_ns, &[x, y, z])))
+    }
+
+    /// Uncalibrated magnetometer sample with the OS's hard-iron estimate (µT),
+    /// `TYPE_MAGNETIC_FIELD_UNCALIBRATED`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push_magnetometer_uncalibrated(
+        &self,
+        t_ns: i64,
+        x: f32,
+        y: f32,
+        z: f32,
+        bias_x: f32,
+        bias_y: f32,
+        bias_z: f32,
+    ) -> Result<(), LodestoneError> {
+        self.core.push_one(2, SensorEvent::MagUncalibrated(unc(t_ns, &[x, y, z, bias_x, bias_y, bias_z])))
+    }
+
+    /// Barometer sample (hPa), `TYPE_PRESSURE`.
+    pub fn push_pressure(&self, t_ns: i64, hpa: f32) -> Result<(), LodestoneError> {
+        self.core.push_one(3, SensorEvent::Pressure(PressureSample { t_ns, hpa }))
+    }
+
+    /// A batch of one sensor's samples (see `NativeSensors` for the ids): the same code as the
+    /// JNI fast path, for bindings without it (Python, Swift). Returns the samples used.
+    pub fn push_imu_batch(
+        &self,
+        sensor: i32,
+        timestamps_ns: Vec<i64>,
+        values: Vec<f32>,
+    ) -> Result<u32, LodestoneError> {
+        self.core.push_batch(sensor, &timestamps_ns, &values)
+    }
+
+    /// A completed Wi-Fi scan at `t_ns`. Entries with an unreadable BSSID are skipped (counted);
+    /// the rest is used.
+    pub fn push_wifi_scan(&self, t_ns: i64, entries: Vec<WifiReading>) -> Result<(), LodestoneError> {
+        let mut bad = 0u64;
+        let entries: Vec<WifiEntry> = entries
+            .into_iter()
+            .filter_map(|e| match e.bssid.parse::<MacAddress>() {
+                Ok(bssid) => Some(WifiEntry {
+                    bssid,
+                    ssid: e.ssid,
+                    rssi_dbm: e.rssi_dbm,
+                    freq_mhz: e.frequency_mhz,
+                    last_seen_ns: e.last_seen_ns,
+                }),
+                Err(_) => {
+                    bad += 1;
+                    None
+                }
+            })
+            .collect();
+        self.core.lock().stats.rejected_bad_bssid += bad;
+        self.core.push_one(4, SensorEvent::Wifi(WifiScan { t_ns, entries }))
+    }
+
+    /// Starts (or restarts) tracking at a known position: a user's tap on the map or an
+    /// external fix, `accuracy_m` its radius.
+    pub fn set_position(&self, t_ns: i64, x_m: f64, y_m: f64, accuracy_m: f64) -> Result<(), LodestoneError> {
+        if !(x_m.is_finite() && y_m.is_finite() && accuracy_m.is_finite() && accuracy_m > 0.0) {
+            return Err(LodestoneError::input("position and a positive accuracy must be finite"));
+        }
+        let p = {
+            let mut st = self.core.lock();
+            st.loc.set_position(t_ns, Vec2::new(x_m, y_m), accuracy_m);
+            st.loc.estimate().map(Position::from)
+        };
+        self.core.notify(p);
+        Ok(())
+    }
+
+    /// The latest position, `null` before the first.
+    pub fn estimate(&self) -> Option<Position> {
+        self.core.lock().loc.estimate().map(Position::from)
+    }
+
+    /// Receives every new position from now on (on the thread that pushed the data); `null`
+    /// removes it.
+    pub fn set_listener(&self, listener: Option<Arc<dyn PositionListener>>) {
+        *self.core.listener.lock().unwrap_or_else(|e| e.into_inner()) = listener;
+    }
+
+    /// Forgets everything pushed: the session is as new (same map and settings).
+    pub fn reset(&self) {
+        self.core.lock().fresh();
+    }
+
+    /// Counters of accepted and refused input and of the filter's work.
+    pub fn stats(&self) -> SessionStats {
+        let st = self.core.lock();
+        let p = st.loc.stats();
+        SessionStats {
+            steps: p.steps,
+            wifi_scans_used: p.scans_used,
+            unknown_bssids: p.unknown_bssids,
+            recoveries: p.recoveries,
+            ..st.stats
+        }
+    }
+
+    /// Opaque id of this session for `NativeSensors.pushImuBatch` (the JNI fast path). It stops
+    /// resolving when the session is closed.
+    pub fn native_handle(&self) -> i64 {
+        self.handle
+    }
+}
+
+impl Drop for PositioningSession {
+    fn drop(&mut self) {
+        registry().lock().unwrap_or_else(|p| p.into_inner()).remove(&self.handle);
+    }
+}

@@ -1,0 +1,156 @@
+// The phone SDK from Kotlin on the desktop JVM: the generated uniffi bindings (through JNA) and
+// the JNI batch path, against the real library. Doubles as API samples. Run by
+// scripts/test-bindings.sh, which builds the library, a map of the simulated office
+// (LODESTONE_TEST_MAP) and these bindings.
+
+import dev.lodestone.*
+import java.io.File
+import java.util.concurrent.CopyOnWriteArrayList
+import kotlin.concurrent.thread
+import kotlin.math.PI
+import kotlin.math.sin
+import org.junit.Assert.*
+import org.junit.Test
+
+class SessionTest {
+    private val map: ByteArray = File(System.getenv("LODESTONE_TEST_MAP") ?: error("LODESTONE_TEST_MAP not set")).readBytes()
+    private val config = sessionConfigDefault().copy(particles = 300u)
+
+    /** A phone held flat, walking at 1.8 steps/s: vertical bounce plus sway, 50 Hz. */
+    private fun walkAccel(n: Int, t0: Long = 1_000_000_000L): Pair<LongArray, FloatArray> {
+        val t = LongArray(n) { t0 + it * 20_000_000L }
+        val v = FloatArray(3 * n)
+        for (i in 0 until n) {
+            val s = i * 0.02
+            v[3 * i] = (0.3 * sin(2 * PI * 0.9 * s)).toFloat()
+            v[3 * i + 1] = (0.8 * sin(2 * PI * 1.8 * s + 0.7)).toFloat()
+            v[3 * i + 2] = (9.81 + 1.5 * sin(2 * PI * 1.8 * s)).toFloat()
+        }
+        return t to v
+    }
+
+    @Test
+    fun startsAtATapAndWalks() {
+        PositioningSession(map, config).use { s ->
+            s.setPosition(1_000_000_000L, 20.0, 11.5, 1.0)
+            val p = s.estimate()!!
+            assertEquals(20.0, p.xM, 2.0)
+            val (t, v) = walkAccel(1500)
+            for (i in t.indices) {
+                s.pushAccelerometer(t[i], v[3 * i], v[3 * i + 1], v[3 * i + 2])
+                s.pushGyroscope(t[i], 0f, 0f, 0f)
+                s.pushMagnetometer(t[i], 0f, 22f, -40f)
+            }
+            val st = s.stats()
+            assertEquals(4500uL, st.eventsAccepted)
+            assertTrue("steps ${st.steps}", st.steps > 20uL)
+        }
+    }
+
+    @Test
+    fun jniBatchesEqualPerSamplePushes() {
+        val (t, v) = walkAccel(2000)
+        val a = PositioningSession(map, config)
+        val b = PositioningSession(map, config)
+        for (s in listOf(a, b)) s.setPosition(t[0], 20.0, 11.5, 1.0)
+        var used = 0
+        for (start in 0 until t.size step 100) {
+            used += NativeSensors.pushImuBatch(a.nativeHandle(), NativeSensors.ACCELEROMETER,
+                t.copyOfRange(start, start + 100), v.copyOfRange(3 * start, 3 * start + 300), 100)
+        }
+        for (i in t.indices) b.pushAccelerometer(t[i], v[3 * i], v[3 * i + 1], v[3 * i + 2])
+        assertEquals(2000, used)
+        assertEquals(b.stats(), a.stats())
+        assertEquals(b.estimate(), a.estimate())
+        a.close(); b.close()
+    }
+
+    @Test
+    fun badInputGivesTypedExceptions() {
+        val s = PositioningSession(map, config)
+        assertThrows(LodestoneException.InvalidInput::class.java) { s.pushAccelerometer(10L, Float.NaN, 0f, 9.8f) }
+        s.pushAccelerometer(20L, 0f, 0f, 9.8f)
+        assertThrows(LodestoneException.InvalidInput::class.java) { s.pushAccelerometer(15L, 0f, 0f, 9.8f) }
+        val h = s.nativeHandle()
+        // Wrong array lengths and an unknown sensor id on the JNI path.
+        assertThrows(IllegalArgumentException::class.java) {
+            NativeSensors.pushImuBatch(h, NativeSensors.ACCELEROMETER, LongArray(4), FloatArray(5), 4)
+        }
+        assertThrows(IllegalArgumentException::class.java) {
+            NativeSensors.pushImuBatch(h, 42, LongArray(1), FloatArray(3), 1)
+        }
+        // A NaN inside a batch: the others are used, then the exception says so.
+        val e = assertThrows(IllegalArgumentException::class.java) {
+            NativeSensors.pushImuBatch(h, NativeSensors.ACCELEROMETER, longArrayOf(30, 40),
+                floatArrayOf(0f, 0f, 9.8f, Float.NaN, 0f, 9.8f), 2)
+        }
+        assertTrue(e.message!!, e.message!!.contains("1 of 2"))
+        assertEquals(2uL, s.stats().eventsAccepted)
+        // A closed session's handle, and one never issued.
+        s.close()
+        assertThrows(IllegalStateException::class.java) {
+            NativeSensors.pushImuBatch(h, NativeSensors.ACCELEROMETER, LongArray(1), FloatArray(3), 1)
+        }
+        assertThrows(IllegalStateException::class.java) {
+            NativeSensors.pushImuBatch(-5L, NativeSensors.ACCELEROMETER, LongArray(1), FloatArray(3), 1)
+        }
+        // A corrupt map.
+        val bad = map.copyOf().also { it[it.size / 2] = (it[it.size / 2].toInt() xor 0x5a).toByte() }
+        assertThrows(LodestoneException.InvalidMap::class.java) { PositioningSession(bad, config) }
+        assertThrows(LodestoneException.InvalidMap::class.java) { PositioningSession(ByteArray(3), config) }
+    }
+
+    @Test
+    fun aRustPanicIsAnInternalExceptionAndTheLibraryGoesOn() {
+        val e = assertThrows(InternalException::class.java) { lodestoneTestPanic("boom") }
+        assertTrue(e.message!!, e.message!!.contains("boom"))
+        assertEquals(lodestoneVersion(), lodestoneVersion())
+        PositioningSession(map, config).close()
+    }
+
+    @Test
+    fun twoThreadsPushWhileAThirdReads() {
+        val s = PositioningSession(map, config)
+        val heard = CopyOnWriteArrayList<Position>()
+        s.setListener(object : PositionListener {
+            override fun onPosition(position: Position) { heard.add(position) }
+        })
+        val (t, v) = walkAccel(3000)
+        s.setPosition(t[0], 20.0, 11.5, 1.0)
+        val accel = thread {
+            val batcher = SensorBatcher(s, NativeSensors.ACCELEROMETER, 50)
+            for (i in t.indices) batcher.add(t[i], floatArrayOf(v[3 * i], v[3 * i + 1], v[3 * i + 2]))
+            batcher.flush()
+        }
+        val gyro = thread {
+            for (i in t.indices) s.pushGyroscope(t[i], 0f, 0f, 0.01f)
+        }
+        var reads = 0
+        while (accel.isAlive || gyro.isAlive) {
+            s.estimate()?.let { assertTrue(it.xM.isFinite() && it.yM.isFinite()) }
+            s.stats()
+            reads++
+        }
+        accel.join(); gyro.join()
+        assertTrue(reads > 0)
+        assertEquals(6000uL, s.stats().eventsAccepted)
+        assertTrue("heard ${heard.size}", heard.size > 10)
+        s.close()
+    }
+
+    @Test
+    fun aSurveyRecorderWritesALogTheToolsRead() {
+        val f = File.createTempFile("survey", ".mcap")
+        SurveyRecorder(f.path, "JVM test").use { r ->
+            val (t, v) = walkAccel(200)
+            for (i in t.indices) r.recordAccelerometer(t[i], v[3 * i], v[3 * i + 1], v[3 * i + 2])
+            r.addWaypoint(t[0], 1.0, 2.0)
+            r.recordWifiScan(t[199], listOf(WifiReading("aa:bb:cc:dd:ee:01", "lab", -61f, 2412u, t[199])))
+            assertEquals(202uL, r.events())
+            r.finish()
+            assertThrows(LodestoneException.Io::class.java) { r.flush() }
+        }
+        assertTrue(f.length() > 100)
+        File(System.getenv("LODESTONE_RECORDED_LOG") ?: return).writeBytes(f.readBytes())
+    }
+}

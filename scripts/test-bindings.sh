@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Builds the phone SDK library and tests it from Kotlin (desktop JVM: uniffi bindings through
+# JNA, and the JNI batch path) and from Python. Installs what it needs on a fresh machine:
+# kotlinc from npm (into $LODESTONE_TOOLS), JNA and JUnit from apt. Generated bindings and
+# test maps go to a temporary folder, never into the repository.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+TOOLS="${LODESTONE_TOOLS:-$HOME/.cache/lodestone-tools}"
+KOTLINC="$TOOLS/node_modules/kotlin-compiler/bin/kotlinc"
+if [ ! -x "$KOTLINC" ]; then
+    mkdir -p "$TOOLS"
+    (cd "$TOOLS" && npm install --silent --no-audit --no-fund kotlin-compiler@2.4.20)
+fi
+if [ ! -f /usr/share/java/jna.jar ] || [ ! -f /usr/share/java/junit4.jar ]; then
+    SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+    $SUDO apt-get install -y -q libjna-java junit4 >/dev/null
+fi
+KLIB="$TOOLS/node_modules/kotlin-compiler/lib"
+
+T="$(mktemp -d)"
+trap 'rm -rf "$T"' EXIT
+cargo build --release --locked -p lodestone-ffi -p uniffi-bindgen -p lodestone-mapping
+LIB="$PWD/target/release/liblodestone_ffi.so"
+
+echo "== a map of the simulated office"
+target/release/lodestone demo --out "$T/demo" >/dev/null
+target/release/lodestone map build --floorplan "$T/demo/floorplan.geojson" --out "$T/office.lsmap" "$T/demo/survey.mcap" >/dev/null
+export LODESTONE_TEST_MAP="$T/office.lsmap"
+
+echo "== bindings"
+target/release/uniffi-bindgen generate --library "$LIB" --language kotlin --out-dir "$T/kotlin" --no-format >/dev/null
+target/release/uniffi-bindgen generate --library "$LIB" --language python --out-dir "$T/python" --no-format >/dev/null
+cp "$LIB" "$T/python/"
+
+echo "== Kotlin tests (desktop JVM)"
+CP="/usr/share/java/jna.jar:/usr/share/java/junit4.jar:/usr/share/java/hamcrest.jar"
+"$KOTLINC" -nowarn -d "$T/kt.jar" -cp "$CP" \
+    "$T/kotlin/dev/lodestone/lodestone_ffi.kt" \
+    android-demo/sdk/src/main/kotlin/dev/lodestone/*.kt \
+    ffi/tests/kotlin/*.kt 2>&1 | grep -v "^warning" || true
+[ -f "$T/kt.jar" ] || { echo "kotlinc failed"; exit 1; }
+export LODESTONE_RECORDED_LOG="$T/recorded.mcap"
+java -Djna.library.path="$PWD/target/release" -Djava.library.path="$PWD/target/release" \
+    -cp "$T/kt.jar:$CP:$KLIB/kotlin-stdlib.jar" org.junit.runner.JUnitCore SessionTest
+# The log the Kotlin recorder wrote, read back by the official Python MCAP reader.
+python3 - "$LODESTONE_RECORDED_LOG" <<'PY'
+import sys
+from mcap.reader import make_reader
+n = sum(1 for _ in make_reader(open(sys.argv[1], "rb")).iter_messages())
+assert n == 202, n
+print("recorded log read back:", n, "messages")
+PY
+
+echo "== Python tests"
+PYTHONPATH="$T/python" python3 ffi/tests/python/test_session.py
