@@ -26,22 +26,29 @@ echo "== a map of the simulated office"
 target/release/lodestone demo --out "$T/demo" >/dev/null
 target/release/lodestone map build --floorplan "$T/demo/floorplan.geojson" --out "$T/office.lsmap" "$T/demo/survey.mcap" >/dev/null
 export LODESTONE_TEST_MAP="$T/office.lsmap"
+# What the Kotlin replay must reproduce: locate on the demo's test walk (seed 0, 1000 particles).
+target/release/lodestone locate --map "$T/office.lsmap" --log "$T/demo/test.mcap" --out "$T/estimates.mcap" --start waypoint --seed 0 >/dev/null
+export LODESTONE_PARITY_LOG="$T/demo/test.mcap" LODESTONE_PARITY_ESTIMATES="$T/estimates.mcap"
 
 echo "== bindings"
 target/release/uniffi-bindgen generate --library "$LIB" --language kotlin --out-dir "$T/kotlin" --no-format >/dev/null
 target/release/uniffi-bindgen generate --library "$LIB" --language python --out-dir "$T/python" --no-format >/dev/null
+# Swift: generated to prove the interface translates (no Swift compiler here).
+target/release/uniffi-bindgen generate --library "$LIB" --language swift --out-dir "$T/swift" --no-format >/dev/null
+test -s "$T/swift/lodestone_ffi.swift"
 cp "$LIB" "$T/python/"
 
 echo "== Kotlin tests (desktop JVM)"
 CP="/usr/share/java/jna.jar:/usr/share/java/junit4.jar:/usr/share/java/hamcrest.jar"
-"$KOTLINC" -nowarn -d "$T/kt.jar" -cp "$CP" \
+COROUTINES="$(ls "$KLIB"/kotlinx-coroutines-core-jvm*.jar | head -1)"
+"$KOTLINC" -nowarn -d "$T/kt.jar" -cp "$CP:$COROUTINES" \
     "$T/kotlin/dev/lodestone/lodestone_ffi.kt" \
     android-demo/sdk/src/main/kotlin/dev/lodestone/*.kt \
     ffi/tests/kotlin/*.kt 2>&1 | grep -v "^warning" || true
 [ -f "$T/kt.jar" ] || { echo "kotlinc failed"; exit 1; }
 export LODESTONE_RECORDED_LOG="$T/recorded.mcap"
 java -Djna.library.path="$PWD/target/release" -Djava.library.path="$PWD/target/release" \
-    -cp "$T/kt.jar:$CP:$KLIB/kotlin-stdlib.jar" org.junit.runner.JUnitCore SessionTest
+    -cp "$T/kt.jar:$CP:$KLIB/kotlin-stdlib.jar:$COROUTINES" org.junit.runner.JUnitCore SessionTest
 # The log the Kotlin recorder wrote, read back by the official Python MCAP reader.
 python3 - "$LODESTONE_RECORDED_LOG" <<'PY'
 import sys

@@ -2,7 +2,9 @@
 //!
 //! - [`session::PositioningSession`]: push sensor data, get positions (uniffi: Kotlin package
 //!   `dev.lodestone`, Python, Swift).
+//! - [`builder::MapBuilder`]: a map bundle from survey logs, on the device.
 //! - [`recorder::SurveyRecorder`]: record a survey walk with position taps into an MCAP log.
+//! - [`replay::RecordedLog`]: the events of a log, for a replay through the session.
 //! - [`jni_batch`]: the JNI fast path for high-rate IMU batches (`dev.lodestone.NativeSensors`).
 //!
 //! Thin by rule: records here mirror core's types so that core never depends on uniffi or JNI;
@@ -11,13 +13,17 @@
 
 uniffi::setup_scaffolding!();
 
+pub mod builder;
 pub mod error;
 pub mod jni_batch;
 pub mod recorder;
+pub mod replay;
 pub mod session;
 
+pub use builder::MapBuilder;
 pub use error::LodestoneError;
 pub use recorder::SurveyRecorder;
+pub use replay::{LoggedEvent, RecordedLog};
 pub use session::{
     Position, PositionListener, PositioningSession, SessionConfig, SessionStats, WifiMode, WifiReading,
 };

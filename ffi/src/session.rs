@@ -14,6 +14,7 @@ use lodestone_core::event::{
 use lodestone_core::gait::GaitConfig;
 use lodestone_core::gait::calibration::Calibration;
 use lodestone_core::geometry::Vec2;
+use lodestone_core::phone::ordered::OrderedLocalizer;
 use lodestone_core::phone::{PhoneConfig, PhoneLocalizer, PhoneMaps, WifiUse};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicI64, Ordering};
@@ -166,11 +167,11 @@ pub(crate) fn sensor_stride(id: i32) -> Option<usize> {
     sensor::stride(id)
 }
 
-/// Streams whose time order is checked, by index.
-const STREAMS: usize = 7;
+/// Streams whose time order is checked: every stream of the log format.
+const STREAMS: usize = lodestone_core::event::Stream::ALL.len();
 
 struct State {
-    loc: PhoneLocalizer,
+    loc: OrderedLocalizer,
     maps: Arc<PhoneMaps>,
     cfg: PhoneConfig,
     gait: GaitConfig,
@@ -181,12 +182,14 @@ struct State {
 
 impl State {
     fn fresh(&mut self) {
-        self.loc = PhoneLocalizer::new(Arc::clone(&self.maps), self.cfg, self.gait, self.cal);
+        self.loc = ordered(PhoneLocalizer::new(Arc::clone(&self.maps), self.cfg, self.gait, self.cal));
         self.last_t = [None; STREAMS];
     }
 
-    /// Feeds one event after the session's own checks; returns a new position, if any.
-    fn push(&mut self, stream: usize, ev: SensorEvent) -> Result<Option<Position>, LodestoneError> {
+    /// Feeds one event after the session's own checks; returns the positions it let through
+    /// (the ordering stage releases samples in time order across sensors).
+    fn push(&mut self, ev: SensorEvent) -> Result<Vec<Position>, LodestoneError> {
+        let stream = ev.stream().index();
         if let Err(e) = ev.validate() {
             self.stats.rejected_non_finite += 1;
             return Err(e.into());
@@ -201,8 +204,12 @@ impl State {
         }
         self.last_t[stream] = Some(t);
         self.stats.events_accepted += 1;
-        Ok(self.loc.push(&ev).map(Position::from))
+        Ok(self.loc.push(ev).into_iter().map(Position::from).collect())
     }
+}
+
+fn ordered(loc: PhoneLocalizer) -> OrderedLocalizer {
+    OrderedLocalizer::new(loc, OrderedLocalizer::DEFAULT_HOLD_NS)
 }
 
 /// Shared by the session object and the native-handle registry.
@@ -218,10 +225,13 @@ impl SessionCore {
         self.state.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    fn notify(&self, p: Option<Position>) {
-        if let Some(p) = p {
-            let l = self.listener.lock().unwrap_or_else(|e| e.into_inner()).clone();
-            if let Some(l) = l {
+    fn notify(&self, ps: Vec<Position>) {
+        if ps.is_empty() {
+            return;
+        }
+        let l = self.listener.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        if let Some(l) = l {
+            for p in ps {
                 l.on_position(p);
             }
         }
@@ -240,18 +250,17 @@ impl SessionCore {
                 values.len()
             )));
         }
-        let mut last = None;
+        let mut released = Vec::new();
         let mut first_err = None;
         let mut accepted = 0u32;
         {
             let mut st = self.lock();
             for (i, &t) in ts.iter().enumerate() {
                 let v = &values[i * stride..(i + 1) * stride];
-                let (stream, ev) = batch_event(sensor, t, v);
-                match st.push(stream, ev) {
+                match st.push(batch_event(sensor, t, v)) {
                     Ok(p) => {
                         accepted += 1;
-                        last = p.or(last);
+                        released.extend(p);
                     }
                     Err(e) => {
                         first_err.get_or_insert(e);
@@ -259,7 +268,7 @@ impl SessionCore {
                 }
             }
         }
-        self.notify(last);
+        self.notify(released);
         match first_err {
             Some(LodestoneError::InvalidInput { reason }) => Err(LodestoneError::InvalidInput {
                 reason: format!(
@@ -273,8 +282,8 @@ impl SessionCore {
         }
     }
 
-    fn push_one(&self, stream: usize, ev: SensorEvent) -> Result<(), LodestoneError> {
-        let p = self.lock().push(stream, ev)?;
+    fn push_one(&self, ev: SensorEvent) -> Result<(), LodestoneError> {
+        let p = self.lock().push(ev)?;
         self.notify(p);
         Ok(())
     }
@@ -297,15 +306,15 @@ fn unc(t: i64, v: &[f32]) -> UncalibratedSample {
     }
 }
 
-/// The event of one batch sample (`v` has the sensor's stride) and its stream index.
-fn batch_event(sensor: i32, t: i64, v: &[f32]) -> (usize, SensorEvent) {
+/// The event of one batch sample (`v` has the sensor's stride).
+fn batch_event(sensor: i32, t: i64, v: &[f32]) -> SensorEvent {
     match sensor {
-        sensor::ACCELEROMETER => (0, SensorEvent::Accel(v3(t, v))),
-        sensor::GYROSCOPE => (1, SensorEvent::Gyro(v3(t, v))),
-        sensor::MAGNETOMETER => (2, SensorEvent::Mag(v3(t, v))),
-        sensor::MAGNETOMETER_UNCALIBRATED => (2, SensorEvent::MagUncalibrated(unc(t, v))),
-        sensor::GYROSCOPE_UNCALIBRATED => (1, SensorEvent::GyroUncalibrated(unc(t, v))),
-        _ => (3, SensorEvent::Pressure(PressureSample { t_ns: t, hpa: v[0] })),
+        sensor::ACCELEROMETER => SensorEvent::Accel(v3(t, v)),
+        sensor::GYROSCOPE => SensorEvent::Gyro(v3(t, v)),
+        sensor::MAGNETOMETER => SensorEvent::Mag(v3(t, v)),
+        sensor::MAGNETOMETER_UNCALIBRATED => SensorEvent::MagUncalibrated(unc(t, v)),
+        sensor::GYROSCOPE_UNCALIBRATED => SensorEvent::GyroUncalibrated(unc(t, v)),
+        _ => SensorEvent::Pressure(PressureSample { t_ns: t, hpa: v[0] }),
     }
 }
 
@@ -351,7 +360,7 @@ impl PositioningSession {
         let bundle = MapBundle::decode(&map_bundle)?;
         let (gait, cal) = lodestone_core::phone::step_model_of(bundle.provenance.step_model);
         let maps = Arc::new(PhoneMaps::new(bundle.plan, bundle.wifi, bundle.magnetic, bundle.walkable));
-        let loc = PhoneLocalizer::new(Arc::clone(&maps), cfg, gait, cal);
+        let loc = ordered(PhoneLocalizer::new(Arc::clone(&maps), cfg, gait, cal));
         let state =
             State { loc, maps, cfg, gait, cal, last_t: [None; STREAMS], stats: SessionStats::default() };
         let core = Arc::new(SessionCore { state: Mutex::new(state), listener: Mutex::new(None) });
@@ -362,17 +371,17 @@ impl PositioningSession {
 
     /// Accelerometer sample (m/s², device frame, gravity included), `TYPE_ACCELEROMETER`.
     pub fn push_accelerometer(&self, t_ns: i64, x: f32, y: f32, z: f32) -> Result<(), LodestoneError> {
-        self.core.push_one(0, SensorEvent::Accel(v3(t_ns, &[x, y, z])))
+        self.core.push_one(SensorEvent::Accel(v3(t_ns, &[x, y, z])))
     }
 
     /// Gyroscope sample (rad/s), `TYPE_GYROSCOPE`.
     pub fn push_gyroscope(&self, t_ns: i64, x: f32, y: f32, z: f32) -> Result<(), LodestoneError> {
-        self.core.push_one(1, SensorEvent::Gyro(v3(t_ns, &[x, y, z])))
+        self.core.push_one(SensorEvent::Gyro(v3(t_ns, &[x, y, z])))
     }
 
     /// Calibrated magnetometer sample (µT), `TYPE_MAGNETIC_FIELD`.
     pub fn push_magnetometer(&self, t_ns: i64, x: f32, y: f32, z: f32) -> Result<(), LodestoneError> {
-        self.core.push_one(2, SensorEvent::Mag(v3(t_ns, &[x, y, z])))
+        self.core.push_one(SensorEvent::Mag(v3(t_ns, &[x, y, z])))
     }
 
     /// Uncalibrated magnetometer sample with the OS's hard-iron estimate (µT),
@@ -388,12 +397,12 @@ impl PositioningSession {
         bias_y: f32,
         bias_z: f32,
     ) -> Result<(), LodestoneError> {
-        self.core.push_one(2, SensorEvent::MagUncalibrated(unc(t_ns, &[x, y, z, bias_x, bias_y, bias_z])))
+        self.core.push_one(SensorEvent::MagUncalibrated(unc(t_ns, &[x, y, z, bias_x, bias_y, bias_z])))
     }
 
     /// Barometer sample (hPa), `TYPE_PRESSURE`.
     pub fn push_pressure(&self, t_ns: i64, hpa: f32) -> Result<(), LodestoneError> {
-        self.core.push_one(3, SensorEvent::Pressure(PressureSample { t_ns, hpa }))
+        self.core.push_one(SensorEvent::Pressure(PressureSample { t_ns, hpa }))
     }
 
     /// A batch of one sensor's samples (see `NativeSensors` for the ids): the same code as the
@@ -428,27 +437,39 @@ impl PositioningSession {
             })
             .collect();
         self.core.lock().stats.rejected_bad_bssid += bad;
-        self.core.push_one(4, SensorEvent::Wifi(WifiScan { t_ns, entries }))
+        self.core.push_one(SensorEvent::Wifi(WifiScan { t_ns, entries }))
     }
 
     /// Starts (or restarts) tracking at a known position: a user's tap on the map or an
-    /// external fix, `accuracy_m` its radius.
+    /// external fix, `accuracy_m` its radius. Applied in time order with the samples: the
+    /// first position follows once the sensors have reached `t_ns` (or [`flush`](Self::flush)).
     pub fn set_position(&self, t_ns: i64, x_m: f64, y_m: f64, accuracy_m: f64) -> Result<(), LodestoneError> {
         if !(x_m.is_finite() && y_m.is_finite() && accuracy_m.is_finite() && accuracy_m > 0.0) {
             return Err(LodestoneError::input("position and a positive accuracy must be finite"));
         }
-        let p = {
+        let ps: Vec<Position> = {
             let mut st = self.core.lock();
-            st.loc.set_position(t_ns, Vec2::new(x_m, y_m), accuracy_m);
-            st.loc.estimate().map(Position::from)
+            st.loc
+                .set_position(t_ns, Vec2::new(x_m, y_m), accuracy_m)
+                .into_iter()
+                .map(Position::from)
+                .collect()
         };
-        self.core.notify(p);
+        self.core.notify(ps);
         Ok(())
+    }
+
+    /// Processes every sample still held by the time-ordering stage (samples of different
+    /// sensors are held until all have reached the same time, at most 2 s of sensor time):
+    /// call it when the data stops, e.g. at the end of a replay or when the app pauses.
+    pub fn flush(&self) {
+        let ps: Vec<Position> = self.core.lock().loc.flush().into_iter().map(Position::from).collect();
+        self.core.notify(ps);
     }
 
     /// The latest position, `null` before the first.
     pub fn estimate(&self) -> Option<Position> {
-        self.core.lock().loc.estimate().map(Position::from)
+        self.core.lock().loc.localizer().estimate().map(Position::from)
     }
 
     /// Receives every new position from now on (on the thread that pushed the data); `null`
@@ -465,7 +486,7 @@ impl PositioningSession {
     /// Counters of accepted and refused input and of the filter's work.
     pub fn stats(&self) -> SessionStats {
         let st = self.core.lock();
-        let p = st.loc.stats();
+        let p = st.loc.localizer().stats();
         SessionStats {
             steps: p.steps,
             wifi_scans_used: p.scans_used,

@@ -6,6 +6,7 @@ use super::*;
 use lodestone_core::event::SensorEvent;
 use lodestone_core::sim::office::office_plan;
 use lodestone_core::sim::{SimConfig, simulate};
+use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
 /// A bundle of the simulated office, built once, and a walk in it.
@@ -282,4 +283,107 @@ fn the_recorder_survives_a_kill_up_to_its_last_flush() {
 #[test]
 fn version_matches_core() {
     assert_eq!(lodestone_version(), lodestone_core::VERSION);
+}
+
+/// Replay parity: a log pushed as a phone delivers it — per-sensor batches of 64 through the
+/// batch path, Wi-Fi scans one by one as they complete, the start as a tap — gives exactly the
+/// estimates of `lodestone locate`'s code path (`run_pf`) on the same log, map and seed.
+#[test]
+fn a_batched_replay_equals_locate_bit_for_bit() {
+    struct Collect(Mutex<Vec<Position>>);
+    impl PositionListener for Collect {
+        fn on_position(&self, p: Position) {
+            self.0.lock().unwrap().push(p);
+        }
+    }
+    let (bundle, walk) = office();
+    let cfg = small();
+    let s = session(cfg);
+    let heard = Arc::new(Collect(Mutex::new(Vec::new())));
+    s.set_listener(Some(heard.clone()));
+    let start =
+        walk.iter().find_map(|e| if let SensorEvent::Waypoint(w) = e { Some(*w) } else { None }).unwrap();
+    s.set_position(
+        start.t_ns,
+        start.x_m,
+        start.y_m,
+        lodestone_core::phone::PhoneConfig::default().start_sigma_m,
+    )
+    .unwrap();
+    let mut batches: BTreeMap<i32, (Vec<i64>, Vec<f32>)> = BTreeMap::new();
+    for e in walk {
+        let (id, t, v): (i32, i64, [f32; 3]) = match e {
+            SensorEvent::Accel(a) => (session::sensor::ACCELEROMETER, a.t_ns, [a.x, a.y, a.z]),
+            SensorEvent::Gyro(a) => (session::sensor::GYROSCOPE, a.t_ns, [a.x, a.y, a.z]),
+            SensorEvent::Mag(a) => (session::sensor::MAGNETOMETER, a.t_ns, [a.x, a.y, a.z]),
+            SensorEvent::Wifi(w) => {
+                let entries = w
+                    .entries
+                    .iter()
+                    .map(|e| WifiReading {
+                        bssid: e.bssid.to_string(),
+                        ssid: e.ssid.clone(),
+                        rssi_dbm: e.rssi_dbm,
+                        frequency_mhz: e.freq_mhz,
+                        last_seen_ns: e.last_seen_ns,
+                    })
+                    .collect();
+                s.push_wifi_scan(w.t_ns, entries).unwrap();
+                continue;
+            }
+            _ => continue,
+        };
+        let b = batches.entry(id).or_default();
+        b.0.push(t);
+        b.1.extend(v);
+        if b.0.len() == 64 {
+            let (ts, vs) = std::mem::take(b);
+            s.push_imu_batch(id, ts, vs).unwrap();
+        }
+    }
+    for (id, (ts, vs)) in batches {
+        if !ts.is_empty() {
+            s.push_imu_batch(id, ts, vs).unwrap();
+        }
+    }
+    s.flush();
+    let got = heard.0.lock().unwrap().clone();
+
+    let b = lodestone_core::bundle::MapBundle::decode(bundle).unwrap();
+    let maps = Arc::new(lodestone_core::phone::PhoneMaps::new(b.plan, b.wifi, b.magnetic, b.walkable));
+    let model = lodestone_mapping::eval::StepModel::DEFAULT;
+    let pcfg = lodestone_core::phone::PhoneConfig {
+        particles: cfg.particles as usize,
+        seed: cfg.seed,
+        ..Default::default()
+    };
+    let (want, _) = lodestone_mapping::eval::run_pf(walk, Some(&start), &maps, &model, pcfg);
+    let want: Vec<Position> = want.into_iter().map(Position::from).collect();
+    assert!(want.len() > 50, "{} estimates", want.len());
+    assert_eq!(got.len(), want.len());
+    assert_eq!(got, want);
+    assert_eq!(s.stats().rejected_out_of_order, 0);
+}
+
+#[test]
+fn a_map_built_on_the_device_opens_a_session() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = office_plan();
+    let survey = simulate(&plan, &SimConfig { seconds: 120.0, seed: 5, ..SimConfig::default() }).unwrap();
+    let path = dir.path().join("survey.mcap");
+    let meta = lodestone_core::log::LogMeta::new("sim", "test", lodestone_core::log::TimeBase::Simulation);
+    lodestone_core::log::write_log(&path, &meta, &survey.events).unwrap();
+    let geojson = lodestone_core::geojson::floorplan_to_geojson(&plan).to_string();
+    assert!(matches!(MapBuilder::new("{".into()), Err(LodestoneError::InvalidInput { .. })));
+    let b = MapBuilder::new(geojson).unwrap();
+    assert!(matches!(b.build(), Err(LodestoneError::InvalidInput { .. })), "no surveys yet");
+    assert!(matches!(b.add_survey("/nonexistent.mcap".into()), Err(LodestoneError::Io { .. })));
+    b.add_survey(path.to_string_lossy().into()).unwrap();
+    let bytes = b.build().unwrap();
+    let bundle = lodestone_core::bundle::MapBundle::decode(&bytes).unwrap();
+    assert!(!bundle.wifi.fields.is_empty() && bundle.provenance.step_model.is_some());
+    let s = PositioningSession::new(bytes, small()).unwrap();
+    s.set_position(0, 20.0, 11.5, 1.0).unwrap();
+    s.flush();
+    assert!(s.estimate().is_some());
 }

@@ -569,7 +569,11 @@ pub fn run_pf_with_clouds(
     let mut loc = PhoneLocalizer::new(std::sync::Arc::clone(maps), cfg, gait, model.calibration);
     let mut out = Vec::new();
     let mut started = start.is_none();
-    for ev in events {
+    // The order the SDK's time-ordering stage releases samples in (time, then stream), so
+    // that a replay through the SDK gives these estimates bit for bit.
+    let mut ordered: Vec<&SensorEvent> = events.iter().collect();
+    ordered.sort_by_key(|e| lodestone_core::phone::ordered::sort_key(e));
+    for ev in ordered {
         while next_snap < snapshot_ns.len() && ev.t_ns() > snapshot_ns[next_snap] {
             let ps = loc.particles();
             let stride = (ps.len() / 300).max(1);

@@ -304,13 +304,27 @@ pub fn map_build(
     logs: &[PathBuf],
     opts: &MapBuildOptions,
 ) -> Result<(BuildReport, u64)> {
-    if logs.is_empty() {
-        bail!("map build needs at least one survey log");
-    }
     let text =
         std::fs::read_to_string(plan_path).with_context(|| format!("reading {}", plan_path.display()))?;
     let plan = lodestone_core::geojson::floorplan_from_geojson(&text)
         .with_context(|| format!("parsing {}", plan_path.display()))?;
+    let (bundle, report) = build_bundle(plan, logs, opts)?;
+    let bytes = bundle.encode();
+    std::fs::write(out, &bytes).with_context(|| format!("writing {}", out.display()))?;
+    Ok((report, bytes.len() as u64))
+}
+
+/// The bundle of a floor from its survey logs: maps, walkable grid, the step model fitted on
+/// the surveys' taps, provenance. What `map build` writes and the phone SDK's `MapBuilder`
+/// returns.
+pub fn build_bundle(
+    plan: FloorPlan,
+    logs: &[PathBuf],
+    opts: &MapBuildOptions,
+) -> Result<(MapBundle, BuildReport)> {
+    if logs.is_empty() {
+        bail!("map build needs at least one survey log");
+    }
     let events = read_logs(logs)?;
     let refs: Vec<&[SensorEvent]> = events.iter().map(|e| e.as_slice()).collect();
     let (wifi, magnetic, walkable, report) = build_all(&refs, &plan, opts)?;
@@ -340,9 +354,7 @@ pub fn map_build(
             step_model,
         },
     };
-    let bytes = bundle.encode();
-    std::fs::write(out, &bytes).with_context(|| format!("writing {}", out.display()))?;
-    Ok((report, bytes.len() as u64))
+    Ok((bundle, report))
 }
 
 pub fn print_build(r: &BuildReport, out: &Path, bytes: u64) {

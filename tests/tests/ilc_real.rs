@@ -182,7 +182,7 @@ fn eval_floor_pf_runs_with_a_regression_margin() {
     }
     assert_eq!(json["method"], "pf");
     assert_eq!(r.traces, 22);
-    // Measured 3.07 m mean, 6.03 m p90 (seeds 1, 2: 3.01 / 3.23 m mean, 5.87 / 6.45 m p90) —
+    // Measured 3.06 m mean, 5.67 m p90 (seeds 1, 2: 3.17 / 3.11 m mean, 6.12 / 5.69 m p90) —
     // the goal of 2.0 m is not reached; this bound catches regressions (the peers on
     // this split: 3.51 / 6.96 m and 3.67 / 7.60 m).
     let (mean, p90) = (r.summary.mean_m.unwrap(), r.summary.p90_m.unwrap());

@@ -901,5 +901,7 @@ fn residual_loglik(r: f64, var: f64, p_detect: f64, nu: f64) -> f64 {
         - 0.5 * (nu + 1.0) * libm::log(1.0 + r * r / (var * nu))
 }
 
+pub mod ordered;
+
 #[cfg(test)]
 mod tests;

@@ -11,6 +11,12 @@ import kotlin.math.PI
 import kotlin.math.sin
 import org.junit.Assert.*
 import org.junit.Test
+import kotlinx.coroutines.flow.first
+import kotlinx.coroutines.flow.take
+import kotlinx.coroutines.flow.toList
+import kotlinx.coroutines.runBlocking
+import kotlinx.coroutines.async
+import kotlinx.coroutines.Dispatchers
 
 class SessionTest {
     private val map: ByteArray = File(System.getenv("LODESTONE_TEST_MAP") ?: error("LODESTONE_TEST_MAP not set")).readBytes()
@@ -33,8 +39,10 @@ class SessionTest {
     fun startsAtATapAndWalks() {
         PositioningSession(map, config).use { s ->
             s.setPosition(1_000_000_000L, 20.0, 11.5, 1.0)
-            val p = s.estimate()!!
-            assertEquals(20.0, p.xM, 2.0)
+            // In time order with the samples: nothing yet, then the tap once flushed.
+            assertNull(s.estimate())
+            s.flush()
+            assertEquals(20.0, s.estimate()!!.xM, 2.0)
             val (t, v) = walkAccel(1500)
             for (i in t.indices) {
                 s.pushAccelerometer(t[i], v[3 * i], v[3 * i + 1], v[3 * i + 2])
@@ -102,8 +110,8 @@ class SessionTest {
 
     @Test
     fun aRustPanicIsAnInternalExceptionAndTheLibraryGoesOn() {
-        val e = assertThrows(InternalException::class.java) { lodestoneTestPanic("boom") }
-        assertTrue(e.message!!, e.message!!.contains("boom"))
+        val e = assertThrows(InternalException::class.java) { lodestoneTestPanic("expected panic from the test hook") }
+        assertTrue(e.message!!, e.message!!.contains("expected panic"))
         assertEquals(lodestoneVersion(), lodestoneVersion())
         PositioningSession(map, config).close()
     }
@@ -152,5 +160,54 @@ class SessionTest {
         }
         assertTrue(f.length() > 100)
         File(System.getenv("LODESTONE_RECORDED_LOG") ?: return).writeBytes(f.readBytes())
+    }
+
+    /**
+     * Replay parity: the simulated walk pushed as a phone delivers it — IMU in per-sensor JNI
+     * batches of 64, Wi-Fi scans one by one through uniffi, the start as a tap — gives exactly
+     * the estimates `lodestone locate` wrote for the same log, map and seed.
+     */
+    @Test
+    fun aReplayThroughKotlinEqualsLocateBitForBit() {
+        val log = RecordedLog.open(System.getenv("LODESTONE_PARITY_LOG") ?: return)
+        val want = RecordedLog.open(System.getenv("LODESTONE_PARITY_ESTIMATES")!!).events()
+            .filterIsInstance<LoggedEvent.Estimate>().map { it.position }
+        val s = PositioningSession(map, sessionConfigDefault())
+        val got = ArrayList<Position>()
+        s.setListener(object : PositionListener {
+            override fun onPosition(position: Position) { got.add(position) }
+        })
+        val batchers = HashMap<Int, SensorBatcher>()
+        var started = false
+        for (e in log.events()) {
+            when (e) {
+                is LoggedEvent.Imu -> batchers.getOrPut(e.sensor) { SensorBatcher(s, e.sensor, 64) }
+                    .add(e.tNs, e.values.toFloatArray())
+                is LoggedEvent.Wifi -> s.pushWifiScan(e.tNs, e.entries)
+                is LoggedEvent.Waypoint -> if (!started) { s.setPosition(e.tNs, e.xM, e.yM, 0.5); started = true }
+                is LoggedEvent.Estimate -> {}
+            }
+        }
+        batchers.values.forEach { it.flush() }
+        s.flush()
+        assertTrue("${want.size} estimates", want.size > 100)
+        assertEquals(want.size, got.size)
+        assertEquals(want, got)
+        s.close()
+    }
+
+    @Test
+    fun positionsFlowFollowsTheWalk() = runBlocking {
+        val s = PositioningSession(map, config)
+        val (t, v) = walkAccel(1500)
+        val got = async(Dispatchers.Default) { s.positions().take(5).toList() }
+        Thread.sleep(200) // let the collector install its listener
+        s.setPosition(t[0], 20.0, 11.5, 1.0)
+        NativeSensors.pushImuBatch(s.nativeHandle(), NativeSensors.ACCELEROMETER, t, v, t.size)
+        s.flush()
+        val list = got.await()
+        assertEquals(5, list.size)
+        assertTrue(list.zipWithNext().all { (a, b) -> a.tNs <= b.tNs })
+        s.close()
     }
 }

@@ -54,7 +54,7 @@ class SessionTest(unittest.TestCase):
         with self.assertRaises(lo.LodestoneError.InvalidInput):
             lo.PositioningSession(MAP, config(particles=0))
         with self.assertRaises(lo.InternalError):
-            lo.lodestone_test_panic("boom")
+            lo.lodestone_test_panic("expected panic from the test hook")
         s.push_wifi_scan(20, [lo.WifiReading(bssid="zz", ssid="", rssi_dbm=-50.0, frequency_mhz=2412, last_seen_ns=20)])
         self.assertEqual(s.stats().rejected_bad_bssid, 1)
 
