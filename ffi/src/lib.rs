@@ -25,7 +25,8 @@ pub use error::LodestoneError;
 pub use recorder::SurveyRecorder;
 pub use replay::{LoggedEvent, RecordedLog};
 pub use session::{
-    Position, PositionListener, PositioningSession, SessionConfig, SessionStats, WifiMode, WifiReading,
+    BleSighting, Position, PositionListener, PositioningSession, SessionConfig, SessionStats, WifiMode,
+    WifiReading,
 };
 
 /// The Lodestone version this library was built from.

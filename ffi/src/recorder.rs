@@ -68,14 +68,17 @@ impl SurveyRecorder {
         }))
     }
 
+    /// Accelerometer sample (m/s², device frame), as for `PositioningSession`.
     pub fn record_accelerometer(&self, t_ns: i64, x: f32, y: f32, z: f32) -> Result<(), LodestoneError> {
         self.write(SensorEvent::Accel(Vec3Sample { t_ns, x, y, z, accuracy: 3 }))
     }
 
+    /// Gyroscope sample (rad/s).
     pub fn record_gyroscope(&self, t_ns: i64, x: f32, y: f32, z: f32) -> Result<(), LodestoneError> {
         self.write(SensorEvent::Gyro(Vec3Sample { t_ns, x, y, z, accuracy: 3 }))
     }
 
+    /// Calibrated magnetometer sample (µT).
     pub fn record_magnetometer(&self, t_ns: i64, x: f32, y: f32, z: f32) -> Result<(), LodestoneError> {
         self.write(SensorEvent::Mag(Vec3Sample { t_ns, x, y, z, accuracy: 3 }))
     }
@@ -100,6 +103,11 @@ impl SurveyRecorder {
             })
             .collect::<Result<Vec<_>, LodestoneError>>()?;
         self.write(SensorEvent::Wifi(WifiScan { t_ns, entries }))
+    }
+
+    /// A BLE beacon sighting.
+    pub fn record_ble(&self, t_ns: i64, sighting: crate::session::BleSighting) -> Result<(), LodestoneError> {
+        self.write(SensorEvent::Ble(sighting.to_core(t_ns)?))
     }
 
     /// The surveyor's tap: they stand at (x, y) metres of the floor plan at `t_ns`.

@@ -86,6 +86,37 @@ pub struct WifiReading {
     pub last_seen_ns: i64,
 }
 
+/// One BLE beacon sighting (iBeacon fields, as Android's scan callback gives them).
+#[derive(Debug, Clone, PartialEq, uniffi::Record)]
+pub struct BleSighting {
+    pub uuid: String,
+    pub major: u16,
+    pub minor: u16,
+    pub tx_power_dbm: f32,
+    pub rssi_dbm: f32,
+    /// `aa:bb:cc:dd:ee:ff`.
+    pub mac: String,
+}
+
+impl BleSighting {
+    pub(crate) fn to_core(&self, t_ns: i64) -> Result<lodestone_core::event::BleBeacon, LodestoneError> {
+        let mac = self
+            .mac
+            .parse::<MacAddress>()
+            .map_err(|_| LodestoneError::input(format!("bad MAC {:?}", self.mac)))?;
+        Ok(lodestone_core::event::BleBeacon {
+            t_ns,
+            uuid: self.uuid.clone(),
+            major: self.major,
+            minor: self.minor,
+            tx_power_dbm: self.tx_power_dbm,
+            rssi_dbm: self.rssi_dbm,
+            distance_m: None,
+            mac,
+        })
+    }
+}
+
 /// A position on the floor plan.
 #[derive(Debug, Clone, Copy, PartialEq, uniffi::Record)]
 pub struct Position {
@@ -403,6 +434,12 @@ impl PositioningSession {
     /// Barometer sample (hPa), `TYPE_PRESSURE`.
     pub fn push_pressure(&self, t_ns: i64, hpa: f32) -> Result<(), LodestoneError> {
         self.core.push_one(SensorEvent::Pressure(PressureSample { t_ns, hpa }))
+    }
+
+    /// A BLE beacon sighting. Accepted, validated and recorded in order; the maps do not
+    /// use beacons yet, so it does not move the position.
+    pub fn push_ble(&self, t_ns: i64, sighting: BleSighting) -> Result<(), LodestoneError> {
+        self.core.push_one(SensorEvent::Ble(sighting.to_core(t_ns)?))
     }
 
     /// A batch of one sensor's samples (see `NativeSensors` for the ids): the same code as the

@@ -151,6 +151,20 @@ fn bad_input_is_a_typed_error_and_loses_nothing_else() {
     s.push_wifi_scan(80, vec![bad]).unwrap();
     s.push_wifi_scan(90, vec![]).unwrap();
     assert_eq!(s.stats().rejected_bad_bssid, 1);
+    let beacon = |mac: &str, rssi: f32| BleSighting {
+        uuid: "f7826da6-4fa2-4e98-8024-bc5b71e0893e".into(),
+        major: 1,
+        minor: 2,
+        tx_power_dbm: -59.0,
+        rssi_dbm: rssi,
+        mac: mac.into(),
+    };
+    s.push_ble(95, beacon("aa:bb:cc:dd:ee:ff", -70.0)).unwrap();
+    assert!(matches!(s.push_ble(96, beacon("nope", -70.0)), Err(LodestoneError::InvalidInput { .. })));
+    assert!(matches!(
+        s.push_ble(97, beacon("aa:bb:cc:dd:ee:ff", f32::NAN)),
+        Err(LodestoneError::InvalidInput { .. })
+    ));
     assert!(matches!(s.set_position(0, f64::NAN, 1.0, 1.0), Err(LodestoneError::InvalidInput { .. })));
     assert!(matches!(
         PositioningSession::new(small_bundle_corrupt(), small()),

@@ -52,5 +52,20 @@ fun main(args: Array<String>) {
             }
         }
         println("JNI batches vs per-sample uniffi: %.1fx; vs uniffi batches: %.1fx".format(jni / single, jni / boxed))
+        // The barometer: validated and time-ordered, but no filter work behind it — what is
+        // left is mostly the crossing.
+        val p = FloatArray(n) { 1013.25f }
+        val pSingle = run("pressure: uniffi, one call per sample") { s ->
+            for (i in 0 until n) s.pushPressure(t[i], p[i])
+        }
+        val pJni = run("pressure: JNI pushImuBatch, 64 per call") { s ->
+            val tb = LongArray(64); val vb = FloatArray(64)
+            for (a in 0 until n step 64) {
+                val k = minOf(64, n - a)
+                System.arraycopy(t, a, tb, 0, k); System.arraycopy(p, a, vb, 0, k)
+                NativeSensors.pushImuBatch(s.nativeHandle(), NativeSensors.PRESSURE, tb, vb, k)
+            }
+        }
+        println("pressure, JNI batches vs per-sample uniffi: %.1fx".format(pJni / pSingle))
     }
 }
