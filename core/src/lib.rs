@@ -25,6 +25,7 @@
 extern crate alloc;
 
 pub mod bundle;
+pub mod conveyor;
 pub mod eval;
 pub mod event;
 pub mod field;

@@ -1,6 +1,7 @@
 //! Library behind the `lodestone` command line. Each subcommand is a function here so that
 //! tests (and other tools) can call it without spawning a process.
 
+pub mod conveyor;
 pub mod demo;
 pub mod eval;
 pub mod import;

@@ -17,6 +17,18 @@ struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
+enum ConveyorCommand {
+    /// Thesis §4.1.3 on simulated drives: particle filters (3-D, 2-D) over particle counts and
+    /// process noises, UKF, EKF, the offline optimizer and disturbance mapping.
+    Bench {
+        #[arg(long, default_value_t = 100)]
+        runs: usize,
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand, Debug)]
 enum Command {
     /// The whole pipeline on the built-in office: simulate a survey and a walk, localize,
     /// print an error table and write plots.
@@ -25,6 +37,11 @@ enum Command {
         out: PathBuf,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+    },
+    /// The conveyor tracker (thesis §4.1): `lodestone conveyor bench`.
+    Conveyor {
+        #[command(subcommand)]
+        what: ConveyorCommand,
     },
     /// Simulate a phone log with exact ground truth.
     Simulate {
@@ -256,6 +273,13 @@ fn main() -> Result<()> {
             map::print_eval(&r);
             if let Some(j) = json {
                 write_json(&j, &r)?;
+            }
+        }
+        Command::Conveyor { what: ConveyorCommand::Bench { runs, json } } => {
+            let b = lodestone_mapping::conveyor::bench(runs, lodestone_mapping::import::default_threads());
+            lodestone_mapping::conveyor::print(&b);
+            if let Some(path) = json {
+                std::fs::write(&path, serde_json::to_string_pretty(&b)?)?;
             }
         }
         Command::Demo { out, seed } => {

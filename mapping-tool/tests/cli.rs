@@ -324,3 +324,43 @@ fn map_build_eval_and_plot() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("checksum") && !err.contains("panicked"), "{err}");
 }
+
+/// `conveyor bench` with a few runs: the contract's JSON fields, every filter and particle
+/// count, and the qualitative findings that hold even on 10 drives.
+#[test]
+fn conveyor_bench_writes_the_contract_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("conveyor.json");
+    let out = run_ok(lodestone().args(["conveyor", "bench", "--runs", "10", "--json"]).arg(&json));
+    assert!(out.contains("thesis") && out.contains("offline optimizer"), "{out}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["runs"], 10);
+    let filters = v["filters"].as_array().unwrap();
+    for f in filters {
+        for k in ["name", "particles", "process_noise", "success_rate", "mean_final_error_m", "us_per_update"]
+        {
+            assert!(f.get(k).is_some(), "missing {k} in {f}");
+        }
+    }
+    for name in ["pf3d", "pf2d"] {
+        for n in [5, 10, 15, 25, 50, 100, 1000] {
+            assert!(filters.iter().any(|f| f["name"] == name && f["particles"] == n && f["sweep"] == false));
+        }
+    }
+    let rate = |name: &str, n: Option<u64>| -> f64 {
+        filters
+            .iter()
+            .find(|f| f["name"] == name && f["sweep"] == false && f["particles"].as_u64() == n)
+            .unwrap()["success_rate"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(rate("ukf", None) > rate("ekf", None), "UKF tracks where the EKF fails");
+    assert!(rate("pf2d", Some(1000)) >= 0.9);
+    for k in ["mean_error_m", "dead_reckoning_error_m"] {
+        assert!(v["offline"][k].as_f64().is_some(), "offline.{k}");
+    }
+    for k in ["mean_error_m", "p90_error_m"] {
+        assert!(v["disturbance"][k].as_f64().is_some(), "disturbance.{k}");
+    }
+}
