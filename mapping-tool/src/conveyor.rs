@@ -15,7 +15,7 @@ pub const PARTICLES: [usize; 7] = [5, 10, 15, 25, 50, 100, 1000];
 pub const NOISE_3D: f64 = 0.03;
 pub const NOISE_2D: f64 = 0.5;
 /// The process-noise sweep at 1000 particles (fig. 4.9), logarithmically spaced.
-pub const SWEEP: [f64; 7] = [0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0];
+pub const SWEEP: [f64; 11] = [0.003, 0.006, 0.01, 0.02, 0.03, 0.06, 0.1, 0.15, 0.3, 1.0, 3.0];
 /// 1 kHz samples averaged per filter update (a 100 Hz filter).
 pub const BLOCK: usize = 10;
 
@@ -26,6 +26,9 @@ pub struct FilterRow {
     pub process_noise: f64,
     /// Part of the process-noise sweep (fig. 4.9) rather than the particle series (fig. 4.10).
     pub sweep: bool,
+    /// Where the particle series' process noise came from: "thesis" (its fixed values) or
+    /// "sweep" (the best of our own sweep at 1000 particles — the thesis's procedure).
+    pub noise_choice: &'static str,
     pub runs: usize,
     /// Thesis criterion: some hypothesis ends within 1 m of the true final position.
     pub success_rate: f64,
@@ -77,6 +80,7 @@ fn row(
     particles: Option<usize>,
     noise: f64,
     sweep: bool,
+    noise_choice: &'static str,
     outs: &[(Outcome, f64)],
 ) -> FilterRow {
     let n = outs.len().max(1) as f64;
@@ -87,6 +91,7 @@ fn row(
         particles,
         process_noise: noise,
         sweep,
+        noise_choice,
         runs: outs.len(),
         success_rate: outs.iter().filter(|o| o.0.success).count() as f64 / n,
         estimate_success_rate: outs.iter().filter(|o| o.0.final_error_m < 1.0).count() as f64 / n,
@@ -104,19 +109,23 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
     v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
-/// Runs the bench: `runs` seeded drives (the sweep uses a quarter of them, at least 10).
+/// Runs the bench: `runs` seeded drives; the sweep runs on a quarter as many other drives
+/// (at least 10), so the noise it picks is not chosen on the drives it is then scored on.
 pub fn bench(runs: usize, threads: usize) -> ConveyorBench {
     let t0 = Instant::now();
     let track = Track::table_4_1_loop();
     let seeds: Vec<u64> = (0..runs.max(1) as u64).collect();
-    let data: Vec<Run> = par_map(&seeds, threads, |&seed| {
+    let sweep_seeds: Vec<u64> = (0..(runs / 4).max(10) as u64).map(|s| 1_000_000 + s).collect();
+    let make = |&seed: &u64| {
         let d = drive(&track, &DriveConfig { seed, ..DriveConfig::default() });
         Run {
             prepared: prepare(&d, BLOCK),
             truth_final: d.truth.last().map_or(0.0, |t| t.travelled_m),
             disturbance_truth: d.disturbance.map(|x| x.1),
         }
-    });
+    };
+    let data: Vec<Run> = par_map(&seeds, threads, make);
+    let sweep_data: Vec<Run> = par_map(&sweep_seeds, threads, make);
     let timed = |f: &(dyn Fn(&Run, u64) -> Outcome + Sync), runs: &[Run]| -> Vec<(Outcome, f64)> {
         let idx: Vec<usize> = (0..runs.len()).collect();
         par_map(&idx, threads, |&i| {
@@ -126,23 +135,37 @@ pub fn bench(runs: usize, threads: usize) -> ConveyorBench {
         })
     };
     let mut filters = Vec::new();
-    for &(name, kind, noise) in &[("pf3d", Kind::Pf3d, NOISE_3D), ("pf2d", Kind::Pf2d, NOISE_2D)] {
-        for &n in &PARTICLES {
-            let outs = timed(&|r, s| run_pf(&track, &r.prepared, kind, n, noise, s, r.truth_final), &data);
-            filters.push(row(name, Some(n), noise, false, &outs));
+    // The sweep first (fig. 4.9): it picks each filter's process noise for the second series.
+    let sweep_runs = &sweep_data[..];
+    let mut picked = Vec::new();
+    for &(name, kind) in &[("pf3d", Kind::Pf3d), ("pf2d", Kind::Pf2d)] {
+        let mut best: Option<(f64, f64, f64)> = None;
+        for &q in &SWEEP {
+            let outs =
+                timed(&|r, s| run_pf(&track, &r.prepared, kind, 1000, q, s, r.truth_final), sweep_runs);
+            let r = row(name, Some(1000), q, true, "sweep", &outs);
+            // Most weight near the truth, then the smaller error.
+            if best.is_none_or(|b| (r.mean_weight_near_truth, -r.mean_final_error_m) > (b.1, -b.2)) {
+                best = Some((q, r.mean_weight_near_truth, r.mean_final_error_m));
+            }
+            filters.push(r);
+        }
+        picked.push((name, kind, best.map_or(0.1, |b| b.0)));
+    }
+    for &(name, kind, thesis) in &[("pf3d", Kind::Pf3d, NOISE_3D), ("pf2d", Kind::Pf2d, NOISE_2D)] {
+        let from_sweep = picked.iter().find(|p| p.0 == name).map_or(thesis, |p| p.2);
+        for (choice, noise) in [("thesis", thesis), ("sweep", from_sweep)] {
+            let choice: &'static str = choice;
+            for &n in &PARTICLES {
+                let outs =
+                    timed(&|r, s| run_pf(&track, &r.prepared, kind, n, noise, s, r.truth_final), &data);
+                filters.push(row(name, Some(n), noise, false, choice, &outs));
+            }
         }
     }
     for &(name, kind) in &[("ukf", Kind::Ukf), ("ekf", Kind::Ekf)] {
         let outs = timed(&|r, _| run_kalman(&track, &r.prepared, kind, NOISE_3D, r.truth_final), &data);
-        filters.push(row(name, None, NOISE_3D, false, &outs));
-    }
-    let sweep_runs = &data[..(data.len() / 4).max(10).min(data.len())];
-    for &(name, kind) in &[("pf3d", Kind::Pf3d), ("pf2d", Kind::Pf2d)] {
-        for &q in &SWEEP {
-            let outs =
-                timed(&|r, s| run_pf(&track, &r.prepared, kind, 1000, q, s, r.truth_final), sweep_runs);
-            filters.push(row(name, Some(1000), q, true, &outs));
-        }
+        filters.push(row(name, None, NOISE_3D, false, "thesis", &outs));
     }
     // Disturbance mapping with the 2-D filter at 100 particles.
     let outs = timed(&|r, s| run_pf(&track, &r.prepared, Kind::Pf2d, 100, NOISE_2D, s, r.truth_final), &data);
@@ -181,10 +204,13 @@ pub fn bench(runs: usize, threads: usize) -> ConveyorBench {
 /// The human summary, with the thesis's figures beside ours.
 pub fn print(b: &ConveyorBench) {
     println!("conveyor bench: {} simulated 25 m drives on the table 4.1 loop ({:.1} s)", b.runs, b.seconds);
-    println!("particle count (fig. 4.10), fixed process noise: 3-D 0.03, 2-D 0.5 m/s^2 per 1 kHz sample");
     println!(
-        "{:<6} {:>9} {:>9} {:>9} {:>9} {:>9}   thesis",
-        "filter", "particles", "success", "estimate", "err m", "us/upd"
+        "particle count (fig. 4.10); process noise (m/s^2 per 1 kHz sample): the thesis's fixed values (3-D 0.03, \
+         2-D 0.5), then the best of our own sweep (fig. 4.9, on other drives)"
+    );
+    println!(
+        "{:<6} {:>6} {:>9} {:>9} {:>9} {:>9} {:>9}   thesis",
+        "filter", "noise", "particles", "success", "estimate", "err m", "us/upd"
     );
     for r in b.filters.iter().filter(|r| !r.sweep) {
         let thesis = match (r.name, r.particles) {
@@ -195,9 +221,11 @@ pub fn print(b: &ConveyorBench) {
             ("ekf", _) => "fails",
             _ => "",
         };
+        let thesis = if r.noise_choice == "sweep" { "" } else { thesis };
         println!(
-            "{:<6} {:>9} {:>8.0}% {:>8.0}% {:>9.2} {:>9.1}   {}",
+            "{:<6} {:>6} {:>9} {:>8.0}% {:>8.0}% {:>9.2} {:>9.1}   {}",
             r.name,
+            r.process_noise,
             r.particles.map_or("-".into(), |p| p.to_string()),
             100.0 * r.success_rate,
             100.0 * r.estimate_success_rate,
