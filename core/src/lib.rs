@@ -32,6 +32,7 @@ pub mod field;
 pub mod filter;
 pub mod gait;
 pub mod geometry;
+pub mod humanoid;
 pub mod math;
 pub mod orientation;
 pub mod pdr;

@@ -4,6 +4,7 @@
 pub mod conveyor;
 pub mod demo;
 pub mod eval;
+pub mod humanoid;
 pub mod import;
 pub mod map;
 pub mod plot;

@@ -29,6 +29,17 @@ enum ConveyorCommand {
 }
 
 #[derive(Subcommand, Debug)]
+enum HumanoidCommand {
+    /// The multi-hypothesis UKF against the particle filter on simulated SPL runs.
+    Bench {
+        #[arg(long, default_value_t = 20)]
+        runs: usize,
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand, Debug)]
 enum Command {
     /// The whole pipeline on the built-in office: simulate a survey and a walk, localize,
     /// print an error table and write plots.
@@ -42,6 +53,11 @@ enum Command {
     Conveyor {
         #[command(subcommand)]
         what: ConveyorCommand,
+    },
+    /// The humanoid localizer (thesis ch. 7): `lodestone humanoid bench`.
+    Humanoid {
+        #[command(subcommand)]
+        what: HumanoidCommand,
     },
     /// Simulate a phone log with exact ground truth.
     Simulate {
@@ -278,6 +294,13 @@ fn main() -> Result<()> {
         Command::Conveyor { what: ConveyorCommand::Bench { runs, json } } => {
             let b = lodestone_mapping::conveyor::bench(runs, lodestone_mapping::import::default_threads());
             lodestone_mapping::conveyor::print(&b);
+            if let Some(path) = json {
+                std::fs::write(&path, serde_json::to_string_pretty(&b)?)?;
+            }
+        }
+        Command::Humanoid { what: HumanoidCommand::Bench { runs, json } } => {
+            let b = lodestone_mapping::humanoid::bench(runs, lodestone_mapping::import::default_threads());
+            lodestone_mapping::humanoid::print(&b);
             if let Some(path) = json {
                 std::fs::write(&path, serde_json::to_string_pretty(&b)?)?;
             }

@@ -364,3 +364,30 @@ fn conveyor_bench_writes_the_contract_json() {
         assert!(v["disturbance"][k].as_f64().is_some(), "disturbance.{k}");
     }
 }
+
+/// `humanoid bench`: the contract's JSON fields for both filters.
+#[test]
+fn humanoid_bench_writes_the_contract_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("humanoid.json");
+    let out = run_ok(lodestone().args(["humanoid", "bench", "--runs", "3", "--json"]).arg(&json));
+    assert!(out.contains("mht-ukf") && out.contains("thesis"), "{out}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["runs"], 3);
+    let names: Vec<&str> =
+        v["filters"].as_array().unwrap().iter().map(|f| f["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["mht-ukf", "pf"]);
+    for f in v["filters"].as_array().unwrap() {
+        for k in [
+            "mean_pos_err_m",
+            "p90_pos_err_m",
+            "mean_heading_err_deg",
+            "relocalization_median_s",
+            "relocalization_failures",
+            "us_per_update",
+        ] {
+            assert!(f.get(k).is_some(), "missing {k}");
+        }
+    }
+    assert!(v.get("sensor_models").is_some() && v.get("ball").is_some());
+}

@@ -1,0 +1,220 @@
+//! Selective multi-hypothesis UKF (thesis ch. 7): a few Gaussian terms over the pose, each
+//! updated with its maximum-likelihood correspondence only; "false positive" is one more
+//! choice (the percept then leaves the term unchanged); a term's weight is how well it has
+//! been explaining percepts conclusively lately, not a product of likelihoods; sensor
+//! resetting spawns low-weight terms from pairs of percepts of one image; merging and pruning
+//! keep the count small. The output is the strongest term.
+
+use super::sim::{SIGMA_BEARING, SIGMA_DEPRESSION, SIGMA_IMAGE_PITCH};
+use super::{Field, Percept, Pose, pose_candidates, predict};
+use crate::filter::kalman::{Gaussian, Matrix, UnscentedParams, Vector};
+use crate::math::wrap_angle;
+use alloc::vec::Vec;
+
+#[inline]
+fn sq(x: f64) -> f64 {
+    x * x
+}
+
+/// Tuning.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MhtConfig {
+    /// Mahalanobis² gate of a correspondence (2 dof).
+    pub gate: f64,
+    pub max_terms: usize,
+    /// Smoothing of a term's explanation score per percept.
+    pub score_rate: f64,
+    /// Spawn new terms when the best score is below this (and every second anyway).
+    pub reset_below: f64,
+}
+
+impl Default for MhtConfig {
+    fn default() -> Self {
+        MhtConfig { gate: 11.8, max_terms: 8, score_rate: 0.08, reset_below: 0.6 }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Term {
+    g: Gaussian<3>,
+    score: f64,
+    age: u32,
+}
+
+/// The filter.
+#[derive(Debug, Clone)]
+pub struct MhtUkf {
+    field: Field,
+    cfg: MhtConfig,
+    terms: Vec<Term>,
+    frames: u64,
+}
+
+fn r_matrix() -> Matrix<2, 2> {
+    Matrix::<2, 2>::new(sq(1.5 * SIGMA_BEARING), 0.0, 0.0, sq(1.5 * SIGMA_DEPRESSION) + sq(SIGMA_IMAGE_PITCH))
+}
+
+/// Odometry increment → process noise (biped odometry: rotation worst).
+pub fn odometry_noise(d: &Pose) -> Matrix<3, 3> {
+    let t = libm::sqrt(d[0] * d[0] + d[1] * d[1]);
+    let st = 0.15 * t + 0.002;
+    let sr = 0.35 * d[2].abs() + 0.05 * t + 0.003;
+    Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(st * st, st * st, sr * sr))
+}
+
+fn moved(x: &Vector<3>, d: &Pose) -> Vector<3> {
+    let (s, c) = libm::sincos(x[2]);
+    // No wrap here: sigma points straddling ±π must stay continuous.
+    Vector::<3>::new(x[0] + c * d[0] - s * d[1], x[1] + s * d[0] + c * d[1], x[2] + d[2])
+}
+
+impl MhtUkf {
+    pub fn new(field: Field, cfg: MhtConfig, start: Pose) -> Self {
+        let g = Gaussian::new(
+            Vector::<3>::new(start[0], start[1], start[2]),
+            Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(0.04, 0.04, 0.02)),
+        );
+        MhtUkf { field, cfg, terms: alloc::vec![Term { g, score: 0.8, age: 0 }], frames: 0 }
+    }
+
+    pub fn terms(&self) -> usize {
+        self.terms.len()
+    }
+
+    /// The strongest term's pose.
+    pub fn estimate(&self) -> Pose {
+        self.terms
+            .iter()
+            .max_by(|a, b| a.score.total_cmp(&b.score))
+            .map_or([0.0; 3], |t| [t.g.mean[0], t.g.mean[1], wrap_angle(t.g.mean[2])])
+    }
+
+    /// One camera frame: odometry since the last, then its percepts.
+    pub fn step(&mut self, odometry: &Pose, percepts: &[Percept]) {
+        self.frames += 1;
+        let q = odometry_noise(odometry);
+        let up = UnscentedParams::default();
+        for t in &mut self.terms {
+            let _ = t.g.predict_ukf(|x| moved(x, odometry), &q, &up);
+            t.g.mean[2] = wrap_angle(t.g.mean[2]);
+            t.age += 1;
+        }
+        let r = r_matrix();
+        for p in percepts {
+            for t in &mut self.terms {
+                let outcome = update_term(&self.field, &mut t.g, p, &r, self.cfg.gate, &up);
+                t.score += self.cfg.score_rate * (outcome - t.score);
+            }
+        }
+        self.reset(percepts);
+        self.merge_and_prune();
+    }
+
+    fn reset(&mut self, percepts: &[Percept]) {
+        let best = self.terms.iter().map(|t| t.score).fold(0.0, f64::max);
+        if percepts.len() < 2 || (best >= self.cfg.reset_below && self.frames % 15 != 0) {
+            return;
+        }
+        let mut spawned = 0;
+        'pairs: for i in 0..percepts.len() {
+            for j in i + 1..percepts.len() {
+                for c in pose_candidates(&self.field, &percepts[i], &percepts[j], 0.3) {
+                    if spawned >= 3 {
+                        break 'pairs;
+                    }
+                    let near = self.terms.iter().any(|t| {
+                        libm::hypot(t.g.mean[0] - c[0], t.g.mean[1] - c[1]) < 0.5
+                            && wrap_angle(t.g.mean[2] - c[2]).abs() < 0.4
+                    });
+                    if near {
+                        continue;
+                    }
+                    let g = Gaussian::new(
+                        Vector::<3>::new(c[0], c[1], c[2]),
+                        Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(0.09, 0.09, 0.04)),
+                    );
+                    self.terms.push(Term { g, score: 0.35, age: 0 });
+                    spawned += 1;
+                }
+            }
+        }
+    }
+
+    fn merge_and_prune(&mut self) {
+        self.terms.sort_by(|a, b| b.score.total_cmp(&a.score));
+        let mut kept: Vec<Term> = Vec::with_capacity(self.terms.len());
+        for t in self.terms.drain(..) {
+            let dup = kept.iter().any(|k| {
+                libm::hypot(k.g.mean[0] - t.g.mean[0], k.g.mean[1] - t.g.mean[1]) < 0.3
+                    && wrap_angle(k.g.mean[2] - t.g.mean[2]).abs() < 0.3
+            });
+            let weak = t.score < 0.15 && t.age > 45;
+            // The last term standing is never pruned.
+            let drop = dup || (weak && !kept.is_empty());
+            if !drop {
+                kept.push(t);
+            }
+        }
+        kept.truncate(self.cfg.max_terms);
+        self.terms = kept;
+    }
+}
+
+/// Updates one term with a percept's maximum-likelihood correspondence. Returns how well the
+/// term explained it: 1 conclusively (one feature fits), 0.5 ambiguously, 0 not at all (the
+/// false-positive choice: the term is left unchanged).
+fn update_term(
+    field: &Field,
+    g: &mut Gaussian<3>,
+    p: &Percept,
+    r: &Matrix<2, 2>,
+    gate: f64,
+    up: &UnscentedParams,
+) -> f64 {
+    let pose: Pose = [g.mean[0], g.mean[1], g.mean[2]];
+    let mut best: Option<(f64, f64, f64)> = None;
+    let mut second = f64::INFINITY;
+    for f in field.of_class(p.class) {
+        let (b, d) = predict(&pose, f.x, f.y);
+        let nu = Vector::<2>::new(wrap_angle(p.bearing - b), p.depression - d);
+        // Jacobian at the mean by central differences: S = H P Hᵀ + R for the gate.
+        let mut h = Matrix::<2, 3>::zeros();
+        for k in 0..3 {
+            let e = 1e-4;
+            let (mut a, mut c) = (pose, pose);
+            a[k] += e;
+            c[k] -= e;
+            let (ba, da) = predict(&a, f.x, f.y);
+            let (bc, dc) = predict(&c, f.x, f.y);
+            h[(0, k)] = wrap_angle(ba - bc) / (2.0 * e);
+            h[(1, k)] = (da - dc) / (2.0 * e);
+        }
+        let s = h * g.cov * h.transpose() + r;
+        let Some(si) = s.try_inverse() else { continue };
+        let d2 = (nu.transpose() * si * nu)[(0, 0)];
+        match best {
+            Some((bd, _, _)) if d2 >= bd => second = second.min(d2),
+            _ => {
+                if let Some((bd, _, _)) = best {
+                    second = second.min(bd);
+                }
+                best = Some((d2, f.x, f.y));
+            }
+        }
+    }
+    let Some((d2, fx, fy)) = best else { return 0.0 };
+    if d2 > gate {
+        return 0.0;
+    }
+    let (b0, _) = predict(&pose, fx, fy);
+    // The measured bearing unwrapped next to the prediction, so sigma-point means never wrap.
+    let z = Vector::<2>::new(b0 + wrap_angle(p.bearing - b0), p.depression);
+    let h = |x: &Vector<3>| {
+        let (b, d) = predict(&[x[0], x[1], x[2]], fx, fy);
+        Vector::<2>::new(b0 + wrap_angle(b - b0), d)
+    };
+    if g.update_ukf(&z, h, r, up).is_ok() {
+        g.mean[2] = wrap_angle(g.mean[2]);
+    }
+    if second > gate { 1.0 } else { 0.5 }
+}

@@ -1,0 +1,182 @@
+//! `lodestone humanoid bench`: the multi-hypothesis UKF against the particle-filter baseline on
+//! simulated SPL runs (ambiguous features, audience false positives with a heavy phase,
+//! kidnappings, biased biped odometry).
+
+use crate::import::par_map;
+use lodestone_core::humanoid::mht::{MhtConfig, MhtUkf};
+use lodestone_core::humanoid::pf::ParticleLocalizer;
+use lodestone_core::humanoid::sim::{Frame, RunConfig, run};
+use lodestone_core::humanoid::{Field, FieldDims, Pose};
+use lodestone_core::math::wrap_angle;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Particles of the baseline (the thesis: about 100).
+pub const PF_PARTICLES: usize = 100;
+/// Frames after a kidnap that count towards re-localization, not tracking (s).
+pub const AFTER_KIDNAP_S: f64 = 10.0;
+/// Re-localized: within this of the truth for `HOLD_S`.
+pub const FIX_M: f64 = 0.5;
+pub const FIX_DEG: f64 = 20.0;
+pub const HOLD_S: f64 = 2.0;
+/// A kidnap not recovered within this counts as a failure (s).
+pub const GIVE_UP_S: f64 = 40.0;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FilterRow {
+    pub name: &'static str,
+    pub mean_pos_err_m: f64,
+    pub p90_pos_err_m: f64,
+    pub mean_heading_err_deg: f64,
+    pub relocalization_median_s: Option<f64>,
+    pub relocalization_failures: usize,
+    pub kidnaps: usize,
+    pub us_per_update: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct BallRow {
+    pub mean_err_m: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct HumanoidBench {
+    pub runs: usize,
+    pub seconds_per_run: f64,
+    pub filters: Vec<FilterRow>,
+    /// The coordinate-system comparison of §5.1.1.4 (not built yet: empty).
+    pub sensor_models: Vec<serde_json::Value>,
+    /// The ball model of §8.1.3 (not built yet: null).
+    pub ball: BallRow,
+    pub not_built: Vec<&'static str>,
+    pub seconds: f64,
+}
+
+struct Trace {
+    errors: Vec<(f64, f64)>,
+    secs: f64,
+}
+
+fn track(frames: &[Frame], mut step: impl FnMut(&Frame) -> Pose) -> Trace {
+    let t0 = Instant::now();
+    let errors = frames
+        .iter()
+        .map(|f| {
+            let e = step(f);
+            ((e[0] - f.truth[0]).hypot(e[1] - f.truth[1]), wrap_angle(e[2] - f.truth[2]).abs().to_degrees())
+        })
+        .collect();
+    Trace { errors, secs: t0.elapsed().as_secs_f64() }
+}
+
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(((v.len().max(1) - 1) as f64 * q).round() as usize).copied().unwrap_or(f64::NAN)
+}
+
+fn summarise(name: &'static str, runs: &[(Vec<Frame>, Trace)], hz: f64) -> FilterRow {
+    let (mut pos, mut head, mut reloc, mut fails, mut kidnaps) = (Vec::new(), Vec::new(), Vec::new(), 0, 0);
+    let (mut secs, mut frames) = (0.0, 0usize);
+    let hold = (HOLD_S * hz) as usize;
+    for (fr, tr) in runs {
+        secs += tr.secs;
+        frames += fr.len();
+        let mut since_kidnap = f64::INFINITY;
+        for (i, (f, e)) in fr.iter().zip(&tr.errors).enumerate() {
+            if f.kidnapped {
+                since_kidnap = 0.0;
+                kidnaps += 1;
+                // Re-localization: first frame after which the error stays small for HOLD_S.
+                let ok = |j: usize| tr.errors.get(j).is_some_and(|e| e.0 < FIX_M && e.1 < FIX_DEG);
+                let found = (i..fr.len()).find(|&j| (j..j + hold).all(ok));
+                match found.map(|j| fr[j].t - f.t) {
+                    Some(dt) if dt <= GIVE_UP_S => reloc.push(dt),
+                    _ => fails += 1,
+                }
+            }
+            if since_kidnap >= AFTER_KIDNAP_S && f.t >= 5.0 {
+                pos.push(e.0);
+                head.push(e.1);
+            }
+            since_kidnap += 1.0 / hz;
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    FilterRow {
+        name,
+        mean_pos_err_m: mean(&pos),
+        p90_pos_err_m: quantile(&mut pos.clone(), 0.9),
+        mean_heading_err_deg: mean(&head),
+        relocalization_median_s: (!reloc.is_empty()).then(|| quantile(&mut reloc.clone(), 0.5)),
+        relocalization_failures: fails,
+        kidnaps,
+        us_per_update: 1e6 * secs / frames.max(1) as f64,
+    }
+}
+
+/// Runs the bench: `runs` seeded runs of `cfg.seconds` each.
+pub fn bench(runs: usize, threads: usize) -> HumanoidBench {
+    let t0 = Instant::now();
+    let field = Field::new(FieldDims::default());
+    let cfg = RunConfig::default();
+    let seeds: Vec<u64> = (0..runs.max(1) as u64).collect();
+    let sims: Vec<(Pose, Vec<Frame>)> =
+        par_map(&seeds, threads, |&s| run(&field, &RunConfig { seed: s, ..cfg }));
+    let mht: Vec<(Vec<Frame>, Trace)> = par_map(&sims, threads, |(start, fr)| {
+        let mut f = MhtUkf::new(field.clone(), MhtConfig::default(), *start);
+        let t = track(fr, |x| {
+            f.step(&x.odometry, &x.percepts);
+            f.estimate()
+        });
+        (fr.clone(), t)
+    });
+    let pf: Vec<(Vec<Frame>, Trace)> = par_map(&sims, threads, |(start, fr)| {
+        let mut f = ParticleLocalizer::new(field.clone(), PF_PARTICLES, *start, 7);
+        let t = track(fr, |x| {
+            f.step(&x.odometry, &x.percepts);
+            f.estimate()
+        });
+        (fr.clone(), t)
+    });
+    HumanoidBench {
+        runs: sims.len(),
+        seconds_per_run: cfg.seconds,
+        filters: alloc_rows(summarise("mht-ukf", &mht, cfg.frame_hz), summarise("pf", &pf, cfg.frame_hz)),
+        sensor_models: Vec::new(),
+        ball: BallRow { mean_err_m: None },
+        not_built: vec!["sensor_models (§5.1.1.4 comparison)", "ball (§8.1.3)", "field lines (app. A-B)"],
+        seconds: t0.elapsed().as_secs_f64(),
+    }
+}
+
+fn alloc_rows(a: FilterRow, b: FilterRow) -> Vec<FilterRow> {
+    vec![a, b]
+}
+
+pub fn print(b: &HumanoidBench) {
+    println!(
+        "humanoid bench: {} simulated runs of {:.0} s (kidnap every 60 s, heavy false positives 20-50 s) in {:.1} s",
+        b.runs, b.seconds_per_run, b.seconds
+    );
+    println!(
+        "{:<8} {:>8} {:>8} {:>9} {:>10} {:>9} {:>9}",
+        "filter", "mean m", "p90 m", "head deg", "reloc s", "failures", "us/upd"
+    );
+    for r in &b.filters {
+        println!(
+            "{:<8} {:>8.2} {:>8.2} {:>9.1} {:>10} {:>6}/{:<2} {:>9.1}",
+            r.name,
+            r.mean_pos_err_m,
+            r.p90_pos_err_m,
+            r.mean_heading_err_deg,
+            r.relocalization_median_s.map_or("-".into(), |v| format!("{v:.1}")),
+            r.relocalization_failures,
+            r.kidnaps,
+            r.us_per_update
+        );
+    }
+    println!(
+        "thesis (ch. 7): the multi-hypothesis UKF is more accurate than the particle filter, re-localizes as fast, 0.4 ms per update on a 500 MHz CPU"
+    );
+    println!("not built yet: {}", b.not_built.join(", "));
+}
