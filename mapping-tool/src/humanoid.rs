@@ -35,6 +35,17 @@ pub struct FilterRow {
 }
 
 #[derive(Debug, Clone, Serialize)]
+pub struct SensorModelRow {
+    pub coords: &'static str,
+    pub filter: &'static str,
+    pub mean_pos_err_m: f64,
+    pub median_pos_err_m: f64,
+    pub p90_pos_err_m: f64,
+    /// Runs whose tracker lost the robot (error above 1 m at the end; one Gaussian, no reset).
+    pub lost_runs: usize,
+}
+
+#[derive(Debug, Clone, Serialize)]
 pub struct BallRow {
     pub mean_err_m: Option<f64>,
 }
@@ -44,9 +55,9 @@ pub struct HumanoidBench {
     pub runs: usize,
     pub seconds_per_run: f64,
     pub filters: Vec<FilterRow>,
-    /// The coordinate-system comparison of §5.1.1.4 (not built yet: empty).
-    pub sensor_models: Vec<serde_json::Value>,
-    /// The ball model of §8.1.3 (not built yet: null).
+    /// The coordinate-system comparison of §5.1.1.4 (runs without kidnaps or false positives).
+    pub sensor_models: Vec<SensorModelRow>,
+    /// The ball model of §8.1.3.
     pub ball: BallRow,
     pub not_built: Vec<&'static str>,
     pub seconds: f64,
@@ -125,7 +136,7 @@ pub fn bench(runs: usize, threads: usize) -> HumanoidBench {
     let mht: Vec<(Vec<Frame>, Trace)> = par_map(&sims, threads, |(start, fr)| {
         let mut f = MhtUkf::new(field.clone(), MhtConfig::default(), *start);
         let t = track(fr, |x| {
-            f.step(&x.odometry, &x.percepts);
+            f.step_with_lines(&x.odometry, &x.percepts, &x.lines);
             f.estimate()
         });
         (fr.clone(), t)
@@ -133,7 +144,7 @@ pub fn bench(runs: usize, threads: usize) -> HumanoidBench {
     let pf: Vec<(Vec<Frame>, Trace)> = par_map(&sims, threads, |(start, fr)| {
         let mut f = ParticleLocalizer::new(field.clone(), PF_PARTICLES, *start, 7);
         let t = track(fr, |x| {
-            f.step(&x.odometry, &x.percepts);
+            f.step_with_lines(&x.odometry, &x.percepts, &x.lines);
             f.estimate()
         });
         (fr.clone(), t)
@@ -142,11 +153,61 @@ pub fn bench(runs: usize, threads: usize) -> HumanoidBench {
         runs: sims.len(),
         seconds_per_run: cfg.seconds,
         filters: alloc_rows(summarise("mht-ukf", &mht, cfg.frame_hz), summarise("pf", &pf, cfg.frame_hz)),
-        sensor_models: Vec::new(),
-        ball: BallRow { mean_err_m: None },
-        not_built: vec!["sensor_models (§5.1.1.4 comparison)", "ball (§8.1.3)", "field lines (app. A-B)"],
+        sensor_models: sensor_models(&field, &seeds, threads),
+        ball: BallRow {
+            mean_err_m: {
+                let e: Vec<f64> = par_map(&sims, threads, |(_, fr)| {
+                    lodestone_core::humanoid::ball::evaluate(fr, cfg.frame_hz, fr.len() as u64)
+                })
+                .into_iter()
+                .flatten()
+                .collect();
+                (!e.is_empty()).then(|| e.iter().sum::<f64>() / e.len() as f64)
+            },
+        },
+        not_built: vec![
+            "consistent correspondences of several line segments (app. A main-direction accumulator)",
+            "stacked update of correlated percepts (eq. 5.12)",
+        ],
         seconds: t0.elapsed().as_secs_f64(),
     }
+}
+
+/// §5.1.1.4: one Gaussian tracker per coordinate system and filter, on runs without kidnaps
+/// or false positives (so only the sensor model differs).
+fn sensor_models(field: &Field, seeds: &[u64], threads: usize) -> Vec<SensorModelRow> {
+    use lodestone_core::humanoid::models::{Coords, track};
+    let clean = RunConfig {
+        kidnap_every_s: f64::INFINITY,
+        false_positive_rate: 0.0,
+        false_positive_phase_rate: 0.0,
+        ..RunConfig::default()
+    };
+    let sims: Vec<(Pose, Vec<Frame>)> =
+        par_map(seeds, threads, |&s| run(field, &RunConfig { seed: s, ..clean }));
+    let mut rows = Vec::new();
+    for (coords, cname) in [
+        (Coords::Cartesian, "cartesian"),
+        (Coords::Cylindrical, "cylindrical"),
+        (Coords::Spherical, "spherical"),
+    ] {
+        for (ukf, fname) in [(false, "ekf"), (true, "ukf")] {
+            let per_run: Vec<Vec<f64>> =
+                par_map(&sims, threads, |(start, fr)| track(field, *start, fr, coords, ukf));
+            let lost_runs = per_run.iter().filter(|v| v.last().is_some_and(|e| *e > 1.0)).count();
+            let mut e: Vec<f64> = per_run.into_iter().flat_map(|v| v.into_iter().skip(75)).collect();
+            let mean = e.iter().sum::<f64>() / e.len().max(1) as f64;
+            rows.push(SensorModelRow {
+                coords: cname,
+                filter: fname,
+                mean_pos_err_m: mean,
+                median_pos_err_m: quantile(&mut e, 0.5),
+                p90_pos_err_m: quantile(&mut e, 0.9),
+                lost_runs,
+            });
+        }
+    }
+    rows
 }
 
 fn alloc_rows(a: FilterRow, b: FilterRow) -> Vec<FilterRow> {
@@ -177,6 +238,19 @@ pub fn print(b: &HumanoidBench) {
     }
     println!(
         "thesis (ch. 7): the multi-hypothesis UKF is more accurate than the particle filter, re-localizes as fast, 0.4 ms per update on a 500 MHz CPU"
+    );
+    println!(
+        "sensor models (§5.1.1.4; thesis: spherical best, the coordinates matter more than EKF vs UKF):"
+    );
+    for m in &b.sensor_models {
+        println!(
+            "  {:<12} {:<4} mean {:.3} m  median {:.3} m  p90 {:.3} m  lost runs {}",
+            m.coords, m.filter, m.mean_pos_err_m, m.median_pos_err_m, m.p90_pos_err_m, m.lost_runs
+        );
+    }
+    println!(
+        "ball model (§8.1.3): mean error {} in robot coordinates (frames with a live model)",
+        b.ball.mean_err_m.map_or("-".into(), |e| format!("{e:.2} m"))
     );
     println!("not built yet: {}", b.not_built.join(", "));
 }

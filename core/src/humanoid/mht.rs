@@ -45,6 +45,7 @@ struct Term {
 #[derive(Debug, Clone)]
 pub struct MhtUkf {
     field: Field,
+    lines: Vec<super::lines::FieldLine>,
     cfg: MhtConfig,
     terms: Vec<Term>,
     frames: u64,
@@ -74,7 +75,8 @@ impl MhtUkf {
             Vector::<3>::new(start[0], start[1], start[2]),
             Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(0.04, 0.04, 0.02)),
         );
-        MhtUkf { field, cfg, terms: alloc::vec![Term { g, score: 0.8, age: 0 }], frames: 0 }
+        let lines = super::lines::field_lines(&field.dims);
+        MhtUkf { field, lines, cfg, terms: alloc::vec![Term { g, score: 0.8, age: 0 }], frames: 0 }
     }
 
     pub fn terms(&self) -> usize {
@@ -87,6 +89,23 @@ impl MhtUkf {
             .iter()
             .max_by(|a, b| a.score.total_cmp(&b.score))
             .map_or([0.0; 3], |t| [t.g.mean[0], t.g.mean[1], wrap_angle(t.g.mean[2])])
+    }
+
+    /// One camera frame with field lines: odometry, point percepts, then line percepts (each
+    /// term takes its maximum-likelihood line; lines correct the state, only points score).
+    pub fn step_with_lines(
+        &mut self,
+        odometry: &Pose,
+        percepts: &[Percept],
+        lines: &[super::lines::LinePercept],
+    ) {
+        self.step(odometry, percepts);
+        for z in lines {
+            let r = super::lines::noise(z.rho);
+            for t in &mut self.terms {
+                super::lines::update(&mut t.g, &self.lines, z, &r, self.cfg.gate);
+            }
+        }
     }
 
     /// One camera frame: odometry since the last, then its percepts.

@@ -10,11 +10,16 @@
 //! - [`sim`]: the robot, its odometry, head panning, percepts, false positives, kidnappings.
 //! - [`mht`]: the selective multi-hypothesis UKF of ch. 7; [`pf`]: the particle-filter
 //!   baseline.
+//! - [`models`]: the Cartesian / cylindrical / spherical sensor-model comparison (§5.1.1.4).
+//! - [`ball`]: the local ball model with friction (§8.1.3).
 //!
-//! Not built yet: field-line percepts (app. A–B), the stacked update of correlated percepts
-//! (eq. 5.12), the Cartesian/cylindrical sensor-model comparison, the ball model (§8.1.3).
+//! Not built yet: field-line percepts (app. A–B) and the stacked update of correlated percepts
+//! (eq. 5.12).
 
+pub mod ball;
+pub mod lines;
 pub mod mht;
+pub mod models;
 pub mod pf;
 pub mod sim;
 

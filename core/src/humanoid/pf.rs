@@ -23,6 +23,7 @@ const FALSE_POSITIVE_FLOOR: f64 = 0.05;
 #[derive(Debug, Clone)]
 pub struct ParticleLocalizer {
     field: Field,
+    lines: Vec<super::lines::FieldLine>,
     pf: ParticleFilter<Pose>,
 }
 
@@ -36,10 +37,21 @@ impl ParticleLocalizer {
             p[2] = wrap_angle(p[2] + 0.1 * normal(r));
             0.0
         });
-        ParticleLocalizer { field, pf }
+        let lines = super::lines::field_lines(&field.dims);
+        ParticleLocalizer { field, lines, pf }
     }
 
     pub fn step(&mut self, odometry: &Pose, percepts: &[Percept]) {
+        self.step_with_lines(odometry, percepts, &[]);
+    }
+
+    /// One frame with line percepts too (each scored by its best line, with the same floor).
+    pub fn step_with_lines(
+        &mut self,
+        odometry: &Pose,
+        percepts: &[Percept],
+        line_percepts: &[super::lines::LinePercept],
+    ) {
         let q = odometry_noise(odometry);
         let (sx, sr) = (libm::sqrt(q[(0, 0)]), libm::sqrt(q[(2, 2)]));
         self.pf.predict(|p, r| {
@@ -48,9 +60,10 @@ impl ParticleLocalizer {
             *p = compose(p, &d);
             0.0
         });
-        if percepts.is_empty() {
+        if percepts.is_empty() && line_percepts.is_empty() {
             return;
         }
+        let field_lines = &self.lines;
         let (vb, vd) = (sq(1.5 * SIGMA_BEARING), sq(1.5 * SIGMA_DEPRESSION) + sq(SIGMA_IMAGE_PITCH));
         let field = &self.field;
         let prior: Vec<f64> = self.pf.weights().collect();
@@ -68,7 +81,19 @@ impl ParticleLocalizer {
                     .fold(0.0, f64::max);
                 ll += libm::log(best.max(FALSE_POSITIVE_FLOOR));
             }
-            lik.push(libm::exp(ll / percepts.len() as f64));
+            for z in line_percepts {
+                let r = super::lines::noise(z.rho);
+                let best = field_lines
+                    .iter()
+                    .map(|l| {
+                        let m = super::lines::measure(p, l);
+                        let (er, ea) = (z.rho - m.rho, wrap_angle(z.alpha - m.alpha));
+                        libm::exp(-0.5 * (er * er / r[(0, 0)] + ea * ea / r[(1, 1)]))
+                    })
+                    .fold(0.0, f64::max);
+                ll += libm::log(best.max(FALSE_POSITIVE_FLOOR));
+            }
+            lik.push(libm::exp(ll / (percepts.len() + line_percepts.len()) as f64));
             ll
         });
         let mean: f64 = prior.iter().zip(&lik).map(|(w, l)| w * l).sum();

@@ -56,6 +56,8 @@ pub struct Frame {
     /// Odometry since the previous frame, in the previous frame's robot coordinates.
     pub odometry: Pose,
     pub percepts: Vec<Percept>,
+    /// Field lines seen in this image.
+    pub lines: Vec<super::lines::LinePercept>,
     pub truth: Pose,
     pub kidnapped: bool,
 }
@@ -102,6 +104,7 @@ pub fn run(field: &Field, cfg: &RunConfig) -> (Pose, Vec<Frame>) {
     let (scale_t, scale_r) =
         (1.0 + 0.1 * (2.0 * r.random::<f64>() - 1.0), 1.0 + 0.25 * (2.0 * r.random::<f64>() - 1.0));
     let audience = audience(field);
+    let field_lines = super::lines::field_lines(&field.dims);
     let mut frames = Vec::new();
     let mut next_kidnap = cfg.kidnap_every_s;
     let steps = (cfg.seconds * cfg.frame_hz) as usize;
@@ -165,7 +168,29 @@ pub fn run(field: &Field, cfg: &RunConfig) -> (Pose, Vec<Frame>) {
         for &(class, x, y) in &audience {
             see(class, x, y, fp, &mut r, &mut percepts);
         }
-        frames.push(Frame { t, odometry, percepts, truth: pose, kidnapped });
+        // Lines: seen when the foot of the perpendicular is painted, in view and within 3 m.
+        let mut lines = Vec::new();
+        for l in &field_lines {
+            let m = super::lines::measure(&pose, l);
+            let (fx, fy) = (m.rho * libm::cos(m.alpha), m.rho * libm::sin(m.alpha));
+            let (s, c) = libm::sincos(pose[2]);
+            let (wx, wy) = (pose[0] + c * fx - s * fy, pose[1] + s * fx + c * fy);
+            let along = if l.beta == 0.0 { wy } else { wx };
+            let bearing = libm::atan2(fy, fx);
+            if m.rho < 3.0
+                && m.rho > 0.2
+                && along >= l.extent.0
+                && along <= l.extent.1
+                && wrap_angle(bearing - head).abs() < HALF_FOV
+                && r.random::<f64>() < 0.6
+            {
+                lines.push(super::lines::LinePercept {
+                    rho: m.rho + (0.03 + 0.05 * m.rho) * normal(&mut r),
+                    alpha: wrap_angle(m.alpha + 0.03 * normal(&mut r)),
+                });
+            }
+        }
+        frames.push(Frame { t, odometry, percepts, lines, truth: pose, kidnapped });
     }
     (start, frames)
 }
