@@ -59,6 +59,9 @@ pub struct HumanoidBench {
     pub sensor_models: Vec<SensorModelRow>,
     /// The ball model of §8.1.3.
     pub ball: BallRow,
+    /// The multi-hypothesis UKF with an image's percepts applied one by one as independent
+    /// (instead of the stacked update of eq. 5.12) — the same runs.
+    pub mht_independent_updates: FilterRow,
     pub not_built: Vec<&'static str>,
     pub seconds: f64,
 }
@@ -141,6 +144,14 @@ pub fn bench(runs: usize, threads: usize) -> HumanoidBench {
         });
         (fr.clone(), t)
     });
+    let mht_ind: Vec<(Vec<Frame>, Trace)> = par_map(&sims, threads, |(start, fr)| {
+        let mut f = MhtUkf::new(field.clone(), MhtConfig { stacked: false, ..MhtConfig::default() }, *start);
+        let t = track(fr, |x| {
+            f.step_with_lines(&x.odometry, &x.percepts, &x.lines);
+            f.estimate()
+        });
+        (fr.clone(), t)
+    });
     let pf: Vec<(Vec<Frame>, Trace)> = par_map(&sims, threads, |(start, fr)| {
         let mut f = ParticleLocalizer::new(field.clone(), PF_PARTICLES, *start, 7);
         let t = track(fr, |x| {
@@ -153,6 +164,7 @@ pub fn bench(runs: usize, threads: usize) -> HumanoidBench {
         runs: sims.len(),
         seconds_per_run: cfg.seconds,
         filters: alloc_rows(summarise("mht-ukf", &mht, cfg.frame_hz), summarise("pf", &pf, cfg.frame_hz)),
+        mht_independent_updates: summarise("mht-ukf, independent updates", &mht_ind, cfg.frame_hz),
         sensor_models: sensor_models(&field, &seeds, threads),
         ball: BallRow {
             mean_err_m: {
@@ -167,7 +179,6 @@ pub fn bench(runs: usize, threads: usize) -> HumanoidBench {
         },
         not_built: vec![
             "consistent correspondences of several line segments (app. A main-direction accumulator)",
-            "stacked update of correlated percepts (eq. 5.12)",
         ],
         seconds: t0.elapsed().as_secs_f64(),
     }
@@ -251,6 +262,11 @@ pub fn print(b: &HumanoidBench) {
     println!(
         "ball model (§8.1.3): mean error {} in robot coordinates (frames with a live model)",
         b.ball.mean_err_m.map_or("-".into(), |e| format!("{e:.2} m"))
+    );
+    let r = &b.mht_independent_updates;
+    println!(
+        "mht-ukf with one-by-one independent percept updates instead of the stacked eq. 5.12: mean {:.2} m, p90 {:.2} m, heading {:.1} deg",
+        r.mean_pos_err_m, r.p90_pos_err_m, r.mean_heading_err_deg
     );
     println!("not built yet: {}", b.not_built.join(", "));
 }

@@ -26,11 +26,14 @@ pub struct MhtConfig {
     pub score_rate: f64,
     /// Spawn new terms when the best score is below this (and every second anyway).
     pub reset_below: f64,
+    /// Apply an image's percepts as one stacked update with the shared pitch error (eq. 5.12)
+    /// instead of one by one as independent.
+    pub stacked: bool,
 }
 
 impl Default for MhtConfig {
     fn default() -> Self {
-        MhtConfig { gate: 11.8, max_terms: 8, score_rate: 0.08, reset_below: 0.6 }
+        MhtConfig { gate: 11.8, max_terms: 8, score_rate: 0.08, reset_below: 0.6, stacked: true }
     }
 }
 
@@ -119,10 +122,34 @@ impl MhtUkf {
             t.age += 1;
         }
         let r = r_matrix();
-        for p in percepts {
+        if self.cfg.stacked {
             for t in &mut self.terms {
-                let outcome = update_term(&self.field, &mut t.g, p, &r, self.cfg.gate, &up);
-                t.score += self.cfg.score_rate * (outcome - t.score);
+                // Correspondences at the predicted belief, then one stacked update per three.
+                let mut items = Vec::new();
+                for p in percepts {
+                    let outcome = match correspond(&self.field, &t.g, p, &r, self.cfg.gate) {
+                        Some((score, fx, fy)) => {
+                            items.push((*p, fx, fy));
+                            score
+                        }
+                        None => 0.0,
+                    };
+                    t.score += self.cfg.score_rate * (outcome - t.score);
+                }
+                for chunk in items.chunks(3) {
+                    match chunk.len() {
+                        1 => update_stacked::<2>(&mut t.g, chunk, &up),
+                        2 => update_stacked::<4>(&mut t.g, chunk, &up),
+                        _ => update_stacked::<6>(&mut t.g, chunk, &up),
+                    }
+                }
+            }
+        } else {
+            for p in percepts {
+                for t in &mut self.terms {
+                    let outcome = update_term(&self.field, &mut t.g, p, &r, self.cfg.gate, &up);
+                    t.score += self.cfg.score_rate * (outcome - t.score);
+                }
             }
         }
         self.reset(percepts);
@@ -190,6 +217,30 @@ fn update_term(
     gate: f64,
     up: &UnscentedParams,
 ) -> f64 {
+    let Some((score, fx, fy)) = correspond(field, g, p, r, gate) else { return 0.0 };
+    let pose: Pose = [g.mean[0], g.mean[1], g.mean[2]];
+    let (b0, _) = predict(&pose, fx, fy);
+    // The measured bearing unwrapped next to the prediction, so sigma-point means never wrap.
+    let z = Vector::<2>::new(b0 + wrap_angle(p.bearing - b0), p.depression);
+    let h = |x: &Vector<3>| {
+        let (b, d) = predict(&[x[0], x[1], x[2]], fx, fy);
+        Vector::<2>::new(b0 + wrap_angle(b - b0), d)
+    };
+    if g.update_ukf(&z, h, r, up).is_ok() {
+        g.mean[2] = wrap_angle(g.mean[2]);
+    }
+    score
+}
+
+/// The maximum-likelihood correspondence of a percept for a term: (score, feature x, y), or
+/// `None` when no feature is within the gate (the false-positive choice).
+fn correspond(
+    field: &Field,
+    g: &Gaussian<3>,
+    p: &Percept,
+    r: &Matrix<2, 2>,
+    gate: f64,
+) -> Option<(f64, f64, f64)> {
     let pose: Pose = [g.mean[0], g.mean[1], g.mean[2]];
     let mut best: Option<(f64, f64, f64)> = None;
     let mut second = f64::INFINITY;
@@ -221,19 +272,130 @@ fn update_term(
             }
         }
     }
-    let Some((d2, fx, fy)) = best else { return 0.0 };
+    let (d2, fx, fy) = best?;
     if d2 > gate {
-        return 0.0;
+        return None;
     }
-    let (b0, _) = predict(&pose, fx, fy);
-    // The measured bearing unwrapped next to the prediction, so sigma-point means never wrap.
-    let z = Vector::<2>::new(b0 + wrap_angle(p.bearing - b0), p.depression);
+    Some((if second > gate { 1.0 } else { 0.5 }, fx, fy))
+}
+
+/// Eq. 5.12: the percepts of one image in one stacked update. Their vertical angles share the
+/// camera's pitch error, so the stacked noise has σ²_pitch between every pair of vertical
+/// components; applying them one by one as independent would count that error K times.
+fn update_stacked<const M: usize>(g: &mut Gaussian<3>, items: &[(Percept, f64, f64)], up: &UnscentedParams) {
+    let k = M / 2;
+    debug_assert_eq!(items.len(), k);
+    let pose: Pose = [g.mean[0], g.mean[1], g.mean[2]];
+    let b0: Vec<f64> = items.iter().map(|(_, fx, fy)| predict(&pose, *fx, *fy).0).collect();
+    let mut z = Vector::<M>::zeros();
+    let mut r = Matrix::<M, M>::zeros();
+    let (vb, vd, vp) = (sq(1.5 * SIGMA_BEARING), sq(1.5 * SIGMA_DEPRESSION), sq(SIGMA_IMAGE_PITCH));
+    for (i, (p, _, _)) in items.iter().enumerate() {
+        z[2 * i] = b0[i] + wrap_angle(p.bearing - b0[i]);
+        z[2 * i + 1] = p.depression;
+        r[(2 * i, 2 * i)] = vb;
+        for j in 0..k {
+            r[(2 * i + 1, 2 * j + 1)] = vp + if i == j { vd } else { 0.0 };
+        }
+    }
     let h = |x: &Vector<3>| {
-        let (b, d) = predict(&[x[0], x[1], x[2]], fx, fy);
-        Vector::<2>::new(b0 + wrap_angle(b - b0), d)
+        let mut out = Vector::<M>::zeros();
+        for (i, (_, fx, fy)) in items.iter().enumerate() {
+            let (b, d) = predict(&[x[0], x[1], x[2]], *fx, *fy);
+            out[2 * i] = b0[i] + wrap_angle(b - b0[i]);
+            out[2 * i + 1] = d;
+        }
+        out
     };
-    if g.update_ukf(&z, h, r, up).is_ok() {
+    if g.update_ukf(&z, h, &r, up).is_ok() {
         g.mean[2] = wrap_angle(g.mean[2]);
     }
-    if second > gate { 1.0 } else { 0.5 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::humanoid::{FeatureClass, FieldDims};
+
+    fn belief() -> Gaussian<3> {
+        Gaussian::new(
+            Vector::<3>::new(1.0, 0.5, 0.2),
+            Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(0.04, 0.04, 0.01)),
+        )
+    }
+
+    /// One percept stacked is the single update; two stacked match an EKF update with the
+    /// stacked noise of eq. 5.12.
+    #[test]
+    fn the_stacked_update_reduces_to_the_single_one_and_matches_the_ekf_with_the_stacked_noise() {
+        let field = Field::new(FieldDims::default());
+        let up = UnscentedParams::default();
+        let truth: Pose = [1.1, 0.4, 0.25];
+        let see = |x: f64, y: f64| {
+            let (b, d) = predict(&truth, x, y);
+            Percept { class: FeatureClass::PenaltyMark, bearing: b, depression: d + 0.01 }
+        };
+        let p = see(3.2, 0.0);
+        let (mut a, mut b) = (belief(), belief());
+        update_term(&field, &mut a, &p, &r_matrix(), 11.8, &up);
+        update_stacked::<2>(&mut b, &[(p, 3.2, 0.0)], &up);
+        assert!((a.mean - b.mean).norm() < 1e-12 && (a.cov - b.cov).norm() < 1e-12);
+
+        // Two percepts stacked: the same as an EKF update with the stacked noise of eq. 5.12
+        // (σ²_pitch between the two vertical angles), to linearisation error.
+        let q = Percept { class: FeatureClass::XCrossing, ..see(0.0, 0.75) };
+        let items = [(p, 3.2, 0.0), (q, 0.0, 0.75)];
+        // A tight prior keeps the UKF's and the EKF's linearisations together.
+        let tight = Gaussian::new(
+            Vector::<3>::new(1.1, 0.42, 0.24),
+            Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(4e-4, 4e-4, 1e-4)),
+        );
+        let mut stacked = tight;
+        update_stacked::<4>(&mut stacked, &items, &up);
+        let mut ekf = tight;
+        let m0: Pose = [ekf.mean[0], ekf.mean[1], ekf.mean[2]];
+        let hf = |x: &Vector<3>| {
+            let mut o = Vector::<4>::zeros();
+            for (i, (_, fx, fy)) in items.iter().enumerate() {
+                let (bb, dd) = predict(&[x[0], x[1], x[2]], *fx, *fy);
+                o[2 * i] = bb;
+                o[2 * i + 1] = dd;
+            }
+            o
+        };
+        let mut jac = Matrix::<4, 3>::zeros();
+        for k in 0..3 {
+            let (mut xa, mut xb) = (ekf.mean, ekf.mean);
+            xa[k] += 1e-6;
+            xb[k] -= 1e-6;
+            let d = (hf(&xa) - hf(&xb)) / 2e-6;
+            for i in 0..4 {
+                jac[(i, k)] = d[i];
+            }
+        }
+        let (vb, vd, vp) = (sq(1.5 * SIGMA_BEARING), sq(1.5 * SIGMA_DEPRESSION), sq(SIGMA_IMAGE_PITCH));
+        let r = Matrix::<4, 4>::from_row_slice(&[
+            vb,
+            0.0,
+            0.0,
+            0.0, //
+            0.0,
+            vd + vp,
+            0.0,
+            vp, //
+            0.0,
+            0.0,
+            vb,
+            0.0, //
+            0.0,
+            vp,
+            0.0,
+            vd + vp,
+        ]);
+        let z = Vector::<4>::new(p.bearing, p.depression, q.bearing, q.depression);
+        let _ = m0;
+        ekf.update_ekf(&z, hf, &jac, &r).unwrap();
+        assert!((ekf.mean - stacked.mean).norm() < 1e-4, "{} vs {}", ekf.mean, stacked.mean);
+        assert!((ekf.cov - stacked.cov).norm() < 0.02 * ekf.cov.norm(), "{} vs {}", ekf.cov, stacked.cov);
+    }
 }
