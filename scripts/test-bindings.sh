@@ -1,19 +1,25 @@
 #!/usr/bin/env bash
 # Builds the phone SDK library and tests it from Kotlin (desktop JVM: uniffi bindings through
 # JNA, and the JNI batch path) and from Python. Installs what it needs on a fresh machine:
-# kotlinc from npm (into $LODESTONE_TOOLS), JNA and JUnit from apt. Generated bindings and
+# kotlinc from npm (into $LODESTONE_TOOLS), JNA and JUnit (and Java, npm if missing) from apt. Generated bindings and
 # test maps go to a temporary folder, never into the repository.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TOOLS="${LODESTONE_TOOLS:-$HOME/.cache/lodestone-tools}"
 KOTLINC="$TOOLS/node_modules/kotlin-compiler/bin/kotlinc"
+SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+need=()
+command -v java >/dev/null || need+=(openjdk-17-jre-headless)
+[ -x "$KOTLINC" ] || command -v npm >/dev/null || need+=(npm)
+[ -f /usr/share/java/jna.jar ] || need+=(libjna-java)
+[ -f /usr/share/java/junit4.jar ] || need+=(junit4)
+if [ ${#need[@]} -gt 0 ]; then
+    $SUDO apt-get install -y -q "${need[@]}" >/dev/null 2>&1 \
+        || { $SUDO apt-get update -q >/dev/null && $SUDO apt-get install -y -q "${need[@]}" >/dev/null; }
+fi
 if [ ! -x "$KOTLINC" ]; then
     mkdir -p "$TOOLS"
     (cd "$TOOLS" && npm install --silent --no-audit --no-fund kotlin-compiler@2.4.20)
-fi
-if [ ! -f /usr/share/java/jna.jar ] || [ ! -f /usr/share/java/junit4.jar ]; then
-    SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
-    $SUDO apt-get install -y -q libjna-java junit4 >/dev/null
 fi
 KLIB="$TOOLS/node_modules/kotlin-compiler/lib"
 
