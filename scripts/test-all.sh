@@ -22,7 +22,8 @@ cargo build -p lodestone-core --no-default-features --locked
 RUSTDOCFLAGS="-D warnings" cargo doc -p lodestone-core --no-deps --locked
 
 echo "== tests"
-cargo test --workspace --locked
+# uniffi-bindgen (the bindgen CLI) has no tests; building it in debug only costs minutes.
+cargo test --workspace --locked --exclude uniffi-bindgen
 
 echo "== phone SDK bindings: Kotlin (desktop JVM, JNI batch path) and Python"
 RUST_BACKTRACE=0 bash scripts/test-bindings.sh
