@@ -73,17 +73,7 @@ fn logged(e: &SensorEvent) -> Option<LoggedEvent> {
         SensorEvent::Pressure(s) => imu(sensor::PRESSURE, s.t_ns, vec![s.hpa]),
         SensorEvent::Wifi(w) => Some(LoggedEvent::Wifi {
             t_ns: w.t_ns,
-            entries: w
-                .entries
-                .iter()
-                .map(|e| WifiReading {
-                    bssid: e.bssid.to_string(),
-                    ssid: e.ssid.clone(),
-                    rssi_dbm: e.rssi_dbm,
-                    frequency_mhz: e.freq_mhz,
-                    last_seen_ns: e.last_seen_ns,
-                })
-                .collect(),
+            entries: w.entries.iter().map(WifiReading::from).collect(),
         }),
         SensorEvent::Waypoint(w) => Some(LoggedEvent::Waypoint { t_ns: w.t_ns, x_m: w.x_m, y_m: w.y_m }),
         SensorEvent::Estimate(p) => Some(LoggedEvent::Estimate { position: Position::from(*p) }),

@@ -86,6 +86,18 @@ pub struct WifiReading {
     pub last_seen_ns: i64,
 }
 
+impl From<&WifiEntry> for WifiReading {
+    fn from(e: &WifiEntry) -> Self {
+        WifiReading {
+            bssid: e.bssid.to_string(),
+            ssid: e.ssid.clone(),
+            rssi_dbm: e.rssi_dbm,
+            frequency_mhz: e.freq_mhz,
+            last_seen_ns: e.last_seen_ns,
+        }
+    }
+}
+
 /// One BLE beacon sighting (iBeacon fields, as Android's scan callback gives them).
 #[derive(Debug, Clone, PartialEq, uniffi::Record)]
 pub struct BleSighting {

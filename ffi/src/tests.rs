@@ -55,21 +55,9 @@ fn replay(s: &PositioningSession, events: &[SensorEvent]) -> Vec<Position> {
             SensorEvent::Accel(a) => s.push_accelerometer(a.t_ns, a.x, a.y, a.z).unwrap(),
             SensorEvent::Gyro(a) => s.push_gyroscope(a.t_ns, a.x, a.y, a.z).unwrap(),
             SensorEvent::Mag(a) => s.push_magnetometer(a.t_ns, a.x, a.y, a.z).unwrap(),
-            SensorEvent::Wifi(w) => s
-                .push_wifi_scan(
-                    w.t_ns,
-                    w.entries
-                        .iter()
-                        .map(|e| WifiReading {
-                            bssid: e.bssid.to_string(),
-                            ssid: e.ssid.clone(),
-                            rssi_dbm: e.rssi_dbm,
-                            frequency_mhz: e.freq_mhz,
-                            last_seen_ns: e.last_seen_ns,
-                        })
-                        .collect(),
-                )
-                .unwrap(),
+            SensorEvent::Wifi(w) => {
+                s.push_wifi_scan(w.t_ns, w.entries.iter().map(WifiReading::from).collect()).unwrap()
+            }
             _ => {}
         }
         if let Some(p) = s.estimate()
@@ -331,17 +319,7 @@ fn a_batched_replay_equals_locate_bit_for_bit() {
             SensorEvent::Gyro(a) => (session::sensor::GYROSCOPE, a.t_ns, [a.x, a.y, a.z]),
             SensorEvent::Mag(a) => (session::sensor::MAGNETOMETER, a.t_ns, [a.x, a.y, a.z]),
             SensorEvent::Wifi(w) => {
-                let entries = w
-                    .entries
-                    .iter()
-                    .map(|e| WifiReading {
-                        bssid: e.bssid.to_string(),
-                        ssid: e.ssid.clone(),
-                        rssi_dbm: e.rssi_dbm,
-                        frequency_mhz: e.freq_mhz,
-                        last_seen_ns: e.last_seen_ns,
-                    })
-                    .collect();
+                let entries = w.entries.iter().map(WifiReading::from).collect();
                 s.push_wifi_scan(w.t_ns, entries).unwrap();
                 continue;
             }

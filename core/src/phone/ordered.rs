@@ -185,6 +185,22 @@ mod tests {
     use super::*;
     use crate::event::{Stream, Vec3Sample};
 
+    /// A localizer over the office plan without signal maps: ordering needs no more.
+    fn bare_localizer() -> PhoneLocalizer {
+        let maps = alloc::sync::Arc::new(crate::phone::PhoneMaps::new(
+            crate::sim::office::office_plan(),
+            Default::default(),
+            None,
+            None,
+        ));
+        PhoneLocalizer::new(
+            maps,
+            Default::default(),
+            Default::default(),
+            crate::gait::calibration::Calibration::IDENTITY,
+        )
+    }
+
     #[test]
     fn per_sensor_batches_come_out_in_time_order() {
         // Pushed as 3 batches of 100 per sensor; released in (time, stream) order.
@@ -196,18 +212,7 @@ mod tests {
                 _ => SensorEvent::Mag(v),
             }
         };
-        let maps = alloc::sync::Arc::new(crate::phone::PhoneMaps::new(
-            crate::sim::office::office_plan(),
-            Default::default(),
-            None,
-            None,
-        ));
-        let loc = PhoneLocalizer::new(
-            maps,
-            Default::default(),
-            Default::default(),
-            crate::gait::calibration::Calibration::IDENTITY,
-        );
+        let loc = bare_localizer();
         let mut o = OrderedLocalizer::new(loc, OrderedLocalizer::DEFAULT_HOLD_NS);
         let mut order: Vec<(TimeNs, u8)> = Vec::new();
         // Watch the release order through the buffer itself: what is left is always a suffix
@@ -234,18 +239,7 @@ mod tests {
 
     #[test]
     fn a_stalled_stream_holds_nothing_past_the_hold_and_late_samples_are_counted() {
-        let maps = alloc::sync::Arc::new(crate::phone::PhoneMaps::new(
-            crate::sim::office::office_plan(),
-            Default::default(),
-            None,
-            None,
-        ));
-        let loc = PhoneLocalizer::new(
-            maps,
-            Default::default(),
-            Default::default(),
-            crate::gait::calibration::Calibration::IDENTITY,
-        );
+        let loc = bare_localizer();
         let mut o = OrderedLocalizer::new(loc, 1_000_000_000);
         let v = |t: TimeNs| Vec3Sample { t_ns: t, x: 0.0, y: 0.0, z: 9.8, accuracy: 3 };
         // The gyro delivers once and stalls; the accelerometer goes on for 3 s.
