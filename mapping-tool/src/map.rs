@@ -580,7 +580,6 @@ pub struct LocateReport {
 /// `lodestone locate`: runs the particle filter over a log with a map bundle and writes the
 /// estimates (`/estimate/pose`) to an MCAP log.
 pub fn locate(bundle_path: &Path, log_path: &Path, out: &Path, opts: &LocateOptions) -> Result<LocateReport> {
-    use lodestone_core::gait::calibration::Calibration;
     let bundle = read_bundle(bundle_path)?;
     let (log, err) = lodestone_core::log::read_log_recovering(log_path)
         .with_context(|| format!("reading {}", log_path.display()))?;
@@ -595,15 +594,9 @@ pub fn locate(bundle_path: &Path, log_path: &Path, out: &Path, opts: &LocateOpti
     } else {
         None
     };
-    let model =
-        bundle.provenance.step_model.map_or(crate::eval::StepModel::DEFAULT, |m| crate::eval::StepModel {
-            cadence_weight: m.cadence_weight,
-            calibration: Calibration {
-                scale: m.stride_scale,
-                heading_offset_rad: m.heading_offset_rad,
-                ..Calibration::IDENTITY
-            },
-        });
+    // The same step model the phone SDK builds from a bundle.
+    let (gait, calibration) = lodestone_core::phone::step_model_of(bundle.provenance.step_model);
+    let model = crate::eval::StepModel { cadence_weight: gait.cadence_weight, calibration };
     let maps = std::sync::Arc::new(lodestone_core::phone::PhoneMaps::new(
         bundle.plan,
         bundle.wifi,
