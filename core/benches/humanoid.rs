@@ -1,4 +1,5 @@
-//! One update (a camera frame: odometry + its percepts) of the humanoid localizers.
+//! One update (a camera frame: odometry, its point percepts and field-line segments) of the
+//! humanoid localizers.
 //!
 //!     cargo bench -p lodestone-core --bench humanoid
 
@@ -17,7 +18,7 @@ fn benches(c: &mut Criterion) {
         b.iter(|| {
             let mut f = MhtUkf::new(field.clone(), MhtConfig::default(), start);
             for fr in &frames {
-                f.step(&fr.odometry, &fr.percepts);
+                f.step_with_lines(&fr.odometry, &fr.percepts, &fr.lines);
             }
             f.estimate()
         })
@@ -26,7 +27,7 @@ fn benches(c: &mut Criterion) {
         b.iter(|| {
             let mut f = ParticleLocalizer::new(field.clone(), 100, start, 1);
             for fr in &frames {
-                f.step(&fr.odometry, &fr.percepts);
+                f.step_with_lines(&fr.odometry, &fr.percepts, &fr.lines);
             }
             f.estimate()
         })

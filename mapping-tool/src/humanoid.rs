@@ -59,10 +59,10 @@ pub struct HumanoidBench {
     pub sensor_models: Vec<SensorModelRow>,
     /// The ball model of §8.1.3.
     pub ball: BallRow,
-    /// The multi-hypothesis UKF with an image's percepts applied one by one as independent
-    /// (instead of the stacked update of eq. 5.12) — the same runs.
-    pub mht_independent_updates: FilterRow,
-    pub not_built: Vec<&'static str>,
+    /// The multi-hypothesis UKF with one part changed at a time, on the same runs: point
+    /// percepts one by one as independent (instead of eq. 5.12's stacked update), each line
+    /// segment matched on its own (instead of app. A's consistent correspondences), no lines.
+    pub mht_variants: Vec<FilterRow>,
     pub seconds: f64,
 }
 
@@ -136,22 +136,31 @@ pub fn bench(runs: usize, threads: usize) -> HumanoidBench {
     let seeds: Vec<u64> = (0..runs.max(1) as u64).collect();
     let sims: Vec<(Pose, Vec<Frame>)> =
         par_map(&seeds, threads, |&s| run(&field, &RunConfig { seed: s, ..cfg }));
-    let mht: Vec<(Vec<Frame>, Trace)> = par_map(&sims, threads, |(start, fr)| {
-        let mut f = MhtUkf::new(field.clone(), MhtConfig::default(), *start);
-        let t = track(fr, |x| {
-            f.step_with_lines(&x.odometry, &x.percepts, &x.lines);
-            f.estimate()
-        });
-        (fr.clone(), t)
-    });
-    let mht_ind: Vec<(Vec<Frame>, Trace)> = par_map(&sims, threads, |(start, fr)| {
-        let mut f = MhtUkf::new(field.clone(), MhtConfig { stacked: false, ..MhtConfig::default() }, *start);
-        let t = track(fr, |x| {
-            f.step_with_lines(&x.odometry, &x.percepts, &x.lines);
-            f.estimate()
-        });
-        (fr.clone(), t)
-    });
+    let run_mht = |cfg: MhtConfig, with_lines: bool| -> Vec<(Vec<Frame>, Trace)> {
+        par_map(&sims, threads, |(start, fr)| {
+            let mut f = MhtUkf::new(field.clone(), cfg, *start);
+            let t = track(fr, |x| {
+                f.step_with_lines(&x.odometry, &x.percepts, if with_lines { &x.lines } else { &[] });
+                f.estimate()
+            });
+            (fr.clone(), t)
+        })
+    };
+    let d = MhtConfig::default();
+    let mht = run_mht(d, true);
+    let mht_variants = vec![
+        summarise(
+            "mht-ukf, independent point updates",
+            &run_mht(MhtConfig { stacked: false, ..d }, true),
+            cfg.frame_hz,
+        ),
+        summarise(
+            "mht-ukf, each line segment matched on its own",
+            &run_mht(MhtConfig { consistent_lines: false, ..d }, true),
+            cfg.frame_hz,
+        ),
+        summarise("mht-ukf, no lines", &run_mht(d, false), cfg.frame_hz),
+    ];
     let pf: Vec<(Vec<Frame>, Trace)> = par_map(&sims, threads, |(start, fr)| {
         let mut f = ParticleLocalizer::new(field.clone(), PF_PARTICLES, *start, 7);
         let t = track(fr, |x| {
@@ -164,7 +173,7 @@ pub fn bench(runs: usize, threads: usize) -> HumanoidBench {
         runs: sims.len(),
         seconds_per_run: cfg.seconds,
         filters: alloc_rows(summarise("mht-ukf", &mht, cfg.frame_hz), summarise("pf", &pf, cfg.frame_hz)),
-        mht_independent_updates: summarise("mht-ukf, independent updates", &mht_ind, cfg.frame_hz),
+        mht_variants,
         sensor_models: sensor_models(&field, &seeds, threads),
         ball: BallRow {
             mean_err_m: {
@@ -177,9 +186,6 @@ pub fn bench(runs: usize, threads: usize) -> HumanoidBench {
                 (!e.is_empty()).then(|| e.iter().sum::<f64>() / e.len() as f64)
             },
         },
-        not_built: vec![
-            "consistent correspondences of several line segments (app. A main-direction accumulator)",
-        ],
         seconds: t0.elapsed().as_secs_f64(),
     }
 }
@@ -263,10 +269,16 @@ pub fn print(b: &HumanoidBench) {
         "ball model (§8.1.3): mean error {} in robot coordinates (frames with a live model)",
         b.ball.mean_err_m.map_or("-".into(), |e| format!("{e:.2} m"))
     );
-    let r = &b.mht_independent_updates;
-    println!(
-        "mht-ukf with one-by-one independent percept updates instead of the stacked eq. 5.12: mean {:.2} m, p90 {:.2} m, heading {:.1} deg",
-        r.mean_pos_err_m, r.p90_pos_err_m, r.mean_heading_err_deg
-    );
-    println!("not built yet: {}", b.not_built.join(", "));
+    println!("mht-ukf, one part changed at a time (same runs):");
+    for r in &b.mht_variants {
+        println!(
+            "  {:<46} mean {:.3} m  p90 {:.3} m  heading {:.1} deg  reloc {} s  failures {}",
+            r.name,
+            r.mean_pos_err_m,
+            r.p90_pos_err_m,
+            r.mean_heading_err_deg,
+            r.relocalization_median_s.map_or("-".into(), |v| format!("{v:.1}")),
+            r.relocalization_failures
+        );
+    }
 }

@@ -5,6 +5,7 @@
 //! resetting spawns low-weight terms from pairs of percepts of one image; merging and pruning
 //! keep the count small. The output is the strongest term.
 
+use super::lines::{self, FieldLine, LinePercept, MatchTolerance, SegmentPercept};
 use super::sim::{SIGMA_BEARING, SIGMA_DEPRESSION, SIGMA_IMAGE_PITCH};
 use super::{Field, Percept, Pose, pose_candidates, predict};
 use crate::filter::kalman::{Gaussian, Matrix, UnscentedParams, Vector};
@@ -29,11 +30,24 @@ pub struct MhtConfig {
     /// Apply an image's percepts as one stacked update with the shared pitch error (eq. 5.12)
     /// instead of one by one as independent.
     pub stacked: bool,
+    /// Field lines by app. A's consistent correspondences of the whole image (each term picks
+    /// the assignment nearest to it), instead of each segment's own nearest line.
+    pub consistent_lines: bool,
+    /// Mahalanobis² gate (3 dof) of a term against a line assignment's pose.
+    pub line_gate: f64,
 }
 
 impl Default for MhtConfig {
     fn default() -> Self {
-        MhtConfig { gate: 11.8, max_terms: 8, score_rate: 0.08, reset_below: 0.6, stacked: true }
+        MhtConfig {
+            gate: 11.8,
+            max_terms: 8,
+            score_rate: 0.08,
+            reset_below: 0.6,
+            stacked: true,
+            consistent_lines: true,
+            line_gate: 16.3,
+        }
     }
 }
 
@@ -48,10 +62,20 @@ struct Term {
 #[derive(Debug, Clone)]
 pub struct MhtUkf {
     field: Field,
-    lines: Vec<super::lines::FieldLine>,
+    lines: Vec<FieldLine>,
+    tol: MatchTolerance,
     cfg: MhtConfig,
     terms: Vec<Term>,
     frames: u64,
+}
+
+/// Line assignments spawn terms only when there are at most this many.
+const LINE_RESET_MAX: usize = 2;
+
+/// Angular variances of a segment's ends (bearing, depression, the image's common pitch), inflated
+/// like the point model's.
+fn line_noise_vars() -> (f64, f64, f64) {
+    (sq(1.5 * SIGMA_BEARING), sq(1.5 * SIGMA_DEPRESSION), sq(SIGMA_IMAGE_PITCH))
 }
 
 fn r_matrix() -> Matrix<2, 2> {
@@ -79,7 +103,14 @@ impl MhtUkf {
             Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(0.04, 0.04, 0.02)),
         );
         let lines = super::lines::field_lines(&field.dims);
-        MhtUkf { field, lines, cfg, terms: alloc::vec![Term { g, score: 0.8, age: 0 }], frames: 0 }
+        MhtUkf {
+            field,
+            lines,
+            tol: MatchTolerance::default(),
+            cfg,
+            terms: alloc::vec![Term { g, score: 0.8, age: 0 }],
+            frames: 0,
+        }
     }
 
     pub fn terms(&self) -> usize {
@@ -94,25 +125,14 @@ impl MhtUkf {
             .map_or([0.0; 3], |t| [t.g.mean[0], t.g.mean[1], wrap_angle(t.g.mean[2])])
     }
 
-    /// One camera frame with field lines: odometry, point percepts, then line percepts (each
-    /// term takes its maximum-likelihood line; lines correct the state, only points score).
-    pub fn step_with_lines(
-        &mut self,
-        odometry: &Pose,
-        percepts: &[Percept],
-        lines: &[super::lines::LinePercept],
-    ) {
-        self.step(odometry, percepts);
-        for z in lines {
-            let r = super::lines::noise(z.rho);
-            for t in &mut self.terms {
-                super::lines::update(&mut t.g, &self.lines, z, &r, self.cfg.gate);
-            }
-        }
+    /// One camera frame without field lines.
+    pub fn step(&mut self, odometry: &Pose, percepts: &[Percept]) {
+        self.step_with_lines(odometry, percepts, &[]);
     }
 
-    /// One camera frame: odometry since the last, then its percepts.
-    pub fn step(&mut self, odometry: &Pose, percepts: &[Percept]) {
+    /// One camera frame: odometry since the last, its point percepts (one stacked update per
+    /// term), then its field-line segments (app. A–B), sensor resetting, merging and pruning.
+    pub fn step_with_lines(&mut self, odometry: &Pose, percepts: &[Percept], segments: &[SegmentPercept]) {
         self.frames += 1;
         let q = odometry_noise(odometry);
         let up = UnscentedParams::default();
@@ -121,6 +141,75 @@ impl MhtUkf {
             t.g.mean[2] = wrap_angle(t.g.mean[2]);
             t.age += 1;
         }
+        self.update_points(percepts, &up);
+        let line_poses = if segments.is_empty() {
+            Vec::new()
+        } else if self.cfg.consistent_lines {
+            self.update_lines(segments)
+        } else {
+            let vars = line_noise_vars();
+            for s in segments {
+                let r = lines::segment_noise(s, vars.0, vars.1, vars.2);
+                for t in &mut self.terms {
+                    lines::update(&mut t.g, &self.lines, &s.line(), &r, self.cfg.gate);
+                }
+            }
+            Vec::new()
+        };
+        self.reset(percepts, &line_poses);
+        self.merge_and_prune();
+    }
+
+    /// App. A–B: the image's consistent line assignments; each term takes the one nearest to
+    /// it (Mahalanobis, within the line gate) and updates with its lines; a term no assignment
+    /// fits is left unchanged (the false-positive choice) and scores 0. Returns the discrete
+    /// poses of the assignments, for sensor resetting.
+    fn update_lines(&mut self, segments: &[SegmentPercept]) -> Vec<Pose> {
+        let m = lines::consistent_correspondences(segments, &self.lines, &self.field.dims, 0.7, &self.tol);
+        if m.matches.is_empty() {
+            return Vec::new(); // the set holds a false positive: rejected as a whole
+        }
+        let vars = line_noise_vars();
+        let zs: Vec<(LinePercept, Matrix<2, 2>)> =
+            segments.iter().map(|s| (s.line(), lines::segment_noise(s, vars.0, vars.1, vars.2))).collect();
+        // How far an assignment's pose may be off: the projection error of the segments.
+        let slack = Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(sq(0.25), sq(0.25), sq(0.12)));
+        for t in &mut self.terms {
+            let mean: Pose = [t.g.mean[0], t.g.mean[1], t.g.mean[2]];
+            let Some(si) = (t.g.cov + slack).try_inverse() else { continue };
+            let (mut best, mut second): (Option<(f64, usize)>, f64) = (None, f64::INFINITY);
+            for (k, x) in m.matches.iter().enumerate() {
+                let p = x.closest_to(&mean);
+                let d = Vector::<3>::new(p[0] - mean[0], p[1] - mean[1], wrap_angle(p[2] - mean[2]));
+                let d2 = (d.transpose() * si * d)[(0, 0)];
+                match best {
+                    Some((b, _)) if d2 >= b => second = second.min(d2),
+                    _ => {
+                        if let Some((b, _)) = best {
+                            second = second.min(b);
+                        }
+                        best = Some((d2, k));
+                    }
+                }
+            }
+            let outcome = match best {
+                Some((d2, k)) if d2 <= self.cfg.line_gate => {
+                    for (j, (z, r)) in m.matches[k].lines.iter().zip(&zs) {
+                        if let Some(j) = j {
+                            lines::update_gated(&mut t.g, &self.lines[*j], z, r, self.cfg.gate);
+                        }
+                    }
+                    if second > self.cfg.line_gate { 1.0 } else { 0.5 }
+                }
+                _ => 0.0,
+            };
+            t.score += self.cfg.score_rate * (outcome - t.score);
+        }
+        m.matches.iter().filter(|x| x.free.is_none()).map(|x| x.pose).collect()
+    }
+
+    /// The point percepts of one image.
+    fn update_points(&mut self, percepts: &[Percept], up: &UnscentedParams) {
         let r = r_matrix();
         if self.cfg.stacked {
             for t in &mut self.terms {
@@ -138,51 +227,56 @@ impl MhtUkf {
                 }
                 for chunk in items.chunks(3) {
                     match chunk.len() {
-                        1 => update_stacked::<2>(&mut t.g, chunk, &up),
-                        2 => update_stacked::<4>(&mut t.g, chunk, &up),
-                        _ => update_stacked::<6>(&mut t.g, chunk, &up),
+                        1 => update_stacked::<2>(&mut t.g, chunk, up),
+                        2 => update_stacked::<4>(&mut t.g, chunk, up),
+                        _ => update_stacked::<6>(&mut t.g, chunk, up),
                     }
                 }
             }
         } else {
             for p in percepts {
                 for t in &mut self.terms {
-                    let outcome = update_term(&self.field, &mut t.g, p, &r, self.cfg.gate, &up);
+                    let outcome = update_term(&self.field, &mut t.g, p, &r, self.cfg.gate, up);
                     t.score += self.cfg.score_rate * (outcome - t.score);
                 }
             }
         }
-        self.reset(percepts);
-        self.merge_and_prune();
     }
 
-    fn reset(&mut self, percepts: &[Percept]) {
+    /// Sensor resetting: low-weight terms at the poses of pairs of point percepts and of the
+    /// image's line assignments (app. A), when the best term explains too little, and once a
+    /// second anyway.
+    fn reset(&mut self, percepts: &[Percept], line_poses: &[Pose]) {
         let best = self.terms.iter().map(|t| t.score).fold(0.0, f64::max);
-        if percepts.len() < 2 || (best >= self.cfg.reset_below && self.frames % 15 != 0) {
+        if (percepts.len() < 2 && line_poses.is_empty())
+            || (best >= self.cfg.reset_below && self.frames % 15 != 0)
+        {
             return;
         }
+        // Line poses only when they are few: two perpendicular lines alone fit many places.
+        let from_lines = if line_poses.len() <= LINE_RESET_MAX { line_poses } else { &[] };
+        let field = &self.field;
+        let from_pairs = (0..percepts.len()).flat_map(|i| {
+            (i + 1..percepts.len()).flat_map(move |j| pose_candidates(field, &percepts[i], &percepts[j], 0.3))
+        });
         let mut spawned = 0;
-        'pairs: for i in 0..percepts.len() {
-            for j in i + 1..percepts.len() {
-                for c in pose_candidates(&self.field, &percepts[i], &percepts[j], 0.3) {
-                    if spawned >= 3 {
-                        break 'pairs;
-                    }
-                    let near = self.terms.iter().any(|t| {
-                        libm::hypot(t.g.mean[0] - c[0], t.g.mean[1] - c[1]) < 0.5
-                            && wrap_angle(t.g.mean[2] - c[2]).abs() < 0.4
-                    });
-                    if near {
-                        continue;
-                    }
-                    let g = Gaussian::new(
-                        Vector::<3>::new(c[0], c[1], c[2]),
-                        Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(0.09, 0.09, 0.04)),
-                    );
-                    self.terms.push(Term { g, score: 0.35, age: 0 });
-                    spawned += 1;
-                }
+        for c in from_lines.iter().copied().chain(from_pairs) {
+            if spawned >= 3 {
+                break;
             }
+            let near = self.terms.iter().any(|t| {
+                libm::hypot(t.g.mean[0] - c[0], t.g.mean[1] - c[1]) < 0.5
+                    && wrap_angle(t.g.mean[2] - c[2]).abs() < 0.4
+            });
+            if near {
+                continue;
+            }
+            let g = Gaussian::new(
+                Vector::<3>::new(c[0], c[1], c[2]),
+                Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(0.09, 0.09, 0.04)),
+            );
+            self.terms.push(Term { g, score: 0.35, age: 0 });
+            spawned += 1;
         }
     }
 

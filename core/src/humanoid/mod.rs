@@ -12,9 +12,8 @@
 //!   baseline.
 //! - [`models`]: the Cartesian / cylindrical / spherical sensor-model comparison (§5.1.1.4).
 //! - [`ball`]: the local ball model with friction (§8.1.3).
-//!
-//! Not built yet: field-line percepts (app. A–B) and the stacked update of correlated percepts
-//! (eq. 5.12).
+//! - [`lines`]: field-line segments — app. A's consistent correspondences of an image's
+//!   segments (main-direction accumulator, skipping enumeration) and app. B's line update.
 
 pub mod ball;
 pub mod lines;
@@ -253,11 +252,11 @@ mod filter_tests {
             let mut m = MhtUkf::new(field.clone(), MhtConfig::default(), start);
             let mut p = ParticleLocalizer::new(field.clone(), 100, start, seed);
             let em = errors(&frames, |f| {
-                m.step(&f.odometry, &f.percepts);
+                m.step_with_lines(&f.odometry, &f.percepts, &f.lines);
                 m.estimate()
             });
             let ep = errors(&frames, |f| {
-                p.step(&f.odometry, &f.percepts);
+                p.step_with_lines(&f.odometry, &f.percepts, &f.lines);
                 p.estimate()
             });
             let mut since = 0.0;

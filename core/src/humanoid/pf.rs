@@ -45,13 +45,21 @@ impl ParticleLocalizer {
         self.step_with_lines(odometry, percepts, &[]);
     }
 
-    /// One frame with line percepts too (each scored by its best line, with the same floor).
+    /// One frame with field-line segments too (each scored by its best line, with the same floor).
     pub fn step_with_lines(
         &mut self,
         odometry: &Pose,
         percepts: &[Percept],
-        line_percepts: &[super::lines::LinePercept],
+        segments: &[super::lines::SegmentPercept],
     ) {
+        let vars = (sq(1.5 * SIGMA_BEARING), sq(1.5 * SIGMA_DEPRESSION), sq(SIGMA_IMAGE_PITCH));
+        let line_percepts: Vec<(super::lines::LinePercept, [f64; 2])> = segments
+            .iter()
+            .map(|s| {
+                let r = super::lines::segment_noise(s, vars.0, vars.1, vars.2);
+                (s.line(), [r[(0, 0)], r[(1, 1)]])
+            })
+            .collect();
         let q = odometry_noise(odometry);
         let (sx, sr) = (libm::sqrt(q[(0, 0)]), libm::sqrt(q[(2, 2)]));
         self.pf.predict(|p, r| {
@@ -81,14 +89,13 @@ impl ParticleLocalizer {
                     .fold(0.0, f64::max);
                 ll += libm::log(best.max(FALSE_POSITIVE_FLOOR));
             }
-            for z in line_percepts {
-                let r = super::lines::noise(z.rho);
+            for (z, r) in &line_percepts {
                 let best = field_lines
                     .iter()
                     .map(|l| {
                         let m = super::lines::measure(p, l);
                         let (er, ea) = (z.rho - m.rho, wrap_angle(z.alpha - m.alpha));
-                        libm::exp(-0.5 * (er * er / r[(0, 0)] + ea * ea / r[(1, 1)]))
+                        libm::exp(-0.5 * (er * er / r[0] + ea * ea / r[1]))
                     })
                     .fold(0.0, f64::max);
                 ll += libm::log(best.max(FALSE_POSITIVE_FLOOR));

@@ -5,6 +5,7 @@
 //! The audience beyond the touchlines produces systematic false positives at fixed places,
 //! heavily during one phase of the run (thesis fig. 7.7).
 
+use super::lines::{FieldLine, SegmentPercept};
 use super::{CAMERA_HEIGHT_M, FeatureClass, Field, Percept, Pose, predict};
 use crate::math::wrap_angle;
 use crate::sim::rng::SimRng;
@@ -48,6 +49,8 @@ pub const SIGMA_IMAGE_PITCH: f64 = 0.015;
 /// Half the camera's horizontal field of view (rad) and its range (m).
 pub const HALF_FOV: f64 = 0.54;
 pub const RANGE_M: f64 = 5.0;
+/// How far field lines are seen (m).
+pub const LINE_RANGE_M: f64 = 3.0;
 
 /// One camera frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -56,8 +59,8 @@ pub struct Frame {
     /// Odometry since the previous frame, in the previous frame's robot coordinates.
     pub odometry: Pose,
     pub percepts: Vec<Percept>,
-    /// Field lines seen in this image.
-    pub lines: Vec<super::lines::LinePercept>,
+    /// Field-line segments seen in this image (robot frame, ends as the camera saw them).
+    pub lines: Vec<SegmentPercept>,
     pub truth: Pose,
     pub kidnapped: bool,
 }
@@ -76,6 +79,59 @@ pub fn audience(field: &Field) -> Vec<(FeatureClass, f64, f64)> {
         (FeatureClass::LCrossing, -3.0, -hy),
         (FeatureClass::YellowGoalPost, 0.5, -hy),
     ]
+}
+
+/// The edges of the audience's boards, 0.9 m beyond the touchlines, as lines.
+pub fn audience_boards(field: &Field) -> Vec<FieldLine> {
+    let hy = field.dims.width / 2.0 + 0.9;
+    [hy, -hy]
+        .iter()
+        .map(|&c| FieldLine { beta: core::f64::consts::FRAC_PI_2, c, extent: (-3.0, 3.0) })
+        .collect()
+}
+
+/// The part of the painted line `l` that a robot at `pose` sees, its head turned to `head`
+/// (robot frame): within `half_fov` (< π/2) of the view direction and `range` m. Exact ends,
+/// robot frame.
+pub fn seen_part(pose: &Pose, l: &FieldLine, head: f64, half_fov: f64, range: f64) -> Option<SegmentPercept> {
+    let (n, a) = (l.normal_axis(), 1 - l.normal_axis());
+    let mut p0 = [0.0; 2];
+    p0[n] = l.c;
+    p0[a] = l.extent.0;
+    let mut u = [0.0; 2];
+    u[a] = 1.0;
+    let (s, c) = libm::sincos(pose[2]);
+    let (dx, dy) = (p0[0] - pose[0], p0[1] - pose[1]);
+    let q0 = [c * dx + s * dy, -s * dx + c * dy];
+    let v = [c * u[0] + s * u[1], -s * u[0] + c * u[1]];
+    let (mut lo, mut hi) = (0.0f64, l.extent.1 - l.extent.0);
+    // Within the range: |q0 + t v|² ≤ range².
+    let b = q0[0] * v[0] + q0[1] * v[1];
+    let disc = b * b - (q0[0] * q0[0] + q0[1] * q0[1] - range * range);
+    if disc < 0.0 {
+        return None;
+    }
+    lo = lo.max(-b - libm::sqrt(disc));
+    hi = hi.min(-b + libm::sqrt(disc));
+    // Within the view: counter-clockwise of its right edge, clockwise of its left edge.
+    let cross = |e: [f64; 2], q: [f64; 2]| e[0] * q[1] - e[1] * q[0];
+    for (ang, sign) in [(head - half_fov, 1.0), (head + half_fov, -1.0)] {
+        let e = [libm::cos(ang), libm::sin(ang)];
+        let (a0, a1) = (sign * cross(e, q0), sign * cross(e, v));
+        if a1.abs() < 1e-12 {
+            if a0 < 0.0 {
+                return None;
+            }
+        } else if a1 > 0.0 {
+            lo = lo.max(-a0 / a1);
+        } else {
+            hi = hi.min(-a0 / a1);
+        }
+    }
+    (hi - lo > 1e-9).then(|| SegmentPercept {
+        a: [q0[0] + lo * v[0], q0[1] + lo * v[1]],
+        b: [q0[0] + hi * v[0], q0[1] + hi * v[1]],
+    })
 }
 
 fn random_pose(field: &Field, r: &mut SimRng) -> Pose {
@@ -105,6 +161,7 @@ pub fn run(field: &Field, cfg: &RunConfig) -> (Pose, Vec<Frame>) {
         (1.0 + 0.1 * (2.0 * r.random::<f64>() - 1.0), 1.0 + 0.25 * (2.0 * r.random::<f64>() - 1.0));
     let audience = audience(field);
     let field_lines = super::lines::field_lines(&field.dims);
+    let boards = audience_boards(field);
     let mut frames = Vec::new();
     let mut next_kidnap = cfg.kidnap_every_s;
     let steps = (cfg.seconds * cfg.frame_hz) as usize;
@@ -168,26 +225,40 @@ pub fn run(field: &Field, cfg: &RunConfig) -> (Pose, Vec<Frame>) {
         for &(class, x, y) in &audience {
             see(class, x, y, fp, &mut r, &mut percepts);
         }
-        // Lines: seen when the foot of the perpendicular is painted, in view and within 3 m.
+        // Lines: the part of each painted line inside the view and the line range; its two
+        // ends carry the percepts' angular noise and the image's pitch error.
         let mut lines = Vec::new();
+        let noisy = |s: SegmentPercept, r: &mut SimRng| -> Option<SegmentPercept> {
+            let mut end = |p: [f64; 2]| {
+                let b = libm::atan2(p[1], p[0]) + SIGMA_BEARING * normal(r);
+                let dep = libm::atan2(CAMERA_HEIGHT_M, libm::hypot(p[0], p[1]))
+                    + SIGMA_DEPRESSION * normal(r)
+                    + pitch_error;
+                (dep > 0.01).then(|| {
+                    let d = CAMERA_HEIGHT_M / libm::tan(dep);
+                    [d * libm::cos(b), d * libm::sin(b)]
+                })
+            };
+            Some(SegmentPercept { a: end(s.a)?, b: end(s.b)? })
+        };
         for l in &field_lines {
-            let m = super::lines::measure(&pose, l);
-            let (fx, fy) = (m.rho * libm::cos(m.alpha), m.rho * libm::sin(m.alpha));
-            let (s, c) = libm::sincos(pose[2]);
-            let (wx, wy) = (pose[0] + c * fx - s * fy, pose[1] + s * fx + c * fy);
-            let along = if l.beta == 0.0 { wy } else { wx };
-            let bearing = libm::atan2(fy, fx);
-            if m.rho < 3.0
-                && m.rho > 0.2
-                && along >= l.extent.0
-                && along <= l.extent.1
-                && wrap_angle(bearing - head).abs() < HALF_FOV
+            if let Some(s) = seen_part(&pose, l, head, HALF_FOV, LINE_RANGE_M)
+                && s.length() >= 0.3
+                && s.line().rho > 0.2
                 && r.random::<f64>() < 0.6
+                && let Some(z) = noisy(s, &mut r)
             {
-                lines.push(super::lines::LinePercept {
-                    rho: m.rho + (0.03 + 0.05 * m.rho) * normal(&mut r),
-                    alpha: wrap_angle(m.alpha + 0.03 * normal(&mut r)),
-                });
+                lines.push(z);
+            }
+        }
+        // The audience's boards beyond the touchlines look like lines too.
+        for l in &boards {
+            if let Some(s) = seen_part(&pose, l, head, HALF_FOV, LINE_RANGE_M)
+                && s.length() >= 0.3
+                && r.random::<f64>() < 0.5 * fp
+                && let Some(z) = noisy(s, &mut r)
+            {
+                lines.push(z);
             }
         }
         frames.push(Frame { t, odometry, percepts, lines, truth: pose, kidnapped });
