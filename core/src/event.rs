@@ -344,6 +344,30 @@ impl SensorEvent {
         }
     }
 
+    /// Moves the event by `dt` ns (saturating), with its Wi-Fi entries' `last_seen` times:
+    /// logs spliced one after another, a clock that restarted.
+    pub fn shift_time(&mut self, dt: TimeNs) {
+        let sh = |t: &mut TimeNs| *t = t.saturating_add(dt);
+        match self {
+            SensorEvent::Accel(s) | SensorEvent::Gyro(s) | SensorEvent::Mag(s) => sh(&mut s.t_ns),
+            SensorEvent::AccelUncalibrated(s)
+            | SensorEvent::GyroUncalibrated(s)
+            | SensorEvent::MagUncalibrated(s) => sh(&mut s.t_ns),
+            SensorEvent::RotationVector(s) => sh(&mut s.t_ns),
+            SensorEvent::Pressure(s) => sh(&mut s.t_ns),
+            SensorEvent::Wifi(s) => {
+                sh(&mut s.t_ns);
+                for e in &mut s.entries {
+                    sh(&mut e.last_seen_ns);
+                }
+            }
+            SensorEvent::Ble(s) => sh(&mut s.t_ns),
+            SensorEvent::Waypoint(s) => sh(&mut s.t_ns),
+            SensorEvent::TruthPose(s) => sh(&mut s.t_ns),
+            SensorEvent::Estimate(s) => sh(&mut s.t_ns),
+        }
+    }
+
     /// The stream (topic) the event belongs to.
     pub fn stream(&self) -> Stream {
         match self {

@@ -19,6 +19,10 @@ pub enum LodestoneError {
     /// A native handle that names no live session (closed, or never issued).
     #[error("stale or unknown session handle {handle}")]
     StaleHandle { handle: i64 },
+    /// The session was stopped ([`stop`](crate::PositioningSession::stop)): it takes no more
+    /// input.
+    #[error("the session is stopped")]
+    Stopped,
     /// A bug in Lodestone: please report it with the message.
     #[error("internal error: {reason}")]
     Internal { reason: String },

@@ -19,6 +19,7 @@ pub mod jni_batch;
 pub mod recorder;
 pub mod replay;
 pub mod session;
+pub mod soak;
 
 pub use builder::MapBuilder;
 pub use error::LodestoneError;
@@ -42,5 +43,9 @@ pub fn lodestone_test_panic(message: String) {
     panic!("{message}");
 }
 
+#[cfg(all(test, unix))]
+mod crash_tests;
+#[cfg(test)]
+mod misuse_tests;
 #[cfg(test)]
 mod tests;

@@ -176,6 +176,17 @@ pub struct SessionStats {
     pub unknown_bssids: u64,
     /// Times every particle died (walls) and the filter restarted around its last estimate.
     pub recoveries: u64,
+    /// Times a stream's clock jumped back by more than 5 s (a reboot, a clock reset): the
+    /// session continues where it was (particles, heading), on the new clock; positions are
+    /// reported on the new clock.
+    pub clock_resets: u64,
+    /// Non-empty Wi-Fi scans with no BSSID the map knows.
+    pub scans_without_mapped_bssid: u64,
+    /// The last 5 or more non-empty scans had no BSSID the map knows: the map is probably of
+    /// another floor or building. Positions continue from odometry, walls and the magnetic map.
+    pub wrong_map_suspected: bool,
+    /// Samples held by the time-ordering stage now (bounded: at most 16384).
+    pub buffered: u64,
 }
 
 /// Receives each new position (implemented in Kotlin / Swift / Python).
@@ -213,6 +224,15 @@ pub(crate) fn sensor_stride(id: i32) -> Option<usize> {
 /// Streams whose time order is checked: every stream of the log format.
 const STREAMS: usize = lodestone_core::event::Stream::ALL.len();
 
+/// A stream's clock going back by more than this is a clock reset (reboot), not jitter.
+const CLOCK_RESET_NS: i64 = 5_000_000_000;
+
+/// Clock epochs remembered for reporting (positions older than these are long delivered).
+const MAX_EPOCHS: usize = 4;
+
+/// Consecutive scans without a mapped BSSID that make the map suspect.
+const WRONG_MAP_SCANS: u64 = 5;
+
 struct State {
     loc: OrderedLocalizer,
     maps: Arc<PhoneMaps>,
@@ -221,33 +241,95 @@ struct State {
     cal: Calibration,
     last_t: [Option<TimeNs>; STREAMS],
     stats: SessionStats,
+    /// Consecutive non-empty scans without a mapped BSSID.
+    unmapped_run: u64,
+    stopped: bool,
+    /// Added to the app's timestamps: grows at each clock reset.
+    offset: i64,
+    /// (first filter time, offset) of the recent clock epochs, for reporting positions on the
+    /// app's clock.
+    epochs: Vec<(TimeNs, i64)>,
 }
 
 impl State {
     fn fresh(&mut self) {
         self.loc = ordered(PhoneLocalizer::new(Arc::clone(&self.maps), self.cfg, self.gait, self.cal));
         self.last_t = [None; STREAMS];
+        self.unmapped_run = 0;
+        self.offset = 0;
+        self.epochs.clear();
     }
 
     /// Feeds one event after the session's own checks; returns the positions it let through
     /// (the ordering stage releases samples in time order across sensors).
     fn push(&mut self, ev: SensorEvent) -> Result<Vec<Position>, LodestoneError> {
+        if self.stopped {
+            return Err(LodestoneError::Stopped);
+        }
         let stream = ev.stream().index();
         if let Err(e) = ev.validate() {
             self.stats.rejected_non_finite += 1;
             return Err(e.into());
         }
+        // The app's clock → the filter's (continuous across clock resets).
+        let mut ev = ev;
+        ev.shift_time(self.offset);
         let t = ev.t_ns();
-        if self.last_t[stream].is_some_and(|l| t < l) {
-            self.stats.rejected_out_of_order += 1;
-            return Err(LodestoneError::input(format!(
-                "timestamp {t} ns is before the stream's previous one ({} ns)",
-                self.last_t[stream].unwrap_or_default()
-            )));
+        if let Some(l) = self.last_t[stream]
+            && t < l
+        {
+            if l.saturating_sub(t) <= CLOCK_RESET_NS {
+                self.stats.rejected_out_of_order += 1;
+                return Err(LodestoneError::input(format!(
+                    "timestamp {} ns is before the stream's previous one ({} ns)",
+                    t.saturating_sub(self.offset),
+                    l.saturating_sub(self.offset)
+                )));
+            }
+            // A reboot or clock reset: the new clock continues 1 ms after the newest sample
+            // seen, so the filter keeps its particles, heading and stride.
+            let newest = self.last_t.iter().flatten().max().copied().unwrap_or(l);
+            let dt = newest.saturating_add(1_000_000).saturating_sub(t);
+            ev.shift_time(dt);
+            self.offset = self.offset.saturating_add(dt);
+            if self.epochs.len() == MAX_EPOCHS {
+                self.epochs.remove(0);
+            }
+            self.epochs.push((ev.t_ns(), self.offset));
+            self.stats.clock_resets += 1;
         }
-        self.last_t[stream] = Some(t);
+        if let SensorEvent::Wifi(scan) = &ev {
+            self.check_map(scan);
+        }
+        self.last_t[stream] = Some(ev.t_ns());
         self.stats.events_accepted += 1;
-        Ok(self.loc.push(ev).into_iter().map(Position::from).collect())
+        let out = self.loc.push(ev);
+        Ok(self.to_app(out))
+    }
+
+    /// The filter's estimates on the app's clock (each by the clock epoch it falls in).
+    fn to_app(&self, es: Vec<PositionEstimate>) -> Vec<Position> {
+        es.into_iter().map(|e| self.position(e)).collect()
+    }
+
+    fn position(&self, e: PositionEstimate) -> Position {
+        let offset = self.epochs.iter().rev().find(|(start, _)| e.t_ns >= *start).map_or(0, |(_, o)| *o);
+        Position { t_ns: e.t_ns.saturating_sub(offset), ..Position::from(e) }
+    }
+
+    /// Counts scans that share no BSSID with the map; five in a row make the map suspect.
+    fn check_map(&mut self, scan: &WifiScan) {
+        let wifi = &self.maps.wifi;
+        if scan.entries.is_empty() || wifi.fields.is_empty() {
+            return;
+        }
+        if scan.entries.iter().any(|e| wifi.index_of(e.bssid).is_some()) {
+            self.unmapped_run = 0;
+        } else {
+            self.unmapped_run += 1;
+            self.stats.scans_without_mapped_bssid += 1;
+        }
+        self.stats.wrong_map_suspected = self.unmapped_run >= WRONG_MAP_SCANS;
     }
 }
 
@@ -404,8 +486,19 @@ impl PositioningSession {
         let (gait, cal) = lodestone_core::phone::step_model_of(bundle.provenance.step_model);
         let maps = Arc::new(PhoneMaps::new(bundle.plan, bundle.wifi, bundle.magnetic, bundle.walkable));
         let loc = ordered(PhoneLocalizer::new(Arc::clone(&maps), cfg, gait, cal));
-        let state =
-            State { loc, maps, cfg, gait, cal, last_t: [None; STREAMS], stats: SessionStats::default() };
+        let state = State {
+            loc,
+            maps,
+            cfg,
+            gait,
+            cal,
+            last_t: [None; STREAMS],
+            stats: SessionStats::default(),
+            unmapped_run: 0,
+            stopped: false,
+            offset: 0,
+            epochs: Vec::new(),
+        };
         let core = Arc::new(SessionCore { state: Mutex::new(state), listener: Mutex::new(None) });
         let handle = NEXT_HANDLE.fetch_add(1, Ordering::Relaxed);
         registry().lock().unwrap_or_else(|p| p.into_inner()).insert(handle, Arc::downgrade(&core));
@@ -498,11 +591,12 @@ impl PositioningSession {
         }
         let ps: Vec<Position> = {
             let mut st = self.core.lock();
-            st.loc
-                .set_position(t_ns, Vec2::new(x_m, y_m), accuracy_m)
-                .into_iter()
-                .map(Position::from)
-                .collect()
+            if st.stopped {
+                return Err(LodestoneError::Stopped);
+            }
+            let t = t_ns.saturating_add(st.offset);
+            let es = st.loc.set_position(t, Vec2::new(x_m, y_m), accuracy_m);
+            st.to_app(es)
         };
         self.core.notify(ps);
         Ok(())
@@ -512,24 +606,52 @@ impl PositioningSession {
     /// sensors are held until all have reached the same time, at most 2 s of sensor time):
     /// call it when the data stops, e.g. at the end of a replay or when the app pauses.
     pub fn flush(&self) {
-        let ps: Vec<Position> = self.core.lock().loc.flush().into_iter().map(Position::from).collect();
+        let ps: Vec<Position> = {
+            let mut st = self.core.lock();
+            let es = st.loc.flush();
+            st.to_app(es)
+        };
         self.core.notify(ps);
     }
 
     /// The latest position, `null` before the first.
     pub fn estimate(&self) -> Option<Position> {
-        self.core.lock().loc.localizer().estimate().map(Position::from)
+        let st = self.core.lock();
+        st.loc.localizer().estimate().map(|e| st.position(e))
     }
 
     /// Receives every new position from now on (on the thread that pushed the data); `null`
-    /// removes it.
+    /// removes it. Ignored once stopped.
     pub fn set_listener(&self, listener: Option<Arc<dyn PositionListener>>) {
-        *self.core.listener.lock().unwrap_or_else(|e| e.into_inner()) = listener;
+        // Under the state lock, so that a concurrent `stop` cannot be overtaken.
+        let st = self.core.lock();
+        if !st.stopped {
+            *self.core.listener.lock().unwrap_or_else(|e| e.into_inner()) = listener;
+        }
     }
 
-    /// Forgets everything pushed: the session is as new (same map and settings).
+    /// Forgets everything pushed: the session is as new (same map and settings). No effect
+    /// once stopped.
     pub fn reset(&self) {
-        self.core.lock().fresh();
+        let mut st = self.core.lock();
+        if !st.stopped {
+            st.fresh();
+        }
+    }
+
+    /// Stops the session for good: the filter's memory is freed, every later push or
+    /// `setPosition` is a `Stopped` error, `estimate` is `null`, `flush` and `reset` do nothing,
+    /// the listener is dropped and the native handle stops resolving. Safe to call from any
+    /// thread, concurrently with pushes, and more than once. (Kotlin's `close()` frees the
+    /// object itself; calls after that throw `IllegalStateException` in the bindings.)
+    pub fn stop(&self) {
+        registry().lock().unwrap_or_else(|p| p.into_inner()).remove(&self.handle);
+        let mut st = self.core.lock();
+        if !st.stopped {
+            st.fresh();
+            st.stopped = true;
+        }
+        *self.core.listener.lock().unwrap_or_else(|e| e.into_inner()) = None;
     }
 
     /// Counters of accepted and refused input and of the filter's work.
@@ -541,6 +663,7 @@ impl PositioningSession {
             wifi_scans_used: p.scans_used,
             unknown_bssids: p.unknown_bssids,
             recoveries: p.recoveries,
+            buffered: st.loc.buffered() as u64,
             ..st.stats
         }
     }

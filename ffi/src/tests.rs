@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
 /// A bundle of the simulated office, built once, and a walk in it.
-fn office() -> &'static (Vec<u8>, Vec<SensorEvent>) {
+pub(crate) fn office() -> &'static (Vec<u8>, Vec<SensorEvent>) {
     static O: OnceLock<(Vec<u8>, Vec<SensorEvent>)> = OnceLock::new();
     O.get_or_init(|| {
         let plan = office_plan();
@@ -34,16 +34,16 @@ fn office() -> &'static (Vec<u8>, Vec<SensorEvent>) {
     })
 }
 
-fn session(cfg: SessionConfig) -> Arc<PositioningSession> {
+pub(crate) fn session(cfg: SessionConfig) -> Arc<PositioningSession> {
     PositioningSession::new(office().0.clone(), cfg).unwrap()
 }
 
-fn small() -> SessionConfig {
+pub(crate) fn small() -> SessionConfig {
     SessionConfig { particles: 200, ..session::session_config_default() }
 }
 
 /// Pushes a simulated log through the per-sample API, starting at its first waypoint.
-fn replay(s: &PositioningSession, events: &[SensorEvent]) -> Vec<Position> {
+pub(crate) fn replay(s: &PositioningSession, events: &[SensorEvent]) -> Vec<Position> {
     let mut out = Vec::new();
     let mut started = false;
     for ev in events {

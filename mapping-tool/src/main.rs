@@ -84,6 +84,9 @@ enum Command {
     /// Import logs from other formats.
     #[command(subcommand)]
     Import(ImportCmd),
+    /// Log maintenance: `lodestone log repair`.
+    #[command(subcommand)]
+    Log(LogCmd),
     /// Localize a log with a map bundle (particle filter); estimates go to an MCAP log.
     Locate {
         #[arg(long)]
@@ -199,6 +202,19 @@ enum PositioningArg {
 }
 
 #[derive(Subcommand, Debug)]
+enum LogCmd {
+    /// Re-index a truncated or unfinished log (an app killed while recording): every message
+    /// up to the damage is written to a complete, indexed log.
+    Repair {
+        log: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand, Debug)]
 enum ImportCmd {
     /// Indoor Location Competition 2.0 floor -> DIR/floorplan.geojson and DIR/logs/<trace>.mcap.
     Ilc {
@@ -296,6 +312,38 @@ fn main() -> Result<()> {
             lodestone_mapping::conveyor::print(&b);
             if let Some(path) = json {
                 std::fs::write(&path, serde_json::to_string_pretty(&b)?)?;
+            }
+        }
+        Command::Log(LogCmd::Repair { log, out, json }) => {
+            let (l, err) = lodestone_core::log::read_log_recovering(&log)
+                .with_context(|| format!("opening {}", log.display()))?;
+            let meta = l.meta.clone().unwrap_or_else(|| {
+                lodestone_core::log::LogMeta::new("unknown", "repaired", lodestone_core::log::TimeBase::Boot)
+            });
+            lodestone_core::log::write_log(&out, &meta, &l.events)
+                .with_context(|| format!("writing {}", out.display()))?;
+            let report = serde_json::json!({
+                "messages": l.events.len(),
+                "truncated": err.is_some(),
+                "damage": err.as_ref().map(|e| e.to_string()),
+                "header_found": l.meta.is_some(),
+            });
+            match &err {
+                Some(e) => println!(
+                    "{}: {} messages recovered up to the damage ({e}); written to {}",
+                    log.display(),
+                    l.events.len(),
+                    out.display()
+                ),
+                None => println!(
+                    "{}: intact, {} messages; re-indexed to {}",
+                    log.display(),
+                    l.events.len(),
+                    out.display()
+                ),
+            }
+            if let Some(p) = json {
+                write_json(&p, &report)?;
             }
         }
         Command::Humanoid { what: HumanoidCommand::Bench { runs, json } } => {

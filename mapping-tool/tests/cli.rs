@@ -391,3 +391,47 @@ fn humanoid_bench_writes_the_contract_json() {
     }
     assert!(v.get("sensor_models").is_some() && v.get("ball").is_some());
 }
+
+/// `log repair`: a log cut anywhere (an app killed mid-write) becomes a complete, indexed log
+/// of every message before the cut; an intact log is re-indexed unchanged.
+#[test]
+fn log_repair_reindexes_a_truncated_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let full = dir.path().join("full.mcap");
+    run_ok(lodestone().args(["simulate", "--plan", "office", "--seconds", "20", "--out"]).arg(&full));
+    let original = read_log(&full).unwrap().events;
+    let bytes = std::fs::read(&full).unwrap();
+    let mut recovered = Vec::new();
+    for cut in [bytes.len() / 5, bytes.len() / 2, bytes.len() * 9 / 10, bytes.len() - 3] {
+        let cut_path = dir.path().join(format!("cut{cut}.mcap"));
+        std::fs::write(&cut_path, &bytes[..cut]).unwrap();
+        let fixed = dir.path().join(format!("fixed{cut}.mcap"));
+        let json = dir.path().join(format!("fixed{cut}.json"));
+        run_ok(
+            lodestone()
+                .args(["log", "repair"])
+                .arg(&cut_path)
+                .arg("--out")
+                .arg(&fixed)
+                .arg("--json")
+                .arg(&json),
+        );
+        let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+        let events = read_log(&fixed).unwrap().events;
+        assert_eq!(report["messages"].as_u64(), Some(events.len() as u64));
+        assert_eq!(report["truncated"].as_bool(), Some(true));
+        // A prefix of each topic's messages, in order.
+        for topic in lodestone_core::event::Stream::ALL {
+            let of =
+                |v: &[SensorEvent]| v.iter().filter(|e| e.stream() == topic).cloned().collect::<Vec<_>>();
+            let (a, b) = (of(&events), of(&original));
+            assert!(a.len() <= b.len() && a[..] == b[..a.len()], "{topic:?} at cut {cut}");
+        }
+        recovered.push(events.len());
+    }
+    assert!(recovered.windows(2).all(|w| w[0] <= w[1]) && recovered[3] > 0, "{recovered:?}");
+    let fixed = dir.path().join("intact.mcap");
+    let out = run_ok(lodestone().args(["log", "repair"]).arg(&full).arg("--out").arg(&fixed));
+    assert!(out.contains("intact"), "{out}");
+    assert_eq!(read_log(&fixed).unwrap().events, original);
+}
