@@ -7,7 +7,9 @@
 //! their position (as someone reopening the map would). IMU samples go in per-sensor batches
 //! of 64, as the JNI path delivers them, Wi-Fi scans as they complete.
 //!
-//!     cargo run --release -p lodestone-ffi --example soak -- --hours 24
+//! ```text
+//! cargo run --release -p lodestone-ffi --example soak -- --hours 24
+//! ```
 
 use crate::session::{PositionListener, PositioningSession, SessionConfig, WifiReading};
 use crate::{LodestoneError, Position};
