@@ -326,6 +326,13 @@ fn finite64(values: &[f64]) -> Result<(), EventError> {
     if values.iter().all(|v| v.is_finite()) { Ok(()) } else { Err(EventError::NonFinite) }
 }
 
+/// Seconds from `earlier` to `later`, without overflow for any pair of timestamps (a corrupt
+/// log's i64::MIN and i64::MAX included).
+#[inline]
+pub fn dt_s(later: TimeNs, earlier: TimeNs) -> f64 {
+    (later as i128 - earlier as i128) as f64 * 1e-9
+}
+
 impl SensorEvent {
     /// Event time.
     pub fn t_ns(&self) -> TimeNs {

@@ -156,8 +156,8 @@ pub fn read_trace(path: &Path) -> Result<IlcTrace, IlcError> {
 
 fn ms(field: &str) -> Result<i64, String> {
     let v: i64 = field.trim().parse().map_err(|_| format!("time {field:?} is not an integer"))?;
-    // Unix ms between 1970 and 2286: anything else is not a timestamp.
-    if !(0..=9_999_999_999_999).contains(&v) {
+    // Unix ms from 1970 to 2262 (where ns overflow i64): anything else is not a timestamp.
+    if !(0..=i64::MAX / 1_000_000).contains(&v) {
         return Err(format!("time {v} ms is out of range"));
     }
     Ok(v * 1_000_000)
@@ -542,15 +542,34 @@ fn polygons_of(geom: &Value) -> Option<Vec<Vec<Vec<[f64; 2]>>>> {
 /// feature) becomes the hard outline, every other polygon a soft area (shops have no doors in
 /// the data).
 pub fn read_floor(floor_dir: &Path) -> Result<IlcFloor, IlcError> {
-    let read_json = |name: &str| -> Result<Value, IlcError> {
+    let read = |name: &str| -> Result<String, IlcError> {
         let path = floor_dir.join(name);
-        let file = path.display().to_string();
-        let text =
-            std::fs::read_to_string(&path).map_err(|source| IlcError::Io { file: file.clone(), source })?;
-        serde_json::from_str(&text)
-            .map_err(|e| IlcError::BadFloor { file, reason: format!("not valid JSON: {e}") })
+        std::fs::read_to_string(&path)
+            .map_err(|source| IlcError::Io { file: path.display().to_string(), source })
     };
-    let info = read_json("floor_info.json")?;
+    let (info, map) = (read("floor_info.json")?, read("geojson_map.json")?);
+    let floor_id = {
+        let floor = floor_dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let site = floor_dir.parent().and_then(Path::file_name).map(|n| n.to_string_lossy().into_owned());
+        site.map_or(floor.clone(), |s| format!("{s}/{floor}"))
+    };
+    parse_floor(&info, &map, floor_id, floor_dir)
+}
+
+/// [`read_floor`] on the two files' text; `floor_dir` only names them in errors.
+pub fn parse_floor(
+    info_text: &str,
+    map_text: &str,
+    floor_id: String,
+    floor_dir: &Path,
+) -> Result<IlcFloor, IlcError> {
+    let read_json = |name: &str, text: &str| -> Result<Value, IlcError> {
+        serde_json::from_str(text).map_err(|e| IlcError::BadFloor {
+            file: floor_dir.join(name).display().to_string(),
+            reason: format!("not valid JSON: {e}"),
+        })
+    };
+    let info = read_json("floor_info.json", info_text)?;
     let bad = |file: &str, reason: &str| IlcError::BadFloor {
         file: floor_dir.join(file).display().to_string(),
         reason: reason.into(),
@@ -561,7 +580,7 @@ pub fn read_floor(floor_dir: &Path) -> Result<IlcFloor, IlcError> {
     let (Some(width_m), Some(height_m)) = (dim("width"), dim("height")) else {
         return Err(bad("floor_info.json", "map_info.width / map_info.height missing or not positive"));
     };
-    let map = read_json("geojson_map.json")?;
+    let map = read_json("geojson_map.json", map_text)?;
     let features = map.get("features").and_then(Value::as_array).filter(|f| !f.is_empty());
     let Some(features) = features else { return Err(bad("geojson_map.json", "no features")) };
     let outline_ll = features[0].get("geometry").and_then(polygons_of).ok_or_else(|| {
@@ -602,11 +621,6 @@ pub fn read_floor(floor_dir: &Path) -> Result<IlcFloor, IlcError> {
             areas.push(Area { name: name.clone(), kind: WallKind::Soft, polygon: to_polygon(p) });
         }
     }
-    let floor_id = {
-        let floor = floor_dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let site = floor_dir.parent().and_then(Path::file_name).map(|n| n.to_string_lossy().into_owned());
-        site.map_or(floor.clone(), |s| format!("{s}/{floor}"))
-    };
     let plan = FloorPlan::new(floor_id, outline, areas, Vec::new()).map_err(|source| IlcError::Plan {
         file: floor_dir.join("geojson_map.json").display().to_string(),
         source,

@@ -123,7 +123,7 @@ impl BaselinePdr {
                     self.stats.rejected_out_of_order += 1;
                     return None;
                 }
-                let dt = self.last_accel_t.map_or(0.0, |t| (a.t_ns - t) as f64 * 1e-9);
+                let dt = self.last_accel_t.map_or(0.0, |t| crate::event::dt_s(a.t_ns, t));
                 self.last_accel_t = Some(a.t_ns);
                 let (x, y, z) = (a.x as f64, a.y as f64, a.z as f64);
                 let m = math::sqrt(x * x + y * y + z * z);
@@ -141,7 +141,7 @@ impl BaselinePdr {
                 }
                 let spaced = self
                     .last_step_t
-                    .is_none_or(|t| (a.t_ns - t) as f64 * 1e-9 >= self.cfg.min_step_interval_s);
+                    .is_none_or(|t| crate::event::dt_s(a.t_ns, t) >= self.cfg.min_step_interval_s);
                 if self.armed && spaced && f > G + self.cfg.peak_threshold_mps2 {
                     self.armed = false;
                     self.last_step_t = Some(a.t_ns);

@@ -57,7 +57,9 @@ pub extern "system" fn Java_dev_lodestone_NativeSensors_pushImuBatch<'caller>(
                 Ok(k) => Ok(k as jint),
                 Err(e) => {
                     let class = match e {
-                        LodestoneError::StaleHandle { .. } => "java/lang/IllegalStateException",
+                        LodestoneError::StaleHandle { .. } | LodestoneError::Stopped => {
+                            "java/lang/IllegalStateException"
+                        }
                         LodestoneError::InvalidInput { .. } => "java/lang/IllegalArgumentException",
                         _ => "java/lang/RuntimeException",
                     };

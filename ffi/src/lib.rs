@@ -15,6 +15,8 @@ uniffi::setup_scaffolding!();
 
 pub mod builder;
 pub mod error;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod jni_batch;
 pub mod recorder;
 pub mod replay;

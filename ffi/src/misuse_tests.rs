@@ -254,3 +254,43 @@ fn a_ten_minute_soak_stays_sane() {
     assert!(a.positions > 100 && b.positions > 2 * a.positions - 50, "{a:?} {b:?}");
     assert!(b.events > 2 * a.events - 1000 && b.buffered <= 16_384, "{b:?}");
 }
+
+/// Found by the fuzz pass (`ffi/tests/fuzz_regressions.rs`): timestamps at the ends of the
+/// i64 range overflowed the gait's tick arithmetic and the Wi-Fi clock check, and a start
+/// position 10³⁰⁰ m away overflowed the estimate's grid. Now: counted, refused or survived.
+#[test]
+fn extreme_timestamps_and_positions_are_survived() {
+    let s = session(small());
+    s.set_position(1_000_000_000, 5.0, 5.0, 1.0).unwrap();
+    for t in [i64::MAX - 3, i64::MAX, i64::MIN, i64::MIN + 1, 0, i64::MAX / 2] {
+        let _ = s.push_accelerometer(t, 0.0, 0.0, 9.8);
+        let _ = s.push_gyroscope(t, 0.0, 0.0, 0.0);
+        let _ =
+            s.push_imu_batch(1, vec![t, t.saturating_add(20_000_000)], vec![0.0, 0.0, 9.8, 0.1, 0.0, 9.8]);
+        let _ = s.push_wifi_scan(
+            t,
+            vec![WifiReading {
+                bssid: "00:11:22:33:44:55".into(),
+                ssid: String::new(),
+                rssi_dbm: -60.0,
+                frequency_mhz: 2412,
+                last_seen_ns: i64::MIN,
+            }],
+        );
+    }
+    s.flush();
+    assert!(s.estimate().is_none_or(|p| p.x_m.is_finite()));
+    // A start far outside the plan (wrong units) is refused; a huge accuracy too.
+    assert!(matches!(
+        s.set_position(2_000_000_000, 1e300, 5.0, 1.0),
+        Err(LodestoneError::InvalidInput { .. })
+    ));
+    assert!(matches!(
+        s.set_position(2_000_000_000, 5.0, 5.0, 1e300),
+        Err(LodestoneError::InvalidInput { .. })
+    ));
+    assert!(matches!(
+        s.set_position(2_000_000_000, 45_123.0, -7_000.0, 1.0),
+        Err(LodestoneError::InvalidInput { .. })
+    ));
+}

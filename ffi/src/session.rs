@@ -594,6 +594,22 @@ impl PositioningSession {
             if st.stopped {
                 return Err(LodestoneError::Stopped);
             }
+            // Metres of this floor plan: far outside it is another frame or unit (degrees,
+            // millimetres, another floor's origin).
+            let b = st.maps.plan.bounds();
+            let size = (b.max.x - b.min.x).max(b.max.y - b.min.y);
+            let margin = size.max(50.0);
+            let outside = x_m < b.min.x - margin
+                || x_m > b.max.x + margin
+                || y_m < b.min.y - margin
+                || y_m > b.max.y + margin;
+            if outside || accuracy_m > 2.0 * margin + size {
+                return Err(LodestoneError::input(format!(
+                    "position ({x_m}, {y_m}) ± {accuracy_m} m is far outside the floor plan \
+                     ({:.0}..{:.0}, {:.0}..{:.0} m): wrong units or another plan's frame?",
+                    b.min.x, b.max.x, b.min.y, b.max.y
+                )));
+            }
             let t = t_ns.saturating_add(st.offset);
             let es = st.loc.set_position(t, Vec2::new(x_m, y_m), accuracy_m);
             st.to_app(es)

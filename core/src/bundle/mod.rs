@@ -377,6 +377,31 @@ impl MapBundle {
         out.0
     }
 
+    /// A bundle file around an uncompressed `payload` (its sections), with a valid header and
+    /// checksum — for fuzzing the section decoders behind the checksum.
+    #[doc(hidden)]
+    pub fn frame_uncompressed(payload: &[u8]) -> Vec<u8> {
+        let mut out = Writer(Vec::with_capacity(HEADER_LEN + payload.len()));
+        out.0.extend_from_slice(&MAGIC);
+        out.u16(FORMAT_VERSION);
+        out.u16(0);
+        out.u64(payload.len() as u64);
+        out.u64(payload.len() as u64);
+        out.u32(crc32(payload));
+        out.0.extend_from_slice(payload);
+        out.0
+    }
+
+    /// The uncompressed payload (sections) of a valid bundle file — the inverse of
+    /// [`MapBundle::frame_uncompressed`], for seeding fuzz corpora.
+    #[doc(hidden)]
+    pub fn payload_of(bytes: &[u8]) -> Result<Vec<u8>, BundleError> {
+        MapBundle::decode(bytes)?;
+        let stored = &bytes[HEADER_LEN..];
+        miniz_oxide::inflate::decompress_to_vec_with_limit(stored, MAX_PAYLOAD as usize)
+            .map_err(|_| BundleError::Corrupt("compressed payload"))
+    }
+
     /// Decodes and validates a bundle.
     pub fn decode(bytes: &[u8]) -> Result<MapBundle, BundleError> {
         if bytes.len() < HEADER_LEN {

@@ -338,13 +338,13 @@ impl GaitOdometry {
             return None;
         }
         let t = a.t_ns;
-        if self.last_accel_t.is_some_and(|l| (t - l) as f64 * 1e-9 > self.cfg.max_gap_s) {
+        if self.last_accel_t.is_some_and(|l| crate::event::dt_s(t, l) > self.cfg.max_gap_s) {
             self.reset_windows();
         }
         self.last_accel_t = Some(t);
         let aw = self.orientation.attitude() * Vector3::new(a.x as f64, a.y as f64, a.z as f64)
             - Vector3::new(0.0, 0.0, G);
-        let next = *self.next_tick.get_or_insert(t + self.tick_ns);
+        let next = *self.next_tick.get_or_insert(t.saturating_add(self.tick_ns));
         let mut out = None;
         let mut tick = next;
         while t >= tick {
@@ -357,7 +357,10 @@ impl GaitOdometry {
             if let Some(step) = self.analyse(value, tick) {
                 out = Some(step);
             }
-            tick += self.tick_ns;
+            tick = tick.saturating_add(self.tick_ns);
+            if tick == TimeNs::MAX {
+                break; // the end of time: a corrupt timestamp, not a walk
+            }
         }
         self.next_tick = Some(tick);
         self.acc_sum += aw;
@@ -471,7 +474,7 @@ impl GaitOdometry {
             // time already counted before a short drop-out of the walking test.
             let mut active = self.active_ticks(fs) as f64 / fs;
             if let Some(last) = self.last_walking_t {
-                let gap = (t - last) as f64 * 1e-9;
+                let gap = crate::event::dt_s(t, last);
                 // A phone on the leg (pocket: its +y near vertical) only moves when the leg does,
                 // so a step rhythm that stayed visible through a drop-out of the walking test
                 // was stepping (a slow-down, a turn at a goal). A phone held in front moves with

@@ -195,6 +195,11 @@ impl OrientationFilter {
         self.initialised
     }
 
+    /// Error-state covariance: attitude error (rad, world frame), then gyro bias (rad/s).
+    pub fn covariance(&self) -> Matrix6<f64> {
+        self.p
+    }
+
     /// Standard deviation of the yaw (rad).
     pub fn yaw_std(&self) -> f64 {
         libm::sqrt(self.p[(2, 2)].max(0.0))
@@ -268,7 +273,7 @@ impl OrientationFilter {
                 self.last_mag_t = Some(t);
                 let due = self
                     .last_mag_update_t
-                    .is_none_or(|l| (t - l) as f64 * 1e-9 >= self.cfg.mag_update_interval_s);
+                    .is_none_or(|l| crate::event::dt_s(t, l) >= self.cfg.mag_update_interval_s);
                 if self.initialised && due {
                     self.last_mag_update_t = Some(t);
                     self.mag_update(x);
@@ -289,7 +294,7 @@ impl OrientationFilter {
         if t <= prev {
             return;
         }
-        let dt = (t - prev) as f64 * 1e-9;
+        let dt = crate::event::dt_s(t, prev);
         self.last_t = Some(t);
         if !self.initialised {
             return;
@@ -364,7 +369,7 @@ impl OrientationFilter {
             self.propagate_to(t);
             // Without a gyro nothing smooths the attitude: take gravity from the low-passed
             // accelerometer, where the gait's oscillations average out (thesis §6.1.3 mode).
-            let dt = self.last_lowpass_t.map_or(0.0, |l| (t - l) as f64 * 1e-9).clamp(0.0, 1.0);
+            let dt = self.last_lowpass_t.map_or(0.0, |l| crate::event::dt_s(t, l)).clamp(0.0, 1.0);
             self.last_lowpass_t = Some(t);
             let alpha = dt / (NO_GYRO_LOWPASS_S + dt);
             let lp = match self.accel_lowpass {
@@ -402,7 +407,7 @@ impl OrientationFilter {
         }
         if self
             .last_os_update_t
-            .is_some_and(|l| ((r.t_ns - l) as f64) * 1e-9 < self.cfg.mag_update_interval_s)
+            .is_some_and(|l| crate::event::dt_s(r.t_ns, l) < self.cfg.mag_update_interval_s)
         {
             return false;
         }

@@ -543,7 +543,8 @@ impl PhoneLocalizer {
     fn wifi(&mut self, scan: &WifiScan) -> Option<PositionEstimate> {
         // A scan out of order, or a minute away from the IMU clock, is a corrupt timestamp:
         // refused, so that it cannot poison the freshness test of the scans after it.
-        let off_clock = self.last_imu_t.is_some_and(|t| scan.t_ns.saturating_sub(t).abs() > 60_000_000_000);
+        let off_clock =
+            self.last_imu_t.is_some_and(|t| scan.t_ns.saturating_sub(t).unsigned_abs() > 60_000_000_000);
         if self.prev_scan_t.is_some_and(|p| scan.t_ns < p) || off_clock {
             self.stats.scans_bad_time += 1;
             return None;
@@ -775,7 +776,8 @@ impl PhoneLocalizer {
         let key =
             |p: Vec2| (libm::floor((p.x - lo.x) / cell) as i64, libm::floor((p.y - lo.y) / cell) as i64);
         let (kx, ky) = key(hi);
-        let (nx, ny) = ((kx + 1) as usize, (ky + 1) as usize);
+        // Saturating: a cloud set kilometres wide (a bad start) takes the sorted-map path.
+        let (nx, ny) = (kx.saturating_add(1).max(1) as usize, ky.saturating_add(1).max(1) as usize);
         let best: (i64, i64) = if nx.saturating_mul(ny) <= 65_536 {
             let mut grid = alloc::vec![0.0f64; nx * ny];
             for (q, w) in pf.particles().iter().zip(&ws) {

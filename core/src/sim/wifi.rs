@@ -171,7 +171,7 @@ impl Scanner {
                 }
             }
             if let Some((rssi, seen)) = self.cache[k] {
-                if ((t_ns - seen) as f64) * 1e-9 > cfg.cache_max_age_s {
+                if crate::event::dt_s(t_ns, seen) > cfg.cache_max_age_s {
                     self.cache[k] = None;
                     continue;
                 }

@@ -117,6 +117,27 @@ class SessionTest {
     }
 
     @Test
+    fun stopThenCloseAreDefined() {
+        val s = PositioningSession(map, config)
+        val handle = s.nativeHandle()
+        s.setPosition(1_000_000_000L, 20.0, 11.5, 1.0)
+        s.stop()
+        // Stopped: typed errors, no position, the JNI handle gone, counters still readable.
+        assertThrows(LodestoneException.Stopped::class.java) { s.pushAccelerometer(2_000_000_000L, 0f, 0f, 9.8f) }
+        assertThrows(LodestoneException.Stopped::class.java) { s.setPosition(2_000_000_000L, 1.0, 1.0, 1.0) }
+        assertThrows(IllegalStateException::class.java) {
+            NativeSensors.pushImuBatch(handle, NativeSensors.ACCELEROMETER, longArrayOf(1L), floatArrayOf(0f, 0f, 9.8f), 1)
+        }
+        assertNull(s.estimate())
+        s.stats()
+        s.stop()
+        // Closed (the object freed): the bindings refuse every call.
+        s.close()
+        assertThrows(IllegalStateException::class.java) { s.estimate() }
+        s.close()
+    }
+
+    @Test
     fun twoThreadsPushWhileAThirdReads() {
         val s = PositioningSession(map, config)
         val heard = CopyOnWriteArrayList<Position>()

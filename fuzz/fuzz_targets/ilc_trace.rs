@@ -1,0 +1,3 @@
+//! `lodestone_ffi::fuzzing::ilc_trace` under libFuzzer.
+#![no_main]
+libfuzzer_sys::fuzz_target!(|data: &[u8]| lodestone_ffi::fuzzing::ilc_trace(data));
