@@ -132,9 +132,13 @@ fn the_clock_going_back_restarts_at_the_last_position() {
     let half = walk.len() / 2;
     let before = replay(&s, &walk[..half]);
     let last = *before.last().unwrap();
-    let jitter_t = walk[half - 1].t_ns() - 1_000_000;
+    let last_accel = walk[..half]
+        .iter()
+        .rev()
+        .find_map(|e| if let SensorEvent::Accel(a) = e { Some(a.t_ns) } else { None });
+    let jitter_t = last_accel.unwrap() - 1_000_000;
     let refused = s.stats().rejected_out_of_order;
-    let _ = s.push_accelerometer(jitter_t - 10_000_000_000 + 10_000_000_001, 0.0, 0.0, 9.8);
+    let _ = s.push_accelerometer(jitter_t, 0.0, 0.0, 9.8);
     assert_eq!(s.stats().rejected_out_of_order, refused + 1);
     // The second half on a clock that starts at 1 s.
     let shift = walk[half].t_ns() - 1_000_000_000;

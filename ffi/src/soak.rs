@@ -5,7 +5,8 @@
 //! The walk is a sequence of simulated walks of `chunk_s` each through the same office
 //! (same building seed), spliced end to end on one clock; at the start of each the user taps
 //! their position (as someone reopening the map would). IMU samples go in per-sensor batches
-//! of 64, as the JNI path delivers them, Wi-Fi scans as they complete.
+//! of 64 through `push_imu_batch` (the code path of the JNI batches), Wi-Fi scans as they
+//! complete.
 //!
 //! ```text
 //! cargo run --release -p lodestone-ffi --example soak -- --hours 24
