@@ -296,6 +296,12 @@ impl Stream {
     pub const fn index(self) -> usize {
         self as usize
     }
+
+    /// A stream a phone delivers continuously, at a rate (the IMU family and the barometer),
+    /// as opposed to scans, sightings and annotations that come when they come.
+    pub const fn is_continuous(self) -> bool {
+        (self as usize) <= Stream::Pressure as usize
+    }
 }
 
 /// Why an event is not acceptable to a filter.

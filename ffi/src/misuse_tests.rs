@@ -140,6 +140,16 @@ fn the_clock_going_back_restarts_at_the_last_position() {
     let refused = s.stats().rejected_out_of_order;
     let _ = s.push_accelerometer(jitter_t, 0.0, 0.0, 9.8);
     assert_eq!(s.stats().rejected_out_of_order, refused + 1);
+    // A Wi-Fi scan delivered 30 s late is refused too, not taken for a reboot.
+    let last_scan = walk[..half]
+        .iter()
+        .rev()
+        .find_map(|e| if let SensorEvent::Wifi(w) = e { Some(w.t_ns) } else { None });
+    assert!(matches!(
+        s.push_wifi_scan(last_scan.unwrap() - 30_000_000_000, vec![]),
+        Err(LodestoneError::InvalidInput { .. })
+    ));
+    assert_eq!((s.stats().rejected_out_of_order, s.stats().clock_resets), (refused + 2, 0));
     // The second half on a clock that starts at 1 s.
     let shift = walk[half].t_ns() - 1_000_000_000;
     let rest: Vec<SensorEvent> = walk[half..]

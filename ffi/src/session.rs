@@ -176,9 +176,10 @@ pub struct SessionStats {
     pub unknown_bssids: u64,
     /// Times every particle died (walls) and the filter restarted around its last estimate.
     pub recoveries: u64,
-    /// Times a stream's clock jumped back by more than 5 s (a reboot, a clock reset): the
-    /// session continues where it was (particles, heading), on the new clock; positions are
-    /// reported on the new clock.
+    /// Times a sensor stream's clock (IMU or barometer) jumped back by more than 5 s (a reboot,
+    /// a clock reset): the session continues where it was (particles, heading), on the new
+    /// clock; positions are reported on the new clock. A Wi-Fi scan or beacon older than the
+    /// previous one is refused instead.
     pub clock_resets: u64,
     /// Non-empty Wi-Fi scans with no BSSID the map knows.
     pub scans_without_mapped_bssid: u64,
@@ -224,7 +225,8 @@ pub(crate) fn sensor_stride(id: i32) -> Option<usize> {
 /// Streams whose time order is checked: every stream of the log format.
 const STREAMS: usize = lodestone_core::event::Stream::ALL.len();
 
-/// A stream's clock going back by more than this is a clock reset (reboot), not jitter.
+/// A continuous stream's clock going back by more than this is a clock reset (reboot), not
+/// jitter.
 const CLOCK_RESET_NS: i64 = 5_000_000_000;
 
 /// Clock epochs remembered for reporting (positions older than these are long delivered).
@@ -278,7 +280,9 @@ impl State {
         if let Some(l) = self.last_t[stream]
             && t < l
         {
-            if l.saturating_sub(t) <= CLOCK_RESET_NS {
+            // Only a continuous stream going back far is a clock reset; a scan delivered late
+            // (or out of order) is a refused sample, whatever its age.
+            if l.saturating_sub(t) <= CLOCK_RESET_NS || !ev.stream().is_continuous() {
                 self.stats.rejected_out_of_order += 1;
                 return Err(LodestoneError::input(format!(
                     "timestamp {} ns is before the stream's previous one ({} ns)",
