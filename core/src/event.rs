@@ -297,10 +297,14 @@ impl Stream {
         self as usize
     }
 
-    /// A stream a phone delivers continuously, at a rate (the IMU family and the barometer),
-    /// as opposed to scans, sightings and annotations that come when they come.
+    /// How many streams a phone delivers continuously, at a rate: the IMU family and the
+    /// barometer, `Stream::ALL[..CONTINUOUS]`.
+    pub const CONTINUOUS: usize = Stream::Pressure as usize + 1;
+
+    /// A stream a phone delivers continuously (see [`Stream::CONTINUOUS`]), as opposed to
+    /// scans, sightings and annotations that come when they come.
     pub const fn is_continuous(self) -> bool {
-        (self as usize) <= Stream::Pressure as usize
+        (self as usize) < Stream::CONTINUOUS
     }
 }
 

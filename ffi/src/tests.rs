@@ -14,23 +14,12 @@ pub(crate) fn office() -> &'static (Vec<u8>, Vec<SensorEvent>) {
     static O: OnceLock<(Vec<u8>, Vec<SensorEvent>)> = OnceLock::new();
     O.get_or_init(|| {
         let plan = office_plan();
-        let survey = simulate(&plan, &SimConfig { seconds: 240.0, seed: 3, ..SimConfig::default() }).unwrap();
-        let (wifi, magnetic, walkable, _) =
-            lodestone_mapping::map::build_all(&[survey.events.as_slice()], &plan, &Default::default())
-                .unwrap();
-        let bundle = lodestone_core::bundle::MapBundle {
-            plan: plan.clone(),
-            wifi,
-            magnetic,
-            walkable: Some(walkable),
-            provenance: Default::default(),
-        };
         let walk = simulate(
             &plan,
             &SimConfig { seconds: 40.0, seed: 11, world_seed: Some(3), ..SimConfig::default() },
         )
         .unwrap();
-        (bundle.encode(), walk.events)
+        (crate::soak::office_bundle().unwrap(), walk.events)
     })
 }
 

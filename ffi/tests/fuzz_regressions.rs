@@ -53,17 +53,24 @@ fn mutants(base: &[u8]) -> Vec<Vec<u8>> {
     out
 }
 
+/// Runs a target's body on every saved crash input of the target, then on `more`.
+fn replay(target: &str, body: fn(&[u8]), more: impl IntoIterator<Item = Vec<u8>>) {
+    for input in regressions(target).into_iter().chain(more) {
+        body(&input);
+    }
+}
+
 fn fixture(p: &str) -> Vec<u8> {
     std::fs::read(root().join(p)).unwrap()
 }
 
 #[test]
 fn ilc_trace_regressions_and_mutants() {
-    let mut inputs = regressions("ilc_trace");
-    inputs.extend(mutants(&fixture("fixtures/ilc-mini/site0/F0/path_data_files/mini_a.txt")));
-    for i in &inputs {
-        fuzzing::ilc_trace(i);
-    }
+    replay(
+        "ilc_trace",
+        fuzzing::ilc_trace,
+        mutants(&fixture("fixtures/ilc-mini/site0/F0/path_data_files/mini_a.txt")),
+    );
 }
 
 #[test]
@@ -71,51 +78,30 @@ fn ilc_floor_regressions_and_mutants() {
     let mut base = fixture("fixtures/ilc-mini/site0/F0/floor_info.json");
     base.push(0);
     base.extend(fixture("fixtures/ilc-mini/site0/F0/geojson_map.json"));
-    let mut inputs = regressions("ilc_floor");
-    inputs.extend(mutants(&base));
-    for i in &inputs {
-        fuzzing::ilc_floor(i);
-    }
+    replay("ilc_floor", fuzzing::ilc_floor, mutants(&base));
 }
 
 #[test]
 fn mcap_log_regressions_and_mutants() {
-    let mut inputs = regressions("mcap_log");
-    inputs.extend(mutants(&fixture("fixtures/sim/office-hand-16hz-20s.mcap")));
-    for i in &inputs {
-        fuzzing::mcap_log(i);
-    }
+    replay("mcap_log", fuzzing::mcap_log, mutants(&fixture("fixtures/sim/office-hand-16hz-20s.mcap")));
 }
 
 #[test]
 fn geojson_plan_regressions_and_mutants() {
     let plan = lodestone_core::sim::office::office_plan();
     let text = lodestone_core::geojson::floorplan_to_geojson(&plan).to_string();
-    let mut inputs = regressions("geojson_plan");
-    inputs.extend(mutants(text.as_bytes()));
-    for i in &inputs {
-        fuzzing::geojson_plan(i);
-    }
+    replay("geojson_plan", fuzzing::geojson_plan, mutants(text.as_bytes()));
 }
 
 #[test]
 fn map_bundle_regressions_and_mutants() {
-    let mut inputs = regressions("map_bundle");
     let bundle = lodestone_ffi::soak::office_bundle().unwrap();
     let mut framed = vec![1u8];
     framed.extend(lodestone_core::bundle::MapBundle::payload_of(&bundle).unwrap());
-    inputs.extend(mutants(&bundle));
-    inputs.extend(mutants(&framed));
-    for i in &inputs {
-        fuzzing::map_bundle(i);
-    }
+    replay("map_bundle", fuzzing::map_bundle, mutants(&bundle).into_iter().chain(mutants(&framed)));
 }
 
 #[test]
 fn sdk_push_regressions_and_random_call_sequences() {
-    let mut inputs = regressions("sdk_push");
-    inputs.extend((0..256).map(|s| noise(s, 2048)));
-    for i in &inputs {
-        fuzzing::sdk_push(i);
-    }
+    replay("sdk_push", fuzzing::sdk_push, (0..256).map(|s| noise(s, 2048)));
 }

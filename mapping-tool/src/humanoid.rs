@@ -172,7 +172,7 @@ pub fn bench(runs: usize, threads: usize) -> HumanoidBench {
     HumanoidBench {
         runs: sims.len(),
         seconds_per_run: cfg.seconds,
-        filters: alloc_rows(summarise("mht-ukf", &mht, cfg.frame_hz), summarise("pf", &pf, cfg.frame_hz)),
+        filters: vec![summarise("mht-ukf", &mht, cfg.frame_hz), summarise("pf", &pf, cfg.frame_hz)],
         mht_variants,
         sensor_models: sensor_models(&field, &seeds, threads),
         ball: BallRow {
@@ -225,10 +225,6 @@ fn sensor_models(field: &Field, seeds: &[u64], threads: usize) -> Vec<SensorMode
         }
     }
     rows
-}
-
-fn alloc_rows(a: FilterRow, b: FilterRow) -> Vec<FilterRow> {
-    vec![a, b]
 }
 
 pub fn print(b: &HumanoidBench) {

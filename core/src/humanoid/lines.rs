@@ -201,14 +201,9 @@ pub fn update(
     r: &Matrix<2, 2>,
     gate: f64,
 ) -> bool {
-    let pose: Pose = [g.mean[0], g.mean[1], g.mean[2]];
     let mut best: Option<(f64, FieldLine)> = None;
     for l in lines {
-        let p = measure(&pose, l);
-        let nu = Vector::<2>::new(z.rho - p.rho, wrap_angle(z.alpha - p.alpha));
-        let h = jacobian(&pose, l);
-        let Some(si) = (h * g.cov * h.transpose() + r).try_inverse() else { continue };
-        let d2 = (nu.transpose() * si * nu)[(0, 0)];
+        let Some(d2) = mahalanobis2(g, l, z, r) else { continue };
         if best.is_none_or(|b| d2 < b.0) {
             best = Some((d2, *l));
         }
@@ -230,16 +225,22 @@ pub fn update_gated(
     r: &Matrix<2, 2>,
     gate: f64,
 ) -> bool {
-    let pose: Pose = [g.mean[0], g.mean[1], g.mean[2]];
-    let p = measure(&pose, l);
-    let nu = Vector::<2>::new(z.rho - p.rho, wrap_angle(z.alpha - p.alpha));
-    let h = jacobian(&pose, l);
-    let Some(si) = (h * g.cov * h.transpose() + r).try_inverse() else { return false };
-    if (nu.transpose() * si * nu)[(0, 0)] > gate {
+    if mahalanobis2(g, l, z, r).is_none_or(|d2| d2 > gate) {
         return false;
     }
     update_with(g, l, z, r);
     true
+}
+
+/// Mahalanobis² of a line percept from its predicted measurement of field line `l` (`None`
+/// when the innovation covariance is singular).
+fn mahalanobis2(g: &Gaussian<3>, l: &FieldLine, z: &LinePercept, r: &Matrix<2, 2>) -> Option<f64> {
+    let pose: Pose = [g.mean[0], g.mean[1], g.mean[2]];
+    let p = measure(&pose, l);
+    let nu = Vector::<2>::new(z.rho - p.rho, wrap_angle(z.alpha - p.alpha));
+    let h = jacobian(&pose, l);
+    let si = (h * g.cov * h.transpose() + r).try_inverse()?;
+    Some((nu.transpose() * si * nu)[(0, 0)])
 }
 
 /// The line update of app. B with a given field line.

@@ -177,31 +177,21 @@ impl MhtUkf {
         for t in &mut self.terms {
             let mean: Pose = [t.g.mean[0], t.g.mean[1], t.g.mean[2]];
             let Some(si) = (t.g.cov + slack).try_inverse() else { continue };
-            let (mut best, mut second): (Option<(f64, usize)>, f64) = (None, f64::INFINITY);
-            for (k, x) in m.matches.iter().enumerate() {
+            let d2s = m.matches.iter().enumerate().map(|(k, x)| {
                 let p = x.closest_to(&mean);
                 let d = Vector::<3>::new(p[0] - mean[0], p[1] - mean[1], wrap_angle(p[2] - mean[2]));
-                let d2 = (d.transpose() * si * d)[(0, 0)];
-                match best {
-                    Some((b, _)) if d2 >= b => second = second.min(d2),
-                    _ => {
-                        if let Some((b, _)) = best {
-                            second = second.min(b);
-                        }
-                        best = Some((d2, k));
-                    }
-                }
-            }
-            let outcome = match best {
-                Some((d2, k)) if d2 <= self.cfg.line_gate => {
+                ((d.transpose() * si * d)[(0, 0)], k)
+            });
+            let outcome = match nearest_within(d2s, self.cfg.line_gate) {
+                Some((score, k)) => {
                     for (j, (z, r)) in m.matches[k].lines.iter().zip(&zs) {
                         if let Some(j) = j {
                             lines::update_gated(&mut t.g, &self.lines[*j], z, r, self.cfg.gate);
                         }
                     }
-                    if second > self.cfg.line_gate { 1.0 } else { 0.5 }
+                    score
                 }
-                _ => 0.0,
+                None => 0.0,
             };
             t.score += self.cfg.score_rate * (outcome - t.score);
         }
@@ -336,9 +326,7 @@ fn correspond(
     gate: f64,
 ) -> Option<(f64, f64, f64)> {
     let pose: Pose = [g.mean[0], g.mean[1], g.mean[2]];
-    let mut best: Option<(f64, f64, f64)> = None;
-    let mut second = f64::INFINITY;
-    for f in field.of_class(p.class) {
+    let d2s = field.of_class(p.class).filter_map(|f| {
         let (b, d) = predict(&pose, f.x, f.y);
         let nu = Vector::<2>::new(wrap_angle(p.bearing - b), p.depression - d);
         // Jacobian at the mean by central differences: S = H P Hᵀ + R for the gate.
@@ -353,24 +341,34 @@ fn correspond(
             h[(0, k)] = wrap_angle(ba - bc) / (2.0 * e);
             h[(1, k)] = (da - dc) / (2.0 * e);
         }
-        let s = h * g.cov * h.transpose() + r;
-        let Some(si) = s.try_inverse() else { continue };
-        let d2 = (nu.transpose() * si * nu)[(0, 0)];
-        match best {
-            Some((bd, _, _)) if d2 >= bd => second = second.min(d2),
+        let si = (h * g.cov * h.transpose() + r).try_inverse()?;
+        Some(((nu.transpose() * si * nu)[(0, 0)], (f.x, f.y)))
+    });
+    nearest_within(d2s, gate).map(|(score, (fx, fy))| (score, fx, fy))
+}
+
+/// The nearest of `candidates` (Mahalanobis², candidate) if it is within `gate`, with how
+/// conclusively it explains the percept: 1 when no other candidate is within the gate, 0.5
+/// otherwise. `None`: nothing within the gate (the false-positive choice).
+fn nearest_within<T>(candidates: impl Iterator<Item = (f64, T)>, gate: f64) -> Option<(f64, T)> {
+    let mut best: Option<(f64, T)> = None;
+    let mut second = f64::INFINITY;
+    for (d2, x) in candidates {
+        match &best {
+            Some((b, _)) if d2 >= *b => second = second.min(d2),
             _ => {
-                if let Some((bd, _, _)) = best {
-                    second = second.min(bd);
+                if let Some((b, _)) = &best {
+                    second = second.min(*b);
                 }
-                best = Some((d2, f.x, f.y));
+                best = Some((d2, x));
             }
         }
     }
-    let (d2, fx, fy) = best?;
+    let (d2, x) = best?;
     if d2 > gate {
         return None;
     }
-    Some((if second > gate { 1.0 } else { 0.5 }, fx, fy))
+    Some((if second > gate { 1.0 } else { 0.5 }, x))
 }
 
 /// Eq. 5.12: the percepts of one image in one stacked update. Their vertical angles share the

@@ -21,8 +21,8 @@ use alloc::collections::BTreeMap;
 use alloc::vec::Vec;
 
 /// Streams that arrive continuously (their progress moves the release point): the IMU family
-/// and the barometer, `Stream::ALL[..8]`.
-const CONTINUOUS: usize = 8;
+/// and the barometer (`Stream::is_continuous`).
+const CONTINUOUS: usize = crate::event::Stream::CONTINUOUS;
 
 /// Rank of a "start here" command among items of the same time: after every event.
 const COMMAND_RANK: u8 = u8::MAX;
@@ -103,7 +103,7 @@ impl OrderedLocalizer {
     pub fn push(&mut self, ev: SensorEvent) -> Vec<PositionEstimate> {
         let (t, rank) = sort_key(&ev);
         let s = ev.stream().index();
-        if s < CONTINUOUS {
+        if ev.stream().is_continuous() {
             self.last_t[s] = Some(self.last_t[s].map_or(t, |l| l.max(t)));
         }
         self.insert(t, rank, Item::Event(ev))
