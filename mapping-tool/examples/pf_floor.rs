@@ -8,7 +8,12 @@
 //! validation walk, maps from the others; `FOLD=k` picks the k-th fifth). Settings are chosen
 //! on that split. Diagnostics: `PER_WALK=1` prints each walk's errors, `PDR=1` scores the
 //! odometry alone, `ORACLE=1` gives each walk its true heading offset (from its own taps — an
-//! upper bound on what learning the heading could gain, never a result).
+//! upper bound on what learning the heading could gain, never a result), `SHIFT_S=x` scores
+//! x seconds after each tap (a timing diagnostic), `REPEAT=k` reports the least CPU of k runs.
+//!
+//!     cargo run --release -p lodestone-mapping --example pf_floor -- office N [NAME=VALUE… [-- …]]
+//!
+//! runs the demo's simulated office walks of seeds 1..=N instead.
 use lodestone_core::event::SensorEvent;
 use lodestone_core::phone::{PhoneConfig, PhoneMaps, PhoneStats, WifiUse};
 use lodestone_mapping::eval::{StepModel, run_pf, select_step_model, survey_pairs, waypoints_of};
@@ -43,17 +48,73 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "mag" => cfg.magnitude_temper = f,
         "global" => cfg.global = f != 0.0,
         "inject" => cfg.inject_when_tracking = f != 0.0,
+        "inject_r" => cfg.injection_radius_m = f,
         "inject_at" => cfg.injection_threshold = f,
         "rough_h" => cfg.roughen_heading_rad = f,
         "rough_m" => cfg.roughen_m = f,
         "radius" => cfg.cluster_radius_m = f,
         "seed" => cfg.seed = f as u64,
+        "wcell" => cfg.wifi_cell_m = f,
+        "bilinear" => cfg.wifi_bilinear = f != 0.0,
+        "dir_w" => cfg.direction_weight = f,
+        "dir_sigma" => cfg.direction_kernel_rad = f,
+        "dir_t" => cfg.direction_temper = f,
+        "straight_tol" => cfg.straight_tolerance_rad = f,
+        "straight_n" => cfg.straight_window = f as usize,
         _ => panic!("unknown setting {k}"),
     }
 }
 
+/// `pf_floor office N [NAME=VALUE… [-- …]]`: the demo's office walks of seeds 1..=N (survey
+/// and test walk simulated as `lodestone demo --seed S` does), mean error at the taps per
+/// setting, with and without Wi-Fi.
+fn office(args: &[String]) -> anyhow::Result<()> {
+    use lodestone_core::sim::simulate;
+    let n: u64 = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(5);
+    let plan = lodestone_core::sim::office::office_plan();
+    let walks: Vec<_> = (1..=n)
+        .map(|seed| {
+            let (survey_cfg, test_cfg) = lodestone_mapping::demo::demo_walks(seed);
+            let survey = simulate(&plan, &survey_cfg).expect("survey");
+            let test = simulate(&plan, &test_cfg).expect("test walk");
+            let model = lodestone_mapping::eval::calibrate(std::iter::once(survey.events.as_slice()));
+            let build = lodestone_mapping::map::MapBuildOptions { threads: 2, ..Default::default() };
+            let (wifi, magnetic, walkable, _) =
+                lodestone_mapping::map::build_all(&[survey.events.as_slice()], &plan, &build).expect("maps");
+            let maps = Arc::new(PhoneMaps::new(plan.clone(), wifi, magnetic, Some(walkable)));
+            (seed, test.events, model, maps)
+        })
+        .collect();
+    let groups: Vec<Vec<String>> =
+        args[3.min(args.len())..].split(|a| a == "--").map(|g| g.to_vec()).collect();
+    for g in groups {
+        let mut line = String::new();
+        for wifi in [WifiUse::All, WifiUse::Off] {
+            let mut errs = Vec::new();
+            for (seed, ev, model, maps) in &walks {
+                let mut cfg = PhoneConfig { seed: *seed, wifi, ..PhoneConfig::default() };
+                for kv in &g {
+                    apply(&mut cfg, kv);
+                }
+                let wps = waypoints_of(ev);
+                let (est, _) = run_pf(ev, wps.first(), maps, model, cfg);
+                let (pts, _) = lodestone_core::eval::score_at_waypoints(&wps[1..], &est);
+                errs.push(pts.iter().map(|p| p.error_m).sum::<f64>() / pts.len().max(1) as f64);
+            }
+            let mean = errs.iter().sum::<f64>() / errs.len() as f64;
+            let each: Vec<String> = errs.iter().map(|e| format!("{e:.2}")).collect();
+            line += &format!("  {:?}: {mean:.2} [{}]", wifi, each.join(" "));
+        }
+        println!("{:<30}{line}", if g.is_empty() { "default".to_string() } else { g.join(" ") });
+    }
+    Ok(())
+}
+
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
+    if args.get(1).is_some_and(|a| a == "office") {
+        return office(&args);
+    }
     let dir = std::path::PathBuf::from(&args[1]);
     let validate = args.get(2).is_some_and(|a| a == "validate");
     let threads = lodestone_mapping::import::default_threads();
@@ -91,9 +152,13 @@ fn main() -> anyhow::Result<()> {
         for kv in &g {
             apply(&mut cfg, kv);
         }
-        let t0 = cpu_time::ProcessTime::now();
-        let results: Vec<(Vec<f64>, PhoneStats, f64)> =
-            lodestone_mapping::import::par_map(&tv, threads, |ev| {
+        // `REPEAT=k` runs the setting k times and reports the least CPU time (timing only).
+        let repeat: usize = std::env::var("REPEAT").map_or(1, |r| r.parse().unwrap_or(1)).max(1);
+        let mut best_cpu = f64::INFINITY;
+        let mut results: Vec<(Vec<f64>, PhoneStats, f64)> = Vec::new();
+        for _ in 0..repeat {
+            let t0 = cpu_time::ProcessTime::now();
+            results = lodestone_mapping::import::par_map(&tv, threads, |ev| {
                 let wps = waypoints_of(ev);
                 let start = if cfg.global { None } else { wps.first() };
                 let mut model = model;
@@ -120,17 +185,27 @@ fn main() -> anyhow::Result<()> {
                     }
                 }
                 let (est, stats) = run_pf(ev, start, &maps, &model, cfg);
-                let (pts, _) = lodestone_core::eval::score_at_waypoints(&wps[1..], &est);
+                // `SHIFT_S=x` scores the estimate x seconds after each tap (diagnostic of the
+                // odometry's timing; never causal, never a result).
+                let shift_ns =
+                    std::env::var("SHIFT_S").map_or(0, |v| (v.parse::<f64>().unwrap_or(0.0) * 1e9) as i64);
+                let shifted: Vec<_> = wps[1..]
+                    .iter()
+                    .map(|w| lodestone_core::event::Waypoint { t_ns: w.t_ns + shift_ns, ..*w })
+                    .collect();
+                let (pts, _) = lodestone_core::eval::score_at_waypoints(&shifted, &est);
                 let dur =
                     (ev.last().map_or(0, |e| e.t_ns()) - ev.first().map_or(0, |e| e.t_ns())) as f64 * 1e-9;
                 if std::env::var("PDR").is_ok() {
                     let od = lodestone_mapping::eval::run_odometry(ev, &wps[0], &model).estimates;
-                    let (pp, _) = lodestone_core::eval::score_at_waypoints(&wps[1..], &od);
+                    let (pp, _) = lodestone_core::eval::score_at_waypoints(&shifted, &od);
                     return (pp.iter().map(|p| p.error_m).collect(), stats, dur);
                 }
                 (pts.iter().map(|p| p.error_m).collect(), stats, dur)
             });
-        let cpu = t0.elapsed().as_secs_f64();
+            best_cpu = best_cpu.min(t0.elapsed().as_secs_f64());
+        }
+        let cpu = best_cpu;
         if std::env::var("PER_WALK").is_ok() {
             for (i, (r, ev)) in results.iter().zip(&tv).enumerate() {
                 let wps = waypoints_of(ev);

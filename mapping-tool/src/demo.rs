@@ -34,20 +34,26 @@ pub struct DemoReport {
     pub results: Vec<MethodResult>,
 }
 
+/// The demo's survey (6 min) and test walk (3 min, another walk through the same building)
+/// for a seed.
+pub fn demo_walks(seed: u64) -> (SimConfig, SimConfig) {
+    let survey = SimConfig { seconds: 360.0, carry: Carry::Hand, seed, ..SimConfig::default() };
+    let test = SimConfig {
+        seconds: 180.0,
+        carry: Carry::Hand,
+        seed: seed.wrapping_add(1000),
+        world_seed: Some(seed),
+        ..SimConfig::default()
+    };
+    (survey, test)
+}
+
 /// Runs the demo, writing logs, plots and `demo.json` into `out`.
 pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
     std::fs::create_dir_all(out)?;
     let plan = office_plan();
     lodestone_core::geojson::write_floorplan(&out.join("floorplan.geojson"), &plan)?;
-    let survey_cfg = SimConfig { seconds: 360.0, carry: Carry::Hand, seed, ..SimConfig::default() };
-    let test_cfg = SimConfig {
-        seconds: 180.0,
-        carry: Carry::Hand,
-        seed: seed.wrapping_add(1000),
-        // Another walk through the same building.
-        world_seed: Some(seed),
-        ..SimConfig::default()
-    };
+    let (survey_cfg, test_cfg) = demo_walks(seed);
     let survey = simulate(&plan, &survey_cfg)?;
     let test = simulate(&plan, &test_cfg)?;
     write_events(&out.join("survey.mcap"), &sim_meta(&plan, &survey_cfg), &survey.events)?;

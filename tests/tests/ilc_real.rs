@@ -182,9 +182,9 @@ fn eval_floor_pf_runs_with_a_regression_margin() {
     }
     assert_eq!(json["method"], "pf");
     assert_eq!(r.traces, 22);
-    // Measured 3.06 m mean, 5.67 m p90 (seeds 1, 2: 3.17 / 3.11 m mean, 6.12 / 5.69 m p90) —
+    // Measured 2.76 m mean, 5.32 m p90 (seeds 1, 2: 2.70 / 2.75 m mean, 5.80 / 5.68 m p90) —
     // the goal of 2.0 m is not reached; this bound catches regressions (the peers on
     // this split: 3.51 / 6.96 m and 3.67 / 7.60 m).
     let (mean, p90) = (r.summary.mean_m.unwrap(), r.summary.p90_m.unwrap());
-    assert!(mean < 3.7 && p90 < 7.5, "pf regressed: mean {mean:.2} m, p90 {p90:.2} m");
+    assert!(mean < 3.3 && p90 < 6.8, "pf regressed: mean {mean:.2} m, p90 {p90:.2} m");
 }

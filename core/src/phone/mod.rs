@@ -84,6 +84,10 @@ pub struct PhoneConfig {
     /// 1/(1 + (n−1)ρ)).
     pub wifi_correlation: f64,
     pub use_nondetections: bool,
+    /// Lattice on which a scan's likelihood is evaluated (m), and whether particles take it
+    /// interpolated from the four nodes around them (else from their cell's centre).
+    pub wifi_cell_m: f64,
+    pub wifi_bilinear: bool,
     /// Share of the mapped declination applied as a heading correction (0: off).
     pub declination_gain: f64,
     /// Exponent of the magnitude likelihood per step (0: off).
@@ -98,12 +102,27 @@ pub struct PhoneConfig {
     pub inject_when_tracking: bool,
     /// Inject when 1 − w_fast/w_slow exceeds this (augmented MCL).
     pub injection_threshold: f64,
+    /// When tracking, injected particles are drawn within this distance of the estimate (m;
+    /// 0: anywhere on the floor).
+    pub injection_radius_m: f64,
     /// Roughening after each resampling (regularised particle filter): heading-bias (rad) and
     /// position (m) jitter, so that copies of one particle spread again at once.
     pub roughen_heading_rad: f64,
     pub roughen_m: f64,
     /// Particles within this distance of the densest cell make the estimate (m).
     pub cluster_radius_m: f64,
+    /// Wall-direction heading prior (heuristic drift elimination, generalised): a share ε of
+    /// straight steps runs parallel to the plan's walls (0: off); their direction density is
+    /// the walls' (length-weighted, modulo 180°) smoothed by a Gaussian of σ (rad); the prior
+    /// enters each straight step with exponent τ (successive steps of one stretch are not
+    /// independent evidence).
+    pub direction_weight: f64,
+    pub direction_kernel_rad: f64,
+    pub direction_temper: f64,
+    /// A step is straight when the last `straight_window` step headings lie within
+    /// `straight_tolerance_rad` of it.
+    pub straight_tolerance_rad: f64,
+    pub straight_window: usize,
 }
 
 impl Default for PhoneConfig {
@@ -126,15 +145,23 @@ impl Default for PhoneConfig {
             wifi_extra_var_db2: 4.0,
             wifi_correlation: 0.13,
             use_nondetections: false,
+            wifi_cell_m: 2.0,
+            wifi_bilinear: false,
             declination_gain: 0.0,
-            magnitude_temper: 0.0,
+            magnitude_temper: 0.1,
             start_sigma_m: 0.5,
             global: false,
-            inject_when_tracking: false,
-            injection_threshold: 0.2,
+            inject_when_tracking: true,
+            injection_threshold: 0.3,
+            injection_radius_m: 15.0,
             roughen_heading_rad: 0.0,
             roughen_m: 0.0,
             cluster_radius_m: 3.0,
+            direction_weight: 0.7,
+            direction_kernel_rad: 0.125,
+            direction_temper: 0.3,
+            straight_tolerance_rad: 0.26,
+            straight_window: 4,
         }
     }
 }
@@ -156,6 +183,9 @@ pub struct PhoneMaps {
     /// Where the surveys walked (a soft motion prior), if known.
     pub walkable: Option<crate::field::walkable::WalkableGrid>,
     clearance: Clearance,
+    /// Length-weighted share of the walls per direction, modulo 180°, in
+    /// [`WALL_DIRECTION_BINS`] bins from 0.
+    pub wall_directions: Vec<f64>,
 }
 
 impl PhoneMaps {
@@ -166,7 +196,8 @@ impl PhoneMaps {
         walkable: Option<crate::field::walkable::WalkableGrid>,
     ) -> PhoneMaps {
         let clearance = Clearance::new(&plan);
-        PhoneMaps { plan, wifi, magnetic, walkable, clearance }
+        let wall_directions = wall_directions(&plan);
+        PhoneMaps { plan, wifi, magnetic, walkable, clearance, wall_directions }
     }
 
     /// Maps learned from survey walks with the default settings, in one thread (the mapping
@@ -202,8 +233,120 @@ impl PhoneMaps {
     }
 }
 
-/// A lower bound of the distance to the nearest wall (any kind) per 0.5 m cell: the distance
-/// from the cell centre minus half the cell diagonal (0 outside the plan's bounds).
+/// Bins of [`wall_directions`] over 180°.
+pub const WALL_DIRECTION_BINS: usize = 180;
+
+/// The length-weighted share of a plan's walls per direction modulo 180° (sums to 1; all
+/// zero without walls).
+pub fn wall_directions(plan: &FloorPlan) -> Vec<f64> {
+    let mut h = alloc::vec![0.0; WALL_DIRECTION_BINS];
+    let mut total = 0.0;
+    for w in plan.walls() {
+        let d = w.segment.b - w.segment.a;
+        let len = libm::sqrt(d.x * d.x + d.y * d.y);
+        if len > 0.0 {
+            h[direction_bin(d.y, d.x)] += len;
+            total += len;
+        }
+    }
+    if total > 0.0 {
+        h.iter_mut().for_each(|v| *v /= total);
+    }
+    h
+}
+
+/// The bin of direction (x, y) modulo 180° among [`WALL_DIRECTION_BINS`].
+#[inline]
+fn direction_bin(y: f64, x: f64) -> usize {
+    let mut a = fast_atan2(y, x);
+    if a < 0.0 {
+        a += core::f64::consts::PI;
+    }
+    ((a * (WALL_DIRECTION_BINS as f64 / core::f64::consts::PI)) as usize).min(WALL_DIRECTION_BINS - 1)
+}
+
+/// atan2 to about 1.2e-5 rad: octant reduction and the polynomial of Abramowitz & Stegun
+/// 4.4.49 for atan on [0, 1] (a table look-up does not need libm's last digits).
+#[inline]
+fn fast_atan2(y: f64, x: f64) -> f64 {
+    use core::f64::consts::{FRAC_PI_2, PI};
+    let (ax, ay) = (x.abs(), y.abs());
+    let (mn, mx) = if ax < ay { (ax, ay) } else { (ay, ax) };
+    // Zero (or NaN) length: no direction.
+    if mx.is_nan() || mx <= 0.0 {
+        return 0.0;
+    }
+    let a = mn / mx;
+    let s = a * a;
+    let mut r =
+        a * (0.999_866_0 + s * (-0.330_299_5 + s * (0.180_141_0 + s * (-0.085_133_0 + s * 0.020_835_1))));
+    if ay > ax {
+        r = FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    if y < 0.0 { -r } else { r }
+}
+
+/// The wall-direction prior of a straight step: τ·ln((1 − ε) + ε·π·p(θ)) per direction bin,
+/// p the walls' direction density smoothed by a wrapped Gaussian of σ (mod 180°).
+#[derive(Debug, Clone)]
+struct DirectionPrior {
+    table: Vec<f64>,
+}
+
+impl DirectionPrior {
+    fn new(cfg: &PhoneConfig, walls: &[f64]) -> DirectionPrior {
+        let n = walls.len().max(1);
+        let eps = if cfg.direction_weight.is_finite() { cfg.direction_weight.clamp(0.0, 1.0) } else { 0.0 };
+        let temper = if cfg.direction_temper.is_finite() { cfg.direction_temper.max(0.0) } else { 0.0 };
+        let sigma = if cfg.direction_kernel_rad.is_finite() {
+            cfg.direction_kernel_rad.clamp(0.01, 1.0)
+        } else {
+            0.125
+        };
+        let bin = core::f64::consts::PI / n as f64;
+        let total: f64 = walls.iter().sum();
+        let table = (0..n)
+            .map(|i| {
+                // Density relative to uniform: Σ_j share_j · kernel(i − j) / (1/π).
+                let dens: f64 = if total > 0.0 {
+                    walls
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, w)| **w > 0.0)
+                        .map(|(j, w)| {
+                            let d = (i as f64 - j as f64) * bin;
+                            // Wrapped over ±1 period of 180°.
+                            let k: f64 = (-1..=1)
+                                .map(|m| {
+                                    let x = d + m as f64 * core::f64::consts::PI;
+                                    libm::exp(-0.5 * x * x / (sigma * sigma))
+                                })
+                                .sum();
+                            w / total * k / (sigma * libm::sqrt(2.0 * core::f64::consts::PI))
+                        })
+                        .sum::<f64>()
+                        * core::f64::consts::PI
+                } else {
+                    1.0
+                };
+                temper * libm::log((1.0 - eps) + eps * dens)
+            })
+            .collect();
+        DirectionPrior { table }
+    }
+
+    #[inline]
+    fn log_weight(&self, sin_h: f64, cos_h: f64) -> f64 {
+        self.table[direction_bin(sin_h, cos_h).min(self.table.len() - 1)]
+    }
+}
+
+/// The distance from each 0.5 m cell's centre to the nearest wall (any kind); a point's
+/// clearance is bounded below by its cell's distance minus its own distance from the centre
+/// (triangle inequality; 0 outside the plan's bounds).
 #[derive(Debug, Clone)]
 struct Clearance {
     origin: Vec2,
@@ -229,26 +372,29 @@ impl Clearance {
         if nx.saturating_mul(ny) > Self::MAX_CELLS || nx == 0 {
             return Clearance { origin: Vec2::default(), cell, nx: 0, ny: 0, d: Vec::new() };
         }
-        let half_diag = cell * core::f64::consts::FRAC_1_SQRT_2;
         let d = (0..nx * ny)
             .map(|i| {
                 let c = Vec2::new(
                     b.min.x + ((i % nx) as f64 + 0.5) * cell,
                     b.min.y + ((i / nx) as f64 + 0.5) * cell,
                 );
-                plan.distance_to_nearest_wall(c).map_or(0.0, |d| (d - half_diag).max(0.0) as f32)
+                // Rounded down a millimetre so that the f32 never exceeds the distance.
+                plan.distance_to_nearest_wall(c).map_or(0.0, |d| (d - 1e-3).max(0.0) as f32)
             })
             .collect();
         Clearance { origin: b.min, cell, nx, ny, d }
     }
 
+    /// A lower bound of the distance from `p` to the nearest wall (0: unknown).
     #[inline]
     fn at(&self, p: Vec2) -> f64 {
         let (gx, gy) = ((p.x - self.origin.x) / self.cell, (p.y - self.origin.y) / self.cell);
         if !(gx >= 0.0 && gy >= 0.0 && (gx as usize) < self.nx && (gy as usize) < self.ny) {
             return 0.0;
         }
-        self.d[gy as usize * self.nx + gx as usize] as f64
+        let (ix, iy) = (gx as usize, gy as usize);
+        let (dx, dy) = ((gx - ix as f64 - 0.5) * self.cell, (gy - iy as f64 - 0.5) * self.cell);
+        self.d[iy * self.nx + ix] as f64 - libm::sqrt(dx * dx + dy * dy)
     }
 }
 
@@ -279,10 +425,14 @@ pub struct PhoneLocalizer {
     cal: Calibration,
     pf: Option<ParticleFilter<Particle>>,
     /// Recent particle positions (time, positions), for Wi-Fi readings placed at `last_seen`.
-    history: VecDeque<(TimeNs, Vec<Vec2>)>,
+    history: VecDeque<HistoryEntry>,
     scan_times: VecDeque<TimeNs>,
     prev_scan_t: Option<TimeNs>,
     last_step_t: Option<TimeNs>,
+    /// The last step headings of the odometry (for the straight-walking test).
+    recent_headings: VecDeque<f64>,
+    /// The wall-direction prior's log-weight per heading bin.
+    direction_prior: DirectionPrior,
     /// Latest valid IMU sample time (the clock Wi-Fi scans are checked against).
     last_imu_t: Option<TimeNs>,
     mag_sum: f64,
@@ -292,41 +442,109 @@ pub struct PhoneLocalizer {
     init_rng: FilterRng,
 }
 
-/// Cell of the per-scan likelihood cache (m): the maps' mean grids are 2 m, so particles in
-/// the same metre share a prediction (evaluated at the cell centre).
-const CACHE_CELL_M: f64 = 1.0;
-
-/// The occupied cells of a set of positions: each position's cell, and the cell centres.
-#[derive(Debug, Default)]
+/// Where a scan's likelihood is evaluated: on the nodes of a lattice of `wifi_cell_m`, and
+/// each particle's value interpolated bilinearly from the four nodes around it (or, with
+/// `bilinear` off, the centre of its cell). The maps' mean grids are 2 m, so a 2 m lattice
+/// loses little and costs a quarter of a 1 m one.
+#[derive(Debug, Default, Clone)]
 struct Cells {
-    of_particle: Vec<u32>,
+    /// Per particle: four node indices and their weights.
+    of_particle: Vec<([u32; 4], [f64; 4])>,
+    /// The nodes' positions, in the order the particles first reach them.
     centres: Vec<Vec2>,
 }
 
 impl Cells {
-    fn of(pos: &[Vec2], cell: f64) -> Cells {
-        let mut ids: BTreeMap<(i64, i64), u32> = BTreeMap::new();
+    /// A dense index over the cloud's bounding box when it is small (the usual case), a
+    /// sorted map otherwise.
+    fn of(pos: &[Vec2], cell: f64, bilinear: bool) -> Cells {
+        let cell = if cell.is_finite() && cell >= 0.1 { cell } else { 1.0 };
+        // Lattice coordinates of a position: nodes at multiples of `cell` (bilinear), cell
+        // centres otherwise.
+        let shift = if bilinear { 0.0 } else { 0.5 };
+        let grid = |p: &Vec2| (p.x / cell, p.y / cell);
+        let corners = |p: &Vec2| {
+            let (gx, gy) = grid(p);
+            let (fx, fy) = (libm::floor(gx), libm::floor(gy));
+            let k = (fx as i64, fy as i64);
+            if bilinear {
+                let (u, v) = (gx - fx, gy - fy);
+                (
+                    // Saturating: absurd coordinates (corrupt input) must not overflow.
+                    [
+                        k,
+                        (k.0.saturating_add(1), k.1),
+                        (k.0, k.1.saturating_add(1)),
+                        (k.0.saturating_add(1), k.1.saturating_add(1)),
+                    ],
+                    [(1.0 - u) * (1.0 - v), u * (1.0 - v), (1.0 - u) * v, u * v],
+                )
+            } else {
+                ([k; 4], [1.0, 0.0, 0.0, 0.0])
+            }
+        };
+        let node = |k: (i64, i64)| Vec2::new((k.0 as f64 + shift) * cell, (k.1 as f64 + shift) * cell);
         let mut out = Cells { of_particle: Vec::with_capacity(pos.len()), centres: Vec::new() };
-        // Consecutive particles are often in the same cell (resampling copies): remember the last.
-        let mut last: Option<((i64, i64), u32)> = None;
+        let (mut lo, mut hi) = ((i64::MAX, i64::MAX), (i64::MIN, i64::MIN));
         for p in pos {
-            let key = (libm::floor(p.x / cell) as i64, libm::floor(p.y / cell) as i64);
-            let id = match last {
-                Some((k, id)) if k == key => id,
-                _ => {
-                    let next = ids.len() as u32;
-                    let id = *ids.entry(key).or_insert(next);
-                    if id == next {
-                        out.centres.push(Vec2::new((key.0 as f64 + 0.5) * cell, (key.1 as f64 + 0.5) * cell));
+            let (gx, gy) = grid(p);
+            let k = (libm::floor(gx) as i64, libm::floor(gy) as i64);
+            lo = (lo.0.min(k.0), lo.1.min(k.1));
+            hi = (hi.0.max(k.0.saturating_add(1)), hi.1.max(k.1.saturating_add(1)));
+        }
+        let (w, h) =
+            (hi.0.saturating_sub(lo.0).saturating_add(1), hi.1.saturating_sub(lo.1).saturating_add(1));
+        if !pos.is_empty() && w > 0 && h > 0 && w.saturating_mul(h) <= 65_536 {
+            let mut ids = alloc::vec![u32::MAX; (w * h) as usize];
+            for p in pos {
+                let (ks, ws) = corners(p);
+                let mut idx = [0u32; 4];
+                for (i, k) in ks.iter().enumerate() {
+                    let slot = &mut ids[((k.1 - lo.1) * w + (k.0 - lo.0)) as usize];
+                    if *slot == u32::MAX {
+                        *slot = out.centres.len() as u32;
+                        out.centres.push(node(*k));
                     }
-                    id
+                    idx[i] = *slot;
                 }
-            };
-            last = Some((key, id));
-            out.of_particle.push(id);
+                out.of_particle.push((idx, ws));
+            }
+            return out;
+        }
+        let mut ids: BTreeMap<(i64, i64), u32> = BTreeMap::new();
+        for p in pos {
+            let (ks, ws) = corners(p);
+            let mut idx = [0u32; 4];
+            for (i, k) in ks.iter().enumerate() {
+                let next = out.centres.len() as u32;
+                let id = *ids.entry(*k).or_insert(next);
+                if id == next {
+                    out.centres.push(node(*k));
+                }
+                idx[i] = id;
+            }
+            out.of_particle.push((idx, ws));
         }
         out
     }
+
+    /// Adds each particle's interpolated share of `per_node` to `ll`.
+    fn spread(&self, per_node: &[f64], ll: &mut [f64]) {
+        for (l, (idx, w)) in ll.iter_mut().zip(&self.of_particle) {
+            *l += w[0] * per_node[idx[0] as usize]
+                + w[1] * per_node[idx[1] as usize]
+                + w[2] * per_node[idx[2] as usize]
+                + w[3] * per_node[idx[3] as usize];
+        }
+    }
+}
+
+/// The particles' positions at one time, and their cells once a Wi-Fi reading needed them.
+#[derive(Debug)]
+struct HistoryEntry {
+    t: TimeNs,
+    pos: Vec<Vec2>,
+    cells: Option<Cells>,
 }
 
 /// How long the position history reaches back (Wi-Fi cache ages beyond are placed at the
@@ -338,6 +556,7 @@ impl PhoneLocalizer {
     /// calibration `cal` (scale and heading offset applied to every step).
     pub fn new(maps: Arc<PhoneMaps>, cfg: PhoneConfig, gait: GaitConfig, cal: Calibration) -> Self {
         use rand::SeedableRng;
+        let direction_prior = DirectionPrior::new(&cfg, &maps.wall_directions);
         PhoneLocalizer {
             cfg,
             maps,
@@ -348,6 +567,8 @@ impl PhoneLocalizer {
             scan_times: VecDeque::new(),
             prev_scan_t: None,
             last_step_t: None,
+            recent_headings: VecDeque::new(),
+            direction_prior,
             last_imu_t: None,
             mag_sum: 0.0,
             mag_n: 0,
@@ -409,8 +630,17 @@ impl PhoneLocalizer {
 
     fn record(&mut self, t: TimeNs) {
         if let Some(pf) = &self.pf {
-            self.history.push_back((t, pf.particles().iter().map(|q| q.p).collect()));
-            while self.history.front().is_some_and(|(h, _)| t.saturating_sub(*h) > HISTORY_NS) {
+            // The oldest entry's buffer is reused once it has aged out.
+            let mut pos = match self.history.front() {
+                Some(h) if t.saturating_sub(h.t) > HISTORY_NS => {
+                    self.history.pop_front().map(|h| h.pos).unwrap_or_default()
+                }
+                _ => Vec::new(),
+            };
+            pos.clear();
+            pos.extend(pf.particles().iter().map(|q| q.p));
+            self.history.push_back(HistoryEntry { t, pos, cells: None });
+            while self.history.front().is_some_and(|h| t.saturating_sub(h.t) > HISTORY_NS) {
                 self.history.pop_front();
             }
         }
@@ -467,6 +697,18 @@ impl PhoneLocalizer {
         let off_log = libm::log(cfg.off_path_penalty.clamp(1e-6, 1.0));
         let Some(pf) = &mut self.pf else { return };
         let standing = cfg.standing_noise_m * libm::sqrt(dt);
+        // Heuristic drift elimination, generalised: on a straight stretch, headings parallel
+        // to the plan's walls are likelier.
+        let straight = self.recent_headings.len() >= cfg.straight_window
+            && self
+                .recent_headings
+                .iter()
+                .all(|p| crate::math::wrap_angle(heading - p).abs() < cfg.straight_tolerance_rad);
+        self.recent_headings.push_back(heading);
+        while self.recent_headings.len() > cfg.straight_window {
+            self.recent_headings.pop_front();
+        }
+        let directions = (straight && cfg.direction_weight > 0.0).then_some(&self.direction_prior);
         pf.predict(|q, r| {
             let (g0, g1, g2) = (normal(r), normal(r), normal(r));
             let (g3, g4, g5) = (normal(r), normal(r), normal(r));
@@ -497,7 +739,8 @@ impl PhoneLocalizer {
                 Some(w) if off_log < 0.0 && !w.walked(to) => off_log,
                 _ => 0.0,
             };
-            soft as f64 * soft_log + off
+            let along = directions.map_or(0.0, |d| d.log_weight(sh, ch));
+            soft as f64 * soft_log + off + along
         });
         if cfg.magnitude_temper > 0.0
             && let (Some(m), Some(z)) = (&maps.magnetic, mag)
@@ -591,7 +834,10 @@ impl PhoneLocalizer {
                 return None;
             }
             // Global localization: the first informative scan seeds the cloud.
-            let particles = self.sample_from_wifi(&readings, self.cfg.particles.max(1));
+            let particles = self.sample_from_wifi(&readings, self.cfg.particles.max(1), None);
+            if particles.is_empty() {
+                return None;
+            }
             self.start_filter(particles);
             self.record(scan.t_ns);
             return self.extract(scan.t_ns);
@@ -614,44 +860,56 @@ impl PhoneLocalizer {
         }
         let cfg = self.cfg;
         // Positions of the particles at each reading's time, by history index.
+        let n = self.pf.as_ref().map_or(0, |p| p.len());
         let hist: Vec<Option<usize>> = readings
             .iter()
             .map(|(_, _, t)| {
-                let i = self.history.partition_point(|(h, _)| *h <= *t);
-                (!self.history.is_empty()).then(|| if i == 0 { 0 } else { i - 1 })
+                let i = self.history.partition_point(|h| h.t <= *t);
+                // An entry from before a re-initialisation (other particle count) is not usable.
+                let i = if i == 0 { 0 } else { i - 1 };
+                self.history.get(i).filter(|h| h.pos.len() == n).map(|_| i)
             })
             .collect();
-        let n = self.pf.as_ref().map_or(0, |p| p.len());
         let mut ll = alloc::vec![0.0f64; n];
         let current: Vec<Vec2> =
             self.pf.as_ref().map_or(Vec::new(), |pf| pf.particles().iter().map(|q| q.p).collect());
-        // Readings are grouped by the history entry their time falls on: the particles' cells
-        // are found once per group, then each reading is evaluated once per occupied cell.
+        let current_cells =
+            hist.iter().any(|h| h.is_none()).then(|| Cells::of(&current, cfg.wifi_cell_m, cfg.wifi_bilinear));
+        for i in hist.iter().flatten() {
+            let e = &mut self.history[*i];
+            if e.cells.is_none() {
+                e.cells = Some(Cells::of(&e.pos, cfg.wifi_cell_m, cfg.wifi_bilinear));
+            }
+        }
+        // Readings are grouped by the history entry their time falls on; each reading is
+        // evaluated once per occupied cell, summed per cell, and the sums spread over the
+        // particles once per group.
         let mut order: Vec<usize> = (0..readings.len()).collect();
         order.sort_by_key(|&r| hist[r]);
         let mut at = 0;
+        let mut per_cell: Vec<f64> = Vec::new();
         while at < order.len() {
             let h = hist[order[at]];
             let end = at + order[at..].iter().take_while(|&&r| hist[r] == h).count();
-            let pos: &[Vec2] = match h {
-                Some(i) if self.history[i].1.len() == n => &self.history[i].1,
-                _ => &current,
+            let cells = match h {
+                Some(i) => self.history[i].cells.as_ref(),
+                None => current_cells.as_ref(),
             };
-            let cells = Cells::of(pos, CACHE_CELL_M);
-            let mut vals: Vec<f64> = Vec::with_capacity(cells.centres.len());
+            let Some(cells) = cells else { break };
+            per_cell.clear();
+            per_cell.resize(cells.centres.len(), 0.0);
             for &r in &order[at..end] {
                 let (k, z, _) = readings[r];
                 let f = &maps.wifi.fields[k];
-                vals.clear();
-                vals.extend(cells.centres.iter().map(|c| reading_loglik(f.predict(*c), z, &cfg)));
-                for (l, &c) in ll.iter_mut().zip(&cells.of_particle) {
-                    *l += vals[c as usize];
+                for (acc, c) in per_cell.iter_mut().zip(&cells.centres) {
+                    *acc += reading_loglik(f.predict(*c), z, &cfg);
                 }
             }
+            cells.spread(&per_cell, &mut ll);
             at = end;
         }
         if !missing.is_empty() {
-            let cells = Cells::of(&current, CACHE_CELL_M);
+            let cells = Cells::of(&current, cfg.wifi_cell_m, cfg.wifi_bilinear);
             for &k in &missing {
                 let f = &maps.wifi.fields[k];
                 let vals: Vec<f64> = cells
@@ -659,9 +917,7 @@ impl PhoneLocalizer {
                     .iter()
                     .map(|c| libm::log(1.0 - f.predict(*c).p_detect.clamp(0.0, 0.95)))
                     .collect();
-                for (l, &c) in ll.iter_mut().zip(&cells.of_particle) {
-                    *l += vals[c as usize];
-                }
+                cells.spread(&vals, &mut ll);
             }
         }
         let temper = scan_temper(readings.len() + missing.len(), cfg.wifi_correlation);
@@ -686,11 +942,23 @@ impl PhoneLocalizer {
         // per-scan likelihood is noisy, so only a clear, sustained drop triggers it.
         if (self.cfg.global || self.cfg.inject_when_tracking) && share > self.cfg.injection_threshold {
             let k = (share * 0.5 * self.cfg.particles as f64) as usize;
-            let fresh = self.sample_from_wifi(&readings, k.max(1));
-            if let Some(pf) = &mut self.pf {
-                let mut it = fresh.into_iter();
+            // Tracking from a known start: recovery looks for the walker near the estimate
+            // (a far-away place with similar access points is no better explanation than
+            // the odometry's error since the start).
+            let near = match (self.cfg.global, self.last) {
+                (false, Some(e)) if self.cfg.injection_radius_m > 0.0 => {
+                    Some((Vec2::new(e.x_m, e.y_m), self.cfg.injection_radius_m))
+                }
+                _ => None,
+            };
+            let fresh = self.sample_from_wifi(&readings, k.max(1), near);
+            if let Some(pf) = &mut self.pf
+                && !fresh.is_empty()
+            {
+                let mut i = 0;
                 let injected = pf.inject(share * 0.5, |_| {
-                    it.next().unwrap_or(Particle { p: Vec2::default(), heading_bias: 0.0, scale: 1.0 })
+                    i += 1;
+                    fresh[(i - 1) % fresh.len()]
                 });
                 if injected > 0 {
                     self.stats.injections += 1;
@@ -701,14 +969,29 @@ impl PhoneLocalizer {
         self.extract(t)
     }
 
-    /// Draws `n` particles over the floor in proportion to the Wi-Fi likelihood of `readings`:
-    /// candidates uniform inside the outline, resampled by likelihood.
-    fn sample_from_wifi(&mut self, readings: &[(usize, f64, TimeNs)], n: usize) -> Vec<Particle> {
+    /// Draws `n` particles over the floor (or within `near`'s radius of its centre) in
+    /// proportion to the Wi-Fi likelihood of `readings`: candidates uniform inside the
+    /// outline, resampled by likelihood. Empty when no candidate lies inside the plan.
+    fn sample_from_wifi(
+        &mut self,
+        readings: &[(usize, f64, TimeNs)],
+        n: usize,
+        near: Option<(Vec2, f64)>,
+    ) -> Vec<Particle> {
         let maps = Arc::clone(&self.maps);
-        let b = maps.plan.bounds();
+        let mut b = maps.plan.bounds();
+        if let Some((c, r)) = near {
+            b = crate::geometry::Aabb {
+                min: Vec2::new(b.min.x.max(c.x - r), b.min.y.max(c.y - r)),
+                max: Vec2::new(b.max.x.min(c.x + r), b.max.y.min(c.y + r)),
+            };
+        }
         let cfg = self.cfg;
         let rng = &mut self.init_rng;
-        let m = (n * 10).clamp(2000, 50_000);
+        // Candidates: ten per particle over the floor; within a search disc (at most 15 m or
+        // so) two per particle are already dense against the metres over which the Wi-Fi
+        // likelihood changes.
+        let m = if near.is_some() { (n * 2).clamp(300, 2000) } else { (n * 10).clamp(2000, 50_000) };
         let temper = scan_temper(readings.len(), cfg.wifi_correlation);
         let mut cands: Vec<(Vec2, f64)> = Vec::with_capacity(m);
         let mut tries = 0;
@@ -718,7 +1001,7 @@ impl PhoneLocalizer {
                 rng.random_range(b.min.x..b.max.x.max(b.min.x + 1e-9)),
                 rng.random_range(b.min.y..b.max.y.max(b.min.y + 1e-9)),
             );
-            if !maps.plan.is_inside(p) {
+            if !maps.plan.is_inside(p) || near.is_some_and(|(c, r)| p.distance(c) > r) {
                 continue;
             }
             let l: f64 = readings
@@ -728,7 +1011,8 @@ impl PhoneLocalizer {
             cands.push((p, temper * l));
         }
         if cands.is_empty() {
-            return (0..n).map(|_| Particle { p: b.min, heading_bias: 0.0, scale: 1.0 }).collect();
+            // No candidate inside the plan (a degenerate plan or search area): nothing to draw.
+            return Vec::new();
         }
         let max = cands.iter().map(|c| c.1).fold(f64::NEG_INFINITY, f64::max);
         let w: Vec<f64> = cands.iter().map(|c| libm::exp(c.1 - max)).collect();

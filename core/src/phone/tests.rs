@@ -60,9 +60,9 @@ fn same_seed_same_result() {
 
 #[test]
 fn office_walk_errors_stay_bounded_with_and_without_wifi() {
-    // Measured (seeds 1, 2, 3 of the demo's setting): 1.16 / 2.76 / 4.07 m with Wi-Fi,
-    // 1.33 / 5.33 / 3.93 m without — the filter is not yet better than its odometry on every
-    // walk (see the localization issue); this is a regression bound on the good case.
+    // Measured (`lodestone demo --seed 1/2/3`): 0.92 / 2.21 / 2.58 m with Wi-Fi, 0.83 / 5.36 /
+    // 2.12 m without (ten seeds: 1.77 / 3.14 m mean, `pf_floor office 10`) — the office goal
+    // (1.0 / 1.5 m) holds on seed 1 only; this is a regression bound on the good case.
     let m = maps(1);
     let (with, _) = run(&m, 1001, 1, PhoneConfig { seed: 1, ..PhoneConfig::default() }, true);
     let (without, _) =
@@ -135,4 +135,98 @@ fn bad_input_is_counted_and_survived() {
     let after = loc.estimate().unwrap();
     assert!(Vec2::new(after.x_m, after.y_m).distance(Vec2::new(before.x_m, before.y_m)) < 5.0);
     assert_eq!(loc.particles().len(), PhoneConfig::default().particles);
+}
+
+fn square_plan(side: f64, rot: f64) -> FloorPlan {
+    let (s, c) = libm::sincos(rot);
+    let ring: Vec<Vec2> = [(0.0, 0.0), (side, 0.0), (side, side), (0.0, side)]
+        .iter()
+        .map(|&(x, y)| Vec2::new(c * x - s * y, s * x + c * y))
+        .collect();
+    let outline = crate::geometry::Polygon { exterior: ring, holes: alloc::vec![] };
+    FloorPlan::new("square".into(), alloc::vec![outline], alloc::vec![], alloc::vec![]).unwrap()
+}
+
+/// A straight walk in open space whose odometry is 0.2 rad off the plan's walls: the
+/// wall-direction prior turns the cloud's heading bias towards them; without it the bias stays
+/// where it began.
+#[test]
+fn direction_prior_learns_a_heading_offset_on_straight_walks() {
+    let plan = square_plan(200.0, 0.0);
+    let maps = Arc::new(PhoneMaps::new(plan, crate::field::wifi::WifiMap::new(alloc::vec![]), None, None));
+    let mean_bias = |direction_weight: f64| {
+        let cfg = PhoneConfig { direction_weight, direction_temper: 0.3, ..PhoneConfig::default() };
+        let mut loc =
+            PhoneLocalizer::new(Arc::clone(&maps), cfg, GaitConfig::default(), Calibration::IDENTITY);
+        loc.set_position(0, Vec2::new(20.0, 100.0), 0.5);
+        for k in 1..=60 {
+            loc.apply_step(k * 500_000_000, 0.7, 0.2);
+        }
+        loc.particles().iter().map(|q| q.heading_bias).sum::<f64>() / loc.particles().len() as f64
+    };
+    let (with, without) = (mean_bias(0.7), mean_bias(0.0));
+    assert!(with < -0.1, "with the prior: mean bias {with:.3} rad");
+    assert!(without.abs() < 0.05, "without: {without:.3} rad");
+}
+
+#[test]
+fn fast_atan2_is_within_2e_5_rad() {
+    for i in 0..10_000 {
+        let a = -core::f64::consts::PI + 2.0 * core::f64::consts::PI * i as f64 / 10_000.0;
+        for r in [1e-3, 1.0, 250.0] {
+            let (y, x) = (r * libm::sin(a), r * libm::cos(a));
+            let e = crate::math::wrap_angle(fast_atan2(y, x) - libm::atan2(y, x));
+            assert!(e.abs() < 2e-5, "{a}: {e}");
+        }
+    }
+    assert_eq!(fast_atan2(0.0, 0.0), 0.0);
+}
+
+#[test]
+fn wall_direction_prior_peaks_along_the_walls() {
+    let plan = square_plan(10.0, 20f64.to_radians());
+    let w = wall_directions(&plan);
+    assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    assert!((w[20] - 0.5).abs() < 1e-9 && (w[110] - 0.5).abs() < 1e-9, "{:?}", &w[18..23]);
+    let cfg = PhoneConfig { direction_temper: 1.0, ..PhoneConfig::default() };
+    let prior = DirectionPrior::new(&cfg, &w);
+    let at = |deg: f64| {
+        let (s, c) = libm::sincos(deg.to_radians());
+        prior.log_weight(s, c)
+    };
+    // Along either wall, in both walking directions, likelier than uniform; between them less.
+    for deg in [20.5, 200.5, 110.5, -69.5] {
+        assert!(at(deg) > 0.5, "{deg}°: {}", at(deg));
+    }
+    assert!(at(65.0) < 0.0 && at(155.0) < 0.0);
+    // A density relative to the uniform one (τ = 1): the mean of exp over all directions is 1.
+    let mean = prior.table.iter().map(|l| libm::exp(*l)).sum::<f64>() / prior.table.len() as f64;
+    assert!((mean - 1.0).abs() < 1e-6, "{mean}");
+}
+
+/// Recovery draws while tracking stay near the estimate; a search area outside the plan
+/// yields nothing (and injects nothing) rather than particles in a corner.
+#[test]
+fn injection_draws_stay_within_the_search_radius() {
+    let m = maps(1);
+    let mut loc = PhoneLocalizer::new(
+        Arc::clone(&m),
+        PhoneConfig::default(),
+        GaitConfig::default(),
+        Calibration::IDENTITY,
+    );
+    let truth = Vec2::new(30.0, 11.5);
+    let readings: Vec<(usize, f64, TimeNs)> =
+        (0..m.wifi.fields.len().min(8)).map(|k| (k, m.wifi.fields[k].predict(truth).mean_dbm, 0)).collect();
+    let centre = Vec2::new(10.0, 11.5);
+    let near = loc.sample_from_wifi(&readings, 300, Some((centre, 6.0)));
+    assert_eq!(near.len(), 300);
+    // Candidates lie within 6 m; each draw adds a 0.5 m (σ) jitter.
+    let far = near.iter().map(|q| q.p.distance(centre)).fold(0.0, f64::max);
+    assert!(far < 6.0 + 3.0, "{far:.2} m from the centre");
+    // Without the radius the draws follow the readings to their true place, 20 m away.
+    let free = loc.sample_from_wifi(&readings, 300, None);
+    let mean = free.iter().fold(Vec2::default(), |a, q| a + q.p) * (1.0 / free.len() as f64);
+    assert!(mean.distance(truth) < mean.distance(centre), "{mean:?}");
+    assert!(loc.sample_from_wifi(&readings, 300, Some((Vec2::new(1e4, 1e4), 5.0))).is_empty());
 }
