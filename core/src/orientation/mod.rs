@@ -334,17 +334,23 @@ impl OrientationFilter {
 
     fn initialise(&mut self, a: Vector3<f64>) {
         let up = a.normalize();
-        // East from the magnetometer when available, else any horizontal axis.
-        let m = self
-            .pending_mag
-            .take()
-            .unwrap_or_else(|| if up.y.abs() < 0.9 { Vector3::y() } else { Vector3::x() });
+        // A device axis far from vertical: horizontal once projected.
+        let level = if up.y.abs() < 0.9 { Vector3::y() } else { Vector3::x() };
+        // East from the magnetometer when available, else that horizontal axis; a field
+        // parallel to gravity (or none) gives no east, and the level axis stands in.
+        let m = self.pending_mag.take().unwrap_or(level);
         let east = m.cross(&up);
-        let east = if east.norm() > 1e-6 { east.normalize() } else { up.cross(&Vector3::x()).normalize() };
+        let east = if east.norm() > 1e-6 * m.norm() && east.iter().all(|c| c.is_finite()) {
+            east.normalize()
+        } else {
+            level.cross(&up).normalize()
+        };
         let north = up.cross(&east);
-        // Rows of world_from_device are the world axes in device coordinates.
+        // Rows of world_from_device are the world axes in device coordinates: orthonormal by
+        // construction, so the closed-form conversion applies (nalgebra's iterative fit of an
+        // arbitrary matrix never ends on a NaN one).
         let r = Matrix3::from_rows(&[east.transpose(), north.transpose(), up.transpose()]);
-        let q = UnitQuaternion::from_matrix(&r);
+        let q = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(r));
         // Rotate so magnetic north lies at the reference heading (default +y).
         let yaw = self.cfg.reference_heading_rad - core::f64::consts::FRAC_PI_2;
         self.q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw) * q;

@@ -131,3 +131,27 @@ fn os_heading_fusion_pulls_the_yaw() {
     assert!(f.attitude().angle_to(&os) < 0.1, "{}", f.attitude().angle_to(&os));
     let _ = SensorNoise::NONE;
 }
+
+/// Found by fuzzing the SDK: gravity exactly along the device x axis with the magnetic field
+/// parallel to it left no horizontal axis to build the frame from; the NaN matrix then sent
+/// nalgebra's iterative rotation fit into an endless loop. Every degenerate first sample must
+/// give a finite attitude at once.
+#[test]
+fn degenerate_first_samples_initialise_to_a_finite_attitude() {
+    for (a, m) in [
+        (Vector3::new(9.8, 0.0, 0.0), Vector3::new(5.0, 0.0, 0.0)),
+        (Vector3::new(-9.8, 0.0, 0.0), Vector3::new(-40.0, 0.0, 0.0)),
+        (Vector3::new(0.0, 9.8, 0.0), Vector3::new(0.0, 1.0, 0.0)),
+        (Vector3::new(0.0, 0.0, 3.0e38), Vector3::new(0.0, 0.0, 3.0e38)),
+        (Vector3::new(2.0, 0.0, 0.0), Vector3::new(0.0, 0.0, 0.0)),
+    ] {
+        let mut f = OrientationFilter::new(OrientationConfig::default());
+        f.push(&SensorEvent::Mag(v3(1_000_000, m)));
+        f.push(&SensorEvent::Accel(v3(2_000_000, a)));
+        let q = f.attitude();
+        assert!(q.coords.iter().all(|c| c.is_finite()), "{a:?} {m:?}: {q:?}");
+        // Gravity maps to world up.
+        let up = q.transform_vector(&a.normalize());
+        assert!((up.z - 1.0).abs() < 1e-6, "{a:?} {m:?}: up {up:?}");
+    }
+}
