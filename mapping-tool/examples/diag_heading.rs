@@ -47,35 +47,19 @@ fn main() -> anyhow::Result<()> {
     p("surveys", hist(&legs(&surveys)));
     p("tests", hist(&legs(&test)));
     p("walls", hist(&walls));
-    // Odometry leg direction minus the taps' direction, per leg ≥ 4 m, over the survey walks
-    // (the step model calibrated on all surveys: a diagnostic, not an evaluation).
+    // Odometry leg direction minus the taps' direction, per leg ≥ 4 m with ≥ 2 m of odometry,
+    // over the survey and test walks (the step model calibrated on all surveys: a
+    // diagnostic, not an evaluation).
     let per: Vec<_> = surveys.iter().map(|e| lodestone_mapping::eval::survey_pairs(e)).collect();
     let model = lodestone_mapping::eval::select_step_model(&per)
         .unwrap_or(lodestone_mapping::eval::StepModel::DEFAULT);
-    let mut diffs = Vec::new();
-    for ev in surveys.iter().chain(test.iter()) {
-        let wps = waypoints_of(ev);
-        if wps.len() < 2 {
-            continue;
-        }
-        let od = lodestone_mapping::eval::run_odometry(ev, &wps[0], &model).estimates;
-        let at = |t: i64| {
-            let k = od.partition_point(|e| e.t_ns <= t);
-            (k > 0).then(|| (od[k - 1].x_m, od[k - 1].y_m))
-        };
-        for w in wps.windows(2) {
-            let (dx, dy) = (w[1].x_m - w[0].x_m, w[1].y_m - w[0].y_m);
-            if dx.hypot(dy) < 4.0 {
-                continue;
-            }
-            let (Some(a), Some(b)) = (at(w[0].t_ns), at(w[1].t_ns)) else { continue };
-            if (b.0 - a.0).hypot(b.1 - a.1) < 2.0 {
-                continue;
-            }
-            let d = lodestone_core::math::wrap_angle((b.1 - a.1).atan2(b.0 - a.0) - dy.atan2(dx));
-            diffs.push(d.to_degrees());
-        }
-    }
+    let diffs: Vec<f64> = surveys
+        .iter()
+        .chain(test.iter())
+        .flat_map(|ev| lodestone_mapping::eval::leg_heading_errors(ev, &model, 4.0))
+        .filter(|&(_, odometry_m)| odometry_m >= 2.0)
+        .map(|(d, _)| d.to_degrees())
+        .collect();
     let n = diffs.len() as f64;
     for lim in [30.0, 60.0, 90.0, 135.0] {
         println!(

@@ -164,19 +164,8 @@ fn main() -> anyhow::Result<()> {
                 let mut model = model;
                 if std::env::var("ORACLE").is_ok() {
                     // Diagnostic only: the walk's true heading offset from its own taps.
-                    let od = lodestone_mapping::eval::run_odometry(ev, &wps[0], &model).estimates;
-                    let at = |t: i64| {
-                        let k = od.partition_point(|e| e.t_ns <= t);
-                        (k > 0).then(|| (od[k - 1].x_m, od[k - 1].y_m))
-                    };
                     let (mut ss, mut cc) = (0.0, 0.0);
-                    for w in wps.windows(2) {
-                        let (dx, dy) = (w[1].x_m - w[0].x_m, w[1].y_m - w[0].y_m);
-                        if (dx * dx + dy * dy).sqrt() < 4.0 {
-                            continue;
-                        }
-                        let (Some(a), Some(b)) = (at(w[0].t_ns), at(w[1].t_ns)) else { continue };
-                        let d = (b.1 - a.1).atan2(b.0 - a.0) - dy.atan2(dx);
+                    for (d, _) in lodestone_mapping::eval::leg_heading_errors(ev, &model, 4.0) {
                         ss += d.sin();
                         cc += d.cos();
                     }

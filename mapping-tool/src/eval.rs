@@ -301,6 +301,31 @@ pub fn run_odometry(events: &[SensorEvent], start: &Waypoint, model: &StepModel)
     track
 }
 
+/// Per leg of at least `min_leg_m` between consecutive taps of a walk: the direction of the
+/// odometry's displacement over the leg minus the taps' direction (rad, wrapped) and the
+/// odometry's displacement (m). Odometry from the first tap with `model`; legs before the first
+/// estimate are left out. A diagnostic of the walk's heading error, never an evaluation.
+pub fn leg_heading_errors(events: &[SensorEvent], model: &StepModel, min_leg_m: f64) -> Vec<(f64, f64)> {
+    let wps = waypoints_of(events);
+    let Some(first) = wps.first() else { return Vec::new() };
+    let od = run_odometry(events, first, model).estimates;
+    let at = |t: TimeNs| {
+        let k = od.partition_point(|e| e.t_ns <= t);
+        (k > 0).then(|| (od[k - 1].x_m, od[k - 1].y_m))
+    };
+    let mut out = Vec::new();
+    for w in wps.windows(2) {
+        let (dx, dy) = (w[1].x_m - w[0].x_m, w[1].y_m - w[0].y_m);
+        if dx.hypot(dy) < min_leg_m {
+            continue;
+        }
+        let (Some(a), Some(b)) = (at(w[0].t_ns), at(w[1].t_ns)) else { continue };
+        let (ox, oy) = (b.0 - a.0, b.1 - a.1);
+        out.push((lodestone_core::math::wrap_angle(oy.atan2(ox) - dy.atan2(dx)), ox.hypot(oy)));
+    }
+    out
+}
+
 /// What [`run_odometry`] produced.
 #[derive(Debug, Clone, Default)]
 pub struct OdometryTrack {

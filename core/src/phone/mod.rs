@@ -494,34 +494,23 @@ impl Cells {
         }
         let (w, h) =
             (hi.0.saturating_sub(lo.0).saturating_add(1), hi.1.saturating_sub(lo.1).saturating_add(1));
-        if !pos.is_empty() && w > 0 && h > 0 && w.saturating_mul(h) <= 65_536 {
-            let mut ids = alloc::vec![u32::MAX; (w * h) as usize];
-            for p in pos {
-                let (ks, ws) = corners(p);
-                let mut idx = [0u32; 4];
-                for (i, k) in ks.iter().enumerate() {
-                    let slot = &mut ids[((k.1 - lo.1) * w + (k.0 - lo.0)) as usize];
-                    if *slot == u32::MAX {
-                        *slot = out.centres.len() as u32;
-                        out.centres.push(node(*k));
-                    }
-                    idx[i] = *slot;
-                }
-                out.of_particle.push((idx, ws));
-            }
-            return out;
-        }
-        let mut ids: BTreeMap<(i64, i64), u32> = BTreeMap::new();
+        // Node ids (u32::MAX: not met yet): dense over the bounding box when it is small.
+        let mut dense = (!pos.is_empty() && w > 0 && h > 0 && w.saturating_mul(h) <= 65_536)
+            .then(|| alloc::vec![u32::MAX; (w * h) as usize]);
+        let mut sparse: BTreeMap<(i64, i64), u32> = BTreeMap::new();
         for p in pos {
             let (ks, ws) = corners(p);
             let mut idx = [0u32; 4];
             for (i, k) in ks.iter().enumerate() {
-                let next = out.centres.len() as u32;
-                let id = *ids.entry(*k).or_insert(next);
-                if id == next {
+                let slot = match &mut dense {
+                    Some(ids) => &mut ids[((k.1 - lo.1) * w + (k.0 - lo.0)) as usize],
+                    None => sparse.entry(*k).or_insert(u32::MAX),
+                };
+                if *slot == u32::MAX {
+                    *slot = out.centres.len() as u32;
                     out.centres.push(node(*k));
                 }
-                idx[i] = id;
+                idx[i] = *slot;
             }
             out.of_particle.push((idx, ws));
         }
@@ -871,10 +860,13 @@ impl PhoneLocalizer {
             })
             .collect();
         let mut ll = alloc::vec![0.0f64; n];
-        let current: Vec<Vec2> =
-            self.pf.as_ref().map_or(Vec::new(), |pf| pf.particles().iter().map(|q| q.p).collect());
-        let current_cells =
-            hist.iter().any(|h| h.is_none()).then(|| Cells::of(&current, cfg.wifi_cell_m, cfg.wifi_bilinear));
+        // The current cloud's cells: for readings without a usable history entry (none yet,
+        // or one from before a re-initialisation) and for the non-detections.
+        let current_cells = (hist.iter().any(|h| h.is_none()) || !missing.is_empty()).then(|| {
+            let current: Vec<Vec2> =
+                self.pf.as_ref().map_or(Vec::new(), |pf| pf.particles().iter().map(|q| q.p).collect());
+            Cells::of(&current, cfg.wifi_cell_m, cfg.wifi_bilinear)
+        });
         for i in hist.iter().flatten() {
             let e = &mut self.history[*i];
             if e.cells.is_none() {
@@ -908,8 +900,7 @@ impl PhoneLocalizer {
             cells.spread(&per_cell, &mut ll);
             at = end;
         }
-        if !missing.is_empty() {
-            let cells = Cells::of(&current, cfg.wifi_cell_m, cfg.wifi_bilinear);
+        if let Some(cells) = current_cells.as_ref().filter(|_| !missing.is_empty()) {
             for &k in &missing {
                 let f = &maps.wifi.fields[k];
                 let vals: Vec<f64> = cells

@@ -12,6 +12,11 @@ fn maps(seed: u64) -> Arc<PhoneMaps> {
     Arc::new(PhoneMaps::from_surveys(plan, &[out.events.as_slice()]).unwrap())
 }
 
+/// A localizer on `maps` with the default step model and no survey calibration.
+fn localizer(maps: &Arc<PhoneMaps>, cfg: PhoneConfig) -> PhoneLocalizer {
+    PhoneLocalizer::new(Arc::clone(maps), cfg, GaitConfig::default(), Calibration::IDENTITY)
+}
+
 fn run(
     maps: &Arc<PhoneMaps>,
     walk_seed: u64,
@@ -29,7 +34,7 @@ fn run(
         .iter()
         .filter_map(|e| if let SensorEvent::Waypoint(w) = e { Some(*w) } else { None })
         .collect();
-    let mut loc = PhoneLocalizer::new(Arc::clone(maps), cfg, GaitConfig::default(), Calibration::IDENTITY);
+    let mut loc = localizer(maps, cfg);
     if start_known {
         loc.set_position(wps[0].t_ns, Vec2::new(wps[0].x_m, wps[0].y_m), 0.5);
     }
@@ -85,12 +90,7 @@ fn global_start_converges_from_wifi() {
 fn bad_input_is_counted_and_survived() {
     use crate::event::{MacAddress, Vec3Sample, WifiEntry};
     let m = maps(3);
-    let mut loc = PhoneLocalizer::new(
-        Arc::clone(&m),
-        PhoneConfig::default(),
-        GaitConfig::default(),
-        Calibration::IDENTITY,
-    );
+    let mut loc = localizer(&m, PhoneConfig::default());
     loc.set_position(0, Vec2::new(20.0, 11.5), 0.5);
     let unknown = WifiScan {
         t_ns: 1_000_000_000,
@@ -156,8 +156,7 @@ fn direction_prior_learns_a_heading_offset_on_straight_walks() {
     let maps = Arc::new(PhoneMaps::new(plan, crate::field::wifi::WifiMap::new(alloc::vec![]), None, None));
     let mean_bias = |direction_weight: f64| {
         let cfg = PhoneConfig { direction_weight, direction_temper: 0.3, ..PhoneConfig::default() };
-        let mut loc =
-            PhoneLocalizer::new(Arc::clone(&maps), cfg, GaitConfig::default(), Calibration::IDENTITY);
+        let mut loc = localizer(&maps, cfg);
         loc.set_position(0, Vec2::new(20.0, 100.0), 0.5);
         for k in 1..=60 {
             loc.apply_step(k * 500_000_000, 0.7, 0.2);
@@ -209,12 +208,7 @@ fn wall_direction_prior_peaks_along_the_walls() {
 #[test]
 fn injection_draws_stay_within_the_search_radius() {
     let m = maps(1);
-    let mut loc = PhoneLocalizer::new(
-        Arc::clone(&m),
-        PhoneConfig::default(),
-        GaitConfig::default(),
-        Calibration::IDENTITY,
-    );
+    let mut loc = localizer(&m, PhoneConfig::default());
     let truth = Vec2::new(30.0, 11.5);
     let readings: Vec<(usize, f64, TimeNs)> =
         (0..m.wifi.fields.len().min(8)).map(|k| (k, m.wifi.fields[k].predict(truth).mean_dbm, 0)).collect();
