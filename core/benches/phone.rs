@@ -47,6 +47,17 @@ fn benches(c: &mut Criterion) {
             BatchSize::LargeInput,
         )
     });
+    g.bench_function("motion update (straight step: wall-direction prior on)", |b| {
+        // Four straight steps before the measured one make it a straight step.
+        let straight = || {
+            let mut loc = fresh();
+            for k in 1..=4 {
+                loc.apply_step(k * 500_000_000, 0.7, 0.0);
+            }
+            loc
+        };
+        b.iter_batched_ref(straight, |loc| loc.apply_step(5 * 500_000_000, 0.7, 0.0), BatchSize::LargeInput)
+    });
     let mut scan = scan.clone();
     g.bench_function(format!("wifi update ({} entries)", scan.entries.len()), |b| {
         b.iter_batched_ref(
