@@ -117,6 +117,17 @@ impl MagneticMap {
             .all(|c| c.mean.spec == s && c.std.spec == s && c.mean.is_consistent() && c.std.is_consistent())
     }
 
+    /// The field magnitude alone (µT) and its variance (µT²) at `p`: what the magnitude
+    /// likelihood needs on every step for every particle — a quarter of [`predict`](Self::predict)'s
+    /// look-ups, same values.
+    #[inline]
+    pub fn magnitude(&self, p: Vec2) -> (f64, f64) {
+        let comp = &self.components[3];
+        let (idx, w) = comp.mean.spec.bilinear(p);
+        let s = comp.std.at_weights(&idx, &w);
+        (comp.mean.at_weights(&idx, &w), s * s + comp.hyper.noise_var)
+    }
+
     #[inline]
     pub fn predict(&self, p: Vec2) -> MagPrediction {
         // All grids share one spec (built so, checked when a bundle is decoded).

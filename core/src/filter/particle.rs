@@ -159,6 +159,11 @@ impl<S: Clone> ParticleFilter<S> {
         self.w.iter().copied()
     }
 
+    /// [`weights`](Self::weights) as a slice, in particle order.
+    pub fn weight_slice(&self) -> &[f64] {
+        &self.w
+    }
+
     /// Effective sample size of the normalised weights.
     pub fn ess(&self) -> f64 {
         let s2: f64 = self.weights().map(|w| w * w).sum();

@@ -452,6 +452,8 @@ struct Cells {
     of_particle: Vec<([u32; 4], [f64; 4])>,
     /// The nodes' positions, in the order the particles first reach them.
     centres: Vec<Vec2>,
+    /// Without interpolation each particle has one node (the first of its four, weight 1).
+    bilinear: bool,
 }
 
 impl Cells {
@@ -465,7 +467,7 @@ impl Cells {
         let grid = |p: &Vec2| (p.x / cell, p.y / cell);
         let corners = |p: &Vec2| {
             let (gx, gy) = grid(p);
-            let (fx, fy) = (libm::floor(gx), libm::floor(gy));
+            let (fx, fy) = (crate::math::floor(gx), crate::math::floor(gy));
             let k = (fx as i64, fy as i64);
             if bilinear {
                 let (u, v) = (gx - fx, gy - fy);
@@ -484,11 +486,11 @@ impl Cells {
             }
         };
         let node = |k: (i64, i64)| Vec2::new((k.0 as f64 + shift) * cell, (k.1 as f64 + shift) * cell);
-        let mut out = Cells { of_particle: Vec::with_capacity(pos.len()), centres: Vec::new() };
+        let mut out = Cells { of_particle: Vec::with_capacity(pos.len()), centres: Vec::new(), bilinear };
         let (mut lo, mut hi) = ((i64::MAX, i64::MAX), (i64::MIN, i64::MIN));
         for p in pos {
             let (gx, gy) = grid(p);
-            let k = (libm::floor(gx) as i64, libm::floor(gy) as i64);
+            let k = (crate::math::floor(gx) as i64, crate::math::floor(gy) as i64);
             lo = (lo.0.min(k.0), lo.1.min(k.1));
             hi = (hi.0.max(k.0.saturating_add(1)), hi.1.max(k.1.saturating_add(1)));
         }
@@ -501,7 +503,8 @@ impl Cells {
         for p in pos {
             let (ks, ws) = corners(p);
             let mut idx = [0u32; 4];
-            for (i, k) in ks.iter().enumerate() {
+            let used = if bilinear { 4 } else { 1 };
+            for (i, k) in ks.iter().take(used).enumerate() {
                 let slot = match &mut dense {
                     Some(ids) => &mut ids[((k.1 - lo.1) * w + (k.0 - lo.0)) as usize],
                     None => sparse.entry(*k).or_insert(u32::MAX),
@@ -512,6 +515,9 @@ impl Cells {
                 }
                 idx[i] = *slot;
             }
+            if !bilinear {
+                idx = [idx[0]; 4];
+            }
             out.of_particle.push((idx, ws));
         }
         out
@@ -519,6 +525,12 @@ impl Cells {
 
     /// Adds each particle's interpolated share of `per_node` to `ll`.
     fn spread(&self, per_node: &[f64], ll: &mut [f64]) {
+        if !self.bilinear {
+            for (l, (idx, _)) in ll.iter_mut().zip(&self.of_particle) {
+                *l += per_node[idx[0] as usize];
+            }
+            return;
+        }
         for (l, (idx, w)) in ll.iter_mut().zip(&self.of_particle) {
             *l += w[0] * per_node[idx[0] as usize]
                 + w[1] * per_node[idx[1] as usize]
@@ -736,9 +748,8 @@ impl PhoneLocalizer {
         {
             let temper = cfg.magnitude_temper;
             pf.update(|q| {
-                let pr = m.predict(q.p);
-                let v = pr.magnitude_var_ut2.max(1.0);
-                -0.5 * temper * (z - pr.magnitude_ut) * (z - pr.magnitude_ut) / v
+                let (mean, var) = m.magnitude(q.p);
+                -0.5 * temper * (z - mean) * (z - mean) / var.max(1.0)
             });
         }
         self.settle(t);
@@ -1035,27 +1046,34 @@ impl PhoneLocalizer {
         let t = self.last.map_or(t, |l| l.t_ns.max(t));
         let pf = self.pf.as_ref()?;
         let cell = 1.5;
-        let ws: Vec<f64> = pf.weights().collect();
-        let total: f64 = ws.iter().sum();
+        let ws = pf.weight_slice();
+        // One pass for the cloud's bounds and moments: total weight, Σw·p, Σw·|p|² (the
+        // spread about the cluster's mean follows from them) and Σw·heading bias.
+        let (mut lo, mut hi) =
+            (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+        let (mut total, mut sum_p, mut sum_p2, mut sum_bias) = (0.0, Vec2::default(), 0.0, 0.0);
+        for (q, &w) in pf.particles().iter().zip(ws) {
+            lo = Vec2::new(lo.x.min(q.p.x), lo.y.min(q.p.y));
+            hi = Vec2::new(hi.x.max(q.p.x), hi.y.max(q.p.y));
+            total += w;
+            sum_p = sum_p + q.p * w;
+            sum_p2 += w * (q.p.x * q.p.x + q.p.y * q.p.y);
+            sum_bias += w * q.heading_bias;
+        }
         if total.is_nan() || total <= 0.0 {
             return None;
         }
         // Weight per 1.5 m cell on a dense grid over the cloud (a sorted map when it is spread
         // over a large area, e.g. right after a global start).
-        let (mut lo, mut hi) =
-            (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
-        for q in pf.particles() {
-            lo = Vec2::new(lo.x.min(q.p.x), lo.y.min(q.p.y));
-            hi = Vec2::new(hi.x.max(q.p.x), hi.y.max(q.p.y));
-        }
-        let key =
-            |p: Vec2| (libm::floor((p.x - lo.x) / cell) as i64, libm::floor((p.y - lo.y) / cell) as i64);
+        let key = |p: Vec2| {
+            (crate::math::floor((p.x - lo.x) / cell) as i64, crate::math::floor((p.y - lo.y) / cell) as i64)
+        };
         let (kx, ky) = key(hi);
         // Saturating: a cloud set kilometres wide (a bad start) takes the sorted-map path.
         let (nx, ny) = (kx.saturating_add(1).max(1) as usize, ky.saturating_add(1).max(1) as usize);
         let best: (i64, i64) = if nx.saturating_mul(ny) <= 65_536 {
             let mut grid = alloc::vec![0.0f64; nx * ny];
-            for (q, w) in pf.particles().iter().zip(&ws) {
+            for (q, w) in pf.particles().iter().zip(ws) {
                 let (i, j) = key(q.p);
                 grid[j as usize * nx + i as usize] += w;
             }
@@ -1084,7 +1102,7 @@ impl PhoneLocalizer {
             best.0
         } else {
             let mut cells: BTreeMap<(i64, i64), f64> = BTreeMap::new();
-            for (q, w) in pf.particles().iter().zip(&ws) {
+            for (q, w) in pf.particles().iter().zip(ws) {
                 *cells.entry(key(q.p)).or_default() += w;
             }
             let mut best = ((0, 0), f64::NEG_INFINITY);
@@ -1100,10 +1118,11 @@ impl PhoneLocalizer {
             best.0
         };
         let center = Vec2::new(lo.x + (best.0 as f64 + 0.5) * cell, lo.y + (best.1 as f64 + 0.5) * cell);
-        let radius = self.cfg.cluster_radius_m;
+        let r2 = self.cfg.cluster_radius_m * self.cfg.cluster_radius_m;
         let (mut sw, mut sx, mut sy) = (0.0, 0.0, 0.0);
-        for (q, w) in pf.particles().iter().zip(&ws) {
-            if q.p.distance(center) <= radius {
+        for (q, &w) in pf.particles().iter().zip(ws) {
+            let d = q.p - center;
+            if d.x * d.x + d.y * d.y <= r2 {
                 sw += w;
                 sx += w * q.p.x;
                 sy += w * q.p.y;
@@ -1113,19 +1132,14 @@ impl PhoneLocalizer {
             return None;
         }
         let mean = Vec2::new(sx / sw, sy / sw);
-        let var: f64 = pf
-            .particles()
-            .iter()
-            .zip(&ws)
-            .map(|(q, w)| {
-                let d = q.p.distance(mean);
-                w * d * d
-            })
-            .sum::<f64>();
-        let heading = self.odo.heading_world_rad().map(|h| {
-            let b: f64 = pf.particles().iter().zip(&ws).map(|(q, w)| w * q.heading_bias).sum::<f64>() / total;
-            crate::math::wrap_angle(h + self.cal.heading_offset_rad + b)
-        });
+        // Σw·|p − mean|² = Σw·|p|² − 2 mean·Σw·p + |mean|²·Σw (never below 0 in exact arithmetic).
+        let var = (sum_p2 - 2.0 * (mean.x * sum_p.x + mean.y * sum_p.y)
+            + (mean.x * mean.x + mean.y * mean.y) * total)
+            .max(0.0);
+        let heading = self
+            .odo
+            .heading_world_rad()
+            .map(|h| crate::math::wrap_angle(h + self.cal.heading_offset_rad + sum_bias / total));
         let e = PositionEstimate {
             t_ns: t,
             x_m: mean.x,
