@@ -393,8 +393,10 @@ impl Clearance {
             return 0.0;
         }
         let (ix, iy) = (gx as usize, gy as usize);
-        let (dx, dy) = ((gx - ix as f64 - 0.5) * self.cell, (gy - iy as f64 - 0.5) * self.cell);
-        self.d[iy * self.nx + ix] as f64 - libm::sqrt(dx * dx + dy * dy)
+        let (dx, dy) = ((gx - ix as f64 - 0.5).abs() * self.cell, (gy - iy as f64 - 0.5).abs() * self.cell);
+        // |(dx, dy)| ≤ max + (√2 − 1)·min (within 8 %, no square root): the bound stays a
+        // lower bound, and a looser one only sends a move to the exact wall test.
+        self.d[iy * self.nx + ix] as f64 - (dx.max(dy) + 0.414_213_6 * dx.min(dy))
     }
 }
 
