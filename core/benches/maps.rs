@@ -57,6 +57,16 @@ fn benches(c: &mut Criterion) {
             black_box(acc)
         })
     });
+    g.bench_function("magnetic magnitude per position (what each step reads)", |bch| {
+        bch.iter(|| {
+            let mut acc = 0.0;
+            for p in particles.iter() {
+                let (m, v) = mag.magnitude(*p);
+                acc += m + v;
+            }
+            black_box(acc)
+        })
+    });
     g.bench_function("bssid index lookup (binary search)", |bch| {
         bch.iter(|| {
             let mut n = 0;
