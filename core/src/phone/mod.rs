@@ -1049,17 +1049,20 @@ impl PhoneLocalizer {
         let pf = self.pf.as_ref()?;
         let cell = 1.5;
         let ws = pf.weight_slice();
-        // One pass for the cloud's bounds and moments: total weight, Σw·p, Σw·|p|² (the
-        // spread about the cluster's mean follows from them) and Σw·heading bias.
+        // One pass for the cloud's bounds and moments: total weight, Σw·d, Σw·|d|² with d
+        // the offset from the first particle (small numbers even in a plan with large
+        // coordinates; the spread about the cluster's mean follows from them) and Σw·bias.
+        let o = pf.particles().first().map_or(Vec2::default(), |q| q.p);
         let (mut lo, mut hi) =
             (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
-        let (mut total, mut sum_p, mut sum_p2, mut sum_bias) = (0.0, Vec2::default(), 0.0, 0.0);
+        let (mut total, mut sum_d, mut sum_d2, mut sum_bias) = (0.0, Vec2::default(), 0.0, 0.0);
         for (q, &w) in pf.particles().iter().zip(ws) {
             lo = Vec2::new(lo.x.min(q.p.x), lo.y.min(q.p.y));
             hi = Vec2::new(hi.x.max(q.p.x), hi.y.max(q.p.y));
+            let d = q.p - o;
             total += w;
-            sum_p = sum_p + q.p * w;
-            sum_p2 += w * (q.p.x * q.p.x + q.p.y * q.p.y);
+            sum_d = sum_d + d * w;
+            sum_d2 += w * (d.x * d.x + d.y * d.y);
             sum_bias += w * q.heading_bias;
         }
         if total.is_nan() || total <= 0.0 {
@@ -1134,10 +1137,10 @@ impl PhoneLocalizer {
             return None;
         }
         let mean = Vec2::new(sx / sw, sy / sw);
-        // Σw·|p − mean|² = Σw·|p|² − 2 mean·Σw·p + |mean|²·Σw (never below 0 in exact arithmetic).
-        let var = (sum_p2 - 2.0 * (mean.x * sum_p.x + mean.y * sum_p.y)
-            + (mean.x * mean.x + mean.y * mean.y) * total)
-            .max(0.0);
+        // Σw·|p − mean|² = Σw·|d|² − 2 m·Σw·d + |m|²·Σw with m = mean − o (never below 0 in
+        // exact arithmetic).
+        let m = mean - o;
+        let var = (sum_d2 - 2.0 * (m.x * sum_d.x + m.y * sum_d.y) + (m.x * m.x + m.y * m.y) * total).max(0.0);
         let heading = self
             .odo
             .heading_world_rad()

@@ -224,3 +224,18 @@ fn injection_draws_stay_within_the_search_radius() {
     assert!(mean.distance(truth) < mean.distance(centre), "{mean:?}");
     assert!(loc.sample_from_wifi(&readings, 300, Some((Vec2::new(1e4, 1e4), 5.0))).is_empty());
 }
+
+/// The estimate's accuracy radius is the weighted RMS distance of the whole cloud from the
+/// estimate (computed from moments in one pass; checked here against the direct sum).
+#[test]
+fn accuracy_radius_is_the_clouds_rms_distance_from_the_estimate() {
+    let m = maps(1);
+    let mut loc = localizer(&m, PhoneConfig::default());
+    loc.set_position(0, Vec2::new(20.0, 11.5), 2.0);
+    let e = loc.estimate().expect("an estimate after the start");
+    let ps = loc.particles();
+    let c = Vec2::new(e.x_m, e.y_m);
+    let direct = libm::sqrt(ps.iter().map(|q| q.p.distance(c) * q.p.distance(c)).sum::<f64>() / ps.len() as f64);
+    assert!(direct > 1.0, "a 2 m start spread: {direct}");
+    assert!((e.accuracy_m - direct).abs() < 1e-9, "{} vs {direct}", e.accuracy_m);
+}
