@@ -235,7 +235,8 @@ fn accuracy_radius_is_the_clouds_rms_distance_from_the_estimate() {
     let e = loc.estimate().expect("an estimate after the start");
     let ps = loc.particles();
     let c = Vec2::new(e.x_m, e.y_m);
-    let direct = libm::sqrt(ps.iter().map(|q| q.p.distance(c) * q.p.distance(c)).sum::<f64>() / ps.len() as f64);
+    let direct =
+        libm::sqrt(ps.iter().map(|q| q.p.distance(c) * q.p.distance(c)).sum::<f64>() / ps.len() as f64);
     assert!(direct > 1.0, "a 2 m start spread: {direct}");
     assert!((e.accuracy_m - direct).abs() < 1e-9, "{} vs {direct}", e.accuracy_m);
 }
