@@ -31,22 +31,16 @@ fn main() -> anyhow::Result<()> {
     let dir = std::path::PathBuf::from(std::env::args().nth(1).expect("floor dir"));
     let threads = lodestone_mapping::import::default_threads();
     let (floor, test, surveys) = lodestone_mapping::eval::load_floor_split(&dir, 5, threads)?;
-    let walls: Vec<(f64, f64)> = floor
-        .plan
-        .walls()
-        .iter()
-        .map(|w| {
-            let d = w.segment.b - w.segment.a;
-            (d.y.atan2(d.x), d.x.hypot(d.y))
-        })
-        .collect();
+    // The plan's length-weighted wall directions (the filter's own 1° histogram) in 10° bins.
+    let walls: Vec<f64> =
+        lodestone_core::phone::wall_directions(&floor.plan).chunks(10).map(|c| c.iter().sum()).collect();
     let p = |name: &str, h: Vec<f64>| {
         println!("{name:8} {}", h.iter().map(|v| format!("{:4.0}", 100.0 * v)).collect::<Vec<_>>().join(""));
     };
     println!("{:8} {}", "deg", (0..18).map(|i| format!("{:4}", i * 10)).collect::<String>());
     p("surveys", hist(&legs(&surveys)));
     p("tests", hist(&legs(&test)));
-    p("walls", hist(&walls));
+    p("walls", walls);
     // Odometry leg direction minus the taps' direction, per leg ≥ 4 m with ≥ 2 m of odometry,
     // over the survey and test walks (the step model calibrated on all surveys: a
     // diagnostic, not an evaluation).
