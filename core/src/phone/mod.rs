@@ -444,6 +444,11 @@ pub struct PhoneLocalizer {
     init_rng: FilterRng,
 }
 
+/// The Wi-Fi lattice's cell (m): the setting when it is usable, else 1 m.
+fn lattice_cell(cell_m: f64) -> f64 {
+    if cell_m.is_finite() && cell_m >= 0.1 { cell_m } else { 1.0 }
+}
+
 /// Where a scan's likelihood is evaluated: on the nodes of a lattice of `wifi_cell_m`, and
 /// each particle's value interpolated bilinearly from the four nodes around it (or, with
 /// `bilinear` off, the centre of its cell). The maps' mean grids are 2 m, so a 2 m lattice
@@ -462,7 +467,7 @@ impl Cells {
     /// A dense index over the cloud's bounding box when it is small (the usual case), a
     /// sorted map otherwise.
     fn of(pos: &[Vec2], cell: f64, bilinear: bool) -> Cells {
-        let cell = if cell.is_finite() && cell >= 0.1 { cell } else { 1.0 };
+        let cell = lattice_cell(cell);
         // Lattice coordinates of a position: nodes at multiples of `cell` (bilinear), cell
         // centres otherwise.
         let shift = if bilinear { 0.0 } else { 0.5 };
@@ -997,6 +1002,16 @@ impl PhoneLocalizer {
         // likelihood changes.
         let m = if near.is_some() { (n * 2).clamp(300, 2000) } else { (n * 10).clamp(2000, 50_000) };
         let temper = scan_temper(readings.len(), cfg.wifi_correlation);
+        // The likelihood on the lattice of the Wi-Fi update (the centres of its cells):
+        // candidates in one cell share its value, so a draw costs one evaluation per occupied
+        // cell, not one per candidate (thousands of candidates fall in a few hundred cells).
+        let cell = lattice_cell(cfg.wifi_cell_m);
+        let key = |v: f64| crate::math::floor(v / cell) as i64;
+        let (kx0, ky0) = (key(b.min.x), key(b.min.y));
+        let (nx, ny) = ((key(b.max.x) - kx0 + 1).max(0) as usize, (key(b.max.y) - ky0 + 1).max(0) as usize);
+        // A memo per cell (NaN: not evaluated yet) unless the box is vast.
+        let mut memo =
+            if nx.saturating_mul(ny) <= 1 << 20 { alloc::vec![f64::NAN; nx * ny] } else { Vec::new() };
         let mut cands: Vec<(Vec2, f64)> = Vec::with_capacity(m);
         let mut tries = 0;
         while cands.len() < m && tries < 50 * m {
@@ -1008,10 +1023,26 @@ impl PhoneLocalizer {
             if !maps.plan.is_inside(p) || near.is_some_and(|(c, r)| p.distance(c) > r) {
                 continue;
             }
-            let l: f64 = readings
-                .iter()
-                .map(|(k, z, _)| reading_loglik(maps.wifi.fields[*k].predict(p), *z, &cfg))
-                .sum();
+            let (kx, ky) = (key(p.x), key(p.y));
+            let slot = if memo.is_empty() {
+                usize::MAX
+            } else {
+                (kx - kx0).clamp(0, nx as i64 - 1) as usize + (ky - ky0).clamp(0, ny as i64 - 1) as usize * nx
+            };
+            let l = match memo.get(slot) {
+                Some(l) if !l.is_nan() => *l,
+                _ => {
+                    let c = Vec2::new((kx as f64 + 0.5) * cell, (ky as f64 + 0.5) * cell);
+                    let l: f64 = readings
+                        .iter()
+                        .map(|(k, z, _)| reading_loglik(maps.wifi.fields[*k].predict(c), *z, &cfg))
+                        .sum();
+                    if let Some(v) = memo.get_mut(slot) {
+                        *v = l;
+                    }
+                    l
+                }
+            };
             cands.push((p, temper * l));
         }
         if cands.is_empty() {
@@ -1192,8 +1223,9 @@ fn reading_loglik(pr: crate::field::wifi::WifiPrediction, z: f64, cfg: &PhoneCon
 /// log p_detect + log t_ν(r; 0, var) (up to a constant).
 #[inline]
 fn residual_loglik(r: f64, var: f64, p_detect: f64, nu: f64) -> f64 {
-    libm::log(p_detect.clamp(0.02, 1.0))
-        - 0.5 * libm::log(var)
+    // log p − ½·log var − ½(ν+1)·log(1 + r²/(ν·var)), the first two terms in one logarithm
+    // (the hot loop of every scan: two logarithms instead of three).
+    libm::log(p_detect.clamp(0.02, 1.0) / libm::sqrt(var))
         - 0.5 * (nu + 1.0) * libm::log(1.0 + r * r / (var * nu))
 }
 
