@@ -123,6 +123,13 @@ pub struct PhoneConfig {
     /// `straight_tolerance_rad` of it.
     pub straight_tolerance_rad: f64,
     pub straight_window: usize,
+    /// Gyroscope white noise of the localizer's own orientation filter (rad/s/√Hz). The
+    /// odometry's default is 0.01 (the sensor's noise); inside the localizer the larger value
+    /// acts as process noise for attitude errors the gyro model leaves out, so gravity and
+    /// the compass correct the attitude sooner. 0.05 was chosen by cross-validation over the
+    /// surveys (mean 3.62 → 3.45 m, p90 8.1 → 7.2 m on site1/F1); the simulated office,
+    /// whose gyro has no such errors, does better with 0.01.
+    pub gyro_noise: f64,
 }
 
 impl Default for PhoneConfig {
@@ -162,6 +169,7 @@ impl Default for PhoneConfig {
             direction_temper: 0.3,
             straight_tolerance_rad: 0.26,
             straight_window: 4,
+            gyro_noise: 0.05,
         }
     }
 }
@@ -568,7 +576,10 @@ impl PhoneLocalizer {
         PhoneLocalizer {
             cfg,
             maps,
-            odo: GaitOdometry::new(gait, OrientationConfig::default()),
+            odo: GaitOdometry::new(
+                gait,
+                OrientationConfig { gyro_noise: cfg.gyro_noise, ..OrientationConfig::default() },
+            ),
             cal,
             pf: None,
             history: VecDeque::new(),
