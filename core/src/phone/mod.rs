@@ -1015,11 +1015,13 @@ impl PhoneLocalizer {
         let temper = scan_temper(readings.len(), cfg.wifi_correlation);
         // The likelihood on the lattice of the Wi-Fi update (the centres of its cells):
         // candidates in one cell share its value, so a draw costs one evaluation per occupied
-        // cell, not one per candidate (thousands of candidates fall in a few hundred cells).
+        // cell, not one per candidate (in a 15 m search disc most candidates share a cell; in
+        // a draw over a whole mall floor about a quarter do).
         let cell = lattice_cell(cfg.wifi_cell_m);
         let key = |v: f64| crate::math::floor(v / cell) as i64;
         let (kx0, ky0) = (key(b.min.x), key(b.min.y));
-        let (nx, ny) = ((key(b.max.x) - kx0 + 1).max(0) as usize, (key(b.max.y) - ky0 + 1).max(0) as usize);
+        let span = |hi: i64, lo: i64| hi.saturating_sub(lo).saturating_add(1).max(0) as usize;
+        let (nx, ny) = (span(key(b.max.x), kx0), span(key(b.max.y), ky0));
         // A memo per cell (NaN: not evaluated yet) unless the box is vast.
         let mut memo =
             if nx.saturating_mul(ny) <= 1 << 20 { alloc::vec![f64::NAN; nx * ny] } else { Vec::new() };
@@ -1038,7 +1040,8 @@ impl PhoneLocalizer {
             let slot = if memo.is_empty() {
                 usize::MAX
             } else {
-                (kx - kx0).clamp(0, nx as i64 - 1) as usize + (ky - ky0).clamp(0, ny as i64 - 1) as usize * nx
+                kx.saturating_sub(kx0).clamp(0, nx as i64 - 1) as usize
+                    + ky.saturating_sub(ky0).clamp(0, ny as i64 - 1) as usize * nx
             };
             let l = match memo.get(slot) {
                 Some(l) if !l.is_nan() => *l,
