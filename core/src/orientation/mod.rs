@@ -41,6 +41,12 @@ pub struct OrientationConfig {
     pub gyro_noise: f64,
     /// Gyro bias random walk (rad/s/√s).
     pub gyro_bias_walk: f64,
+    /// Extra random walk of the attitude about the horizontal axes (rad/√s), on top of the
+    /// gyro's noise: tilt errors the gyro model leaves out (a phone swaying in the hand, gyro
+    /// scale and axis errors), which gravity then corrects sooner. 0 by default (the
+    /// odometry and the map builder); the localizer sets its own
+    /// (`PhoneConfig::tilt_noise`).
+    pub tilt_walk: f64,
     /// Attitude random walk used when there is no gyroscope (rad/√s).
     pub no_gyro_walk: f64,
     /// Base noise of the gravity direction (rad).
@@ -70,6 +76,7 @@ impl Default for OrientationConfig {
         OrientationConfig {
             gyro_noise: 0.01,
             gyro_bias_walk: 1e-4,
+            tilt_walk: 0.0,
             no_gyro_walk: 0.8,
             accel_noise: 0.03,
             accel_gate_mps2: 4.0,
@@ -329,6 +336,10 @@ impl OrientationFilter {
                 }
             }
         }
+        // The error state's attitude is in the world frame: axes 0 and 1 are the tilt.
+        let tw = self.cfg.tilt_walk * self.cfg.tilt_walk * dt;
+        qn[(0, 0)] += tw;
+        qn[(1, 1)] += tw;
         self.p = f * self.p * f.transpose() + qn;
     }
 

@@ -155,3 +155,23 @@ fn degenerate_first_samples_initialise_to_a_finite_attitude() {
         assert!((up.z - 1.0).abs() < 1e-6, "{a:?} {m:?}: up {up:?}");
     }
 }
+
+/// The tilt random walk widens only the tilt part of the attitude uncertainty (gravity then
+/// corrects tilt sooner), and a still phone still converges with it.
+#[test]
+fn tilt_walk_widens_the_tilt_variance_only() {
+    let truth = UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1);
+    let run = |tilt_walk: f64| {
+        let mut f = OrientationFilter::new(OrientationConfig { tilt_walk, ..OrientationConfig::default() });
+        feed_static(&mut f, truth, 20.0, true);
+        (f.covariance(), f.attitude().angle_to(&truth).to_degrees())
+    };
+    let (p0, _) = run(0.0);
+    let (p1, err) = run(0.08);
+    assert!(err < 1.5, "{err}°");
+    for i in 0..2 {
+        assert!(p1[(i, i)] > 2.0 * p0[(i, i)], "tilt axis {i}: {} vs {}", p1[(i, i)], p0[(i, i)]);
+    }
+    let yaw_ratio = p1[(2, 2)] / p0[(2, 2)];
+    assert!((yaw_ratio - 1.0).abs() < 0.05, "yaw variance changed by {yaw_ratio}");
+}

@@ -123,13 +123,13 @@ pub struct PhoneConfig {
     /// `straight_tolerance_rad` of it.
     pub straight_tolerance_rad: f64,
     pub straight_window: usize,
-    /// Gyroscope white noise of the localizer's own orientation filter (rad/s/√Hz). The
-    /// odometry's default is 0.01 (the sensor's noise); inside the localizer the larger value
-    /// acts as process noise for attitude errors the gyro model leaves out, so gravity and
-    /// the compass correct the attitude sooner. 0.05 was chosen by cross-validation over the
-    /// surveys (mean 3.62 → 3.45 m, p90 8.1 → 7.2 m on site1/F1); the simulated office,
-    /// whose gyro has no such errors, does better with 0.01.
-    pub gyro_noise: f64,
+    /// Tilt random walk of the localizer's own orientation filter (rad/√s; the odometry's
+    /// is 0, see `OrientationConfig::tilt_walk`): lets gravity correct tilt errors the gyro
+    /// model leaves out. 0.08 was chosen by cross-validation over the surveys (five seeds:
+    /// mean 3.62 → 3.41 m, p90 7.9 → 7.1 m on site1/F1; a larger gyro noise on every axis,
+    /// tried first, gave 3.47 m, and the gain came from the tilt axes alone). The simulated
+    /// office, whose gyro has no such errors, does not gain from it.
+    pub tilt_noise: f64,
 }
 
 impl Default for PhoneConfig {
@@ -169,7 +169,7 @@ impl Default for PhoneConfig {
             direction_temper: 0.3,
             straight_tolerance_rad: 0.26,
             straight_window: 4,
-            gyro_noise: 0.05,
+            tilt_noise: 0.08,
         }
     }
 }
@@ -578,7 +578,7 @@ impl PhoneLocalizer {
             maps,
             odo: GaitOdometry::new(
                 gait,
-                OrientationConfig { gyro_noise: cfg.gyro_noise, ..OrientationConfig::default() },
+                OrientationConfig { tilt_walk: cfg.tilt_noise, ..OrientationConfig::default() },
             ),
             cal,
             pf: None,

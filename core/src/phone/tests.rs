@@ -65,8 +65,8 @@ fn same_seed_same_result() {
 
 #[test]
 fn office_walk_errors_stay_bounded_with_and_without_wifi() {
-    // Measured (`lodestone demo --seed 1/2/3`): 1.15 / 2.05 / 5.43 m with Wi-Fi, 1.74 / 5.40 /
-    // 6.20 m without (ten seeds: 2.19 / 3.51 m mean, `pf_floor office 10`) — the office goal
+    // Measured (`lodestone demo --seed 1/2/3`): 1.25 / 2.09 / 1.77 m with Wi-Fi, 1.20 / 5.23 /
+    // 6.86 m without (ten seeds: 2.35 / 4.01 m mean, `pf_floor office 10`) — the office goal
     // (1.0 / 1.5 m) is not met; this is a regression bound on the good case.
     let m = maps(1);
     let (with, _) = run(&m, 1001, 1, PhoneConfig { seed: 1, ..PhoneConfig::default() }, true);
