@@ -42,8 +42,8 @@ pub struct OrientationConfig {
     /// Gyro bias random walk (rad/s/√s).
     pub gyro_bias_walk: f64,
     /// Extra random walk of the attitude about the horizontal axes (rad/√s), on top of the
-    /// gyro's noise: tilt errors the gyro model leaves out (a phone swaying in the hand, gyro
-    /// scale and axis errors), which gravity then corrects sooner. 0 by default (the
+    /// gyro's noise: tilt errors the gyro model leaves out (presumably hand sway and gyro
+    /// scale or axis errors; not measured), which gravity then corrects sooner. 0 by default (the
     /// odometry and the map builder); the localizer sets its own
     /// (`PhoneConfig::tilt_noise`).
     pub tilt_walk: f64,
