@@ -457,6 +457,18 @@ fn lattice_cell(cell_m: f64) -> f64 {
     if cell_m.is_finite() && cell_m >= 0.1 { cell_m } else { 1.0 }
 }
 
+/// The lattice cell holding `p` (integer coordinates: p lies in [k, k + 1)·cell).
+#[inline]
+fn lattice_key(p: Vec2, cell: f64) -> (i64, i64) {
+    (crate::math::floor(p.x / cell) as i64, crate::math::floor(p.y / cell) as i64)
+}
+
+/// The point at `k + shift` (in cells): the cell's corner node (shift 0) or centre (0.5).
+#[inline]
+fn lattice_point(k: (i64, i64), cell: f64, shift: f64) -> Vec2 {
+    Vec2::new((k.0 as f64 + shift) * cell, (k.1 as f64 + shift) * cell)
+}
+
 /// Where a scan's likelihood is evaluated: on the nodes of a lattice of `wifi_cell_m`, and
 /// each particle's value interpolated bilinearly from the four nodes around it (or, with
 /// `bilinear` off, the centre of its cell). The maps' mean grids are 2 m, so a 2 m lattice
@@ -500,12 +512,11 @@ impl Cells {
                 ([k; 4], [1.0, 0.0, 0.0, 0.0])
             }
         };
-        let node = |k: (i64, i64)| Vec2::new((k.0 as f64 + shift) * cell, (k.1 as f64 + shift) * cell);
+        let node = |k: (i64, i64)| lattice_point(k, cell, shift);
         let mut out = Cells { of_particle: Vec::with_capacity(pos.len()), centres: Vec::new(), bilinear };
         let (mut lo, mut hi) = ((i64::MAX, i64::MAX), (i64::MIN, i64::MIN));
         for p in pos {
-            let (gx, gy) = grid(p);
-            let k = (crate::math::floor(gx) as i64, crate::math::floor(gy) as i64);
+            let k = lattice_key(*p, cell);
             lo = (lo.0.min(k.0), lo.1.min(k.1));
             hi = (hi.0.max(k.0.saturating_add(1)), hi.1.max(k.1.saturating_add(1)));
         }
@@ -1018,10 +1029,9 @@ impl PhoneLocalizer {
         // cell, not one per candidate (in a 15 m search disc most candidates share a cell; in
         // a draw over a whole mall floor about a quarter do).
         let cell = lattice_cell(cfg.wifi_cell_m);
-        let key = |v: f64| crate::math::floor(v / cell) as i64;
-        let (kx0, ky0) = (key(b.min.x), key(b.min.y));
+        let ((kx0, ky0), (kx1, ky1)) = (lattice_key(b.min, cell), lattice_key(b.max, cell));
         let span = |hi: i64, lo: i64| hi.saturating_sub(lo).saturating_add(1).max(0) as usize;
-        let (nx, ny) = (span(key(b.max.x), kx0), span(key(b.max.y), ky0));
+        let (nx, ny) = (span(kx1, kx0), span(ky1, ky0));
         // A memo per cell (NaN: not evaluated yet) unless the box is vast.
         let mut memo =
             if nx.saturating_mul(ny) <= 1 << 20 { alloc::vec![f64::NAN; nx * ny] } else { Vec::new() };
@@ -1036,7 +1046,7 @@ impl PhoneLocalizer {
             if !maps.plan.is_inside(p) || near.is_some_and(|(c, r)| p.distance(c) > r) {
                 continue;
             }
-            let (kx, ky) = (key(p.x), key(p.y));
+            let (kx, ky) = lattice_key(p, cell);
             let slot = if memo.is_empty() {
                 usize::MAX
             } else {
@@ -1046,7 +1056,7 @@ impl PhoneLocalizer {
             let l = match memo.get(slot) {
                 Some(l) if !l.is_nan() => *l,
                 _ => {
-                    let c = Vec2::new((kx as f64 + 0.5) * cell, (ky as f64 + 0.5) * cell);
+                    let c = lattice_point((kx, ky), cell, 0.5);
                     let l: f64 = readings
                         .iter()
                         .map(|(k, z, _)| reading_loglik(maps.wifi.fields[*k].predict(c), *z, &cfg))
