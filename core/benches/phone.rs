@@ -1,5 +1,6 @@
 //! Particle-filter costs at 1000 particles on the office maps: one motion update (odometry
-//! step with walls, path prior and noise), one Wi-Fi update (a real simulated scan).
+//! step with walls, path prior and noise), one Wi-Fi update (a real simulated scan), and the
+//! global start's draw of the cloud from one scan.
 //!
 //!     cargo bench -p lodestone-core --bench phone
 
@@ -73,6 +74,31 @@ fn benches(c: &mut Criterion) {
             BatchSize::LargeInput,
         )
     });
+    // Global start: the first informative scan seeds the cloud by drawing 1000 particles from
+    // the Wi-Fi likelihood over the whole floor (10 000 candidates on the update's lattice).
+    let first = scan.clone();
+    g.bench_function(
+        format!("global start: cloud drawn from one scan ({} entries)", first.entries.len()),
+        |b| {
+            let global = || {
+                PhoneLocalizer::new(
+                    Arc::clone(&maps),
+                    PhoneConfig { global: true, ..PhoneConfig::default() },
+                    GaitConfig::default(),
+                    Calibration::IDENTITY,
+                )
+            };
+            b.iter_batched_ref(
+                global,
+                |loc| {
+                    let e = loc.push(&SensorEvent::Wifi(first.clone()));
+                    assert!(e.is_some(), "the scan seeds the cloud");
+                    e
+                },
+                BatchSize::LargeInput,
+            )
+        },
+    );
     g.finish();
 }
 
