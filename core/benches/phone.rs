@@ -1,6 +1,6 @@
 //! Particle-filter costs at 1000 particles on the office maps: one motion update (odometry
 //! step with walls, path prior and noise), one Wi-Fi update (a real simulated scan), and the
-//! global start's draw of the cloud from one scan.
+//! global start's draw of the cloud from one scan; and the wall test of one move.
 //!
 //!     cargo bench -p lodestone-core --bench phone
 
@@ -35,6 +35,29 @@ fn benches(c: &mut Criterion) {
         loc.set_position(0, Vec2::new(20.0, 11.5), 1.0);
         loc
     };
+    // The wall test of one 0.7 m move anywhere in the office: the localizer's (clearance
+    // shortcuts, then the start cell's wall list) against the plan's index walk.
+    let moves: Vec<(Vec2, Vec2)> = (0..4096u64)
+        .map(|i| {
+            let a = Vec2::new((i % 397) as f64 * 0.1, (i % 251) as f64 * 0.1);
+            (a, a + Vec2::new((i as f64).cos() * 0.7, (i as f64).sin() * 0.7))
+        })
+        .collect();
+    let mut g = c.benchmark_group("phone_wall_test");
+    g.throughput(Throughput::Elements(1));
+    for (name, fast) in
+        [("check_move, 0.7 m move (PhoneMaps)", true), ("check_move, 0.7 m move (FloorPlan)", false)]
+    {
+        g.bench_function(name, |b| {
+            let mut i = 0;
+            b.iter(|| {
+                i = (i + 1) % moves.len();
+                let (p, q) = moves[i];
+                std::hint::black_box(if fast { maps.check_move(p, q) } else { maps.plan.check_move(p, q) })
+            })
+        });
+    }
+    g.finish();
     let mut g = c.benchmark_group("phone_pf_1000");
     g.throughput(Throughput::Elements(1));
     g.bench_function("motion update (one step, walls, path prior)", |b| {

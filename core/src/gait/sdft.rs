@@ -150,8 +150,14 @@ impl SlidingDft {
         let mut acc = Complex::default();
         let step = Complex::from_polar(1.0, -omega);
         let mut w = Complex::new(1.0, 0.0);
-        for i in self.n - m..self.n {
-            let x = self.buf[(self.head + i) % self.n];
+        // The ring's last m samples, oldest first, as one or two slices (no modulo per sample).
+        let first = (self.head + self.n - m) % self.n;
+        let (older, newer) = if first + m <= self.n {
+            (&self.buf[first..first + m], &self.buf[..0])
+        } else {
+            (&self.buf[first..], &self.buf[..first + m - self.n])
+        };
+        for &x in older.iter().chain(newer) {
             acc = acc.plus(w.scale(x));
             w = w.times(step);
         }
@@ -209,6 +215,26 @@ mod tests {
                     let got = s.bins()[k];
                     assert!((got.re - want.re).abs() < 1e-9 && (got.im - want.im).abs() < 1e-9);
                 }
+            }
+        }
+    }
+
+    /// The DFT of the last m samples equals the plain sum over the window's tail, wherever
+    /// the ring's head is (the tail in one piece or split at the ring's end).
+    #[test]
+    fn recent_dft_is_the_sum_over_the_windows_tail() {
+        let n = 50;
+        let mut s = SlidingDft::new(n, &[0.3]);
+        for i in 0..173 {
+            s.push(signal(i));
+            for m in [1, 7, 25, 49, 50] {
+                let omega = 0.41;
+                let mut want = Complex::default();
+                for (j, x) in s.window().skip(n - m).enumerate() {
+                    want = want.plus(Complex::from_polar(x, -omega * j as f64));
+                }
+                let got = s.direct_recent(omega, m);
+                assert!((got.re - want.re).abs() < 1e-9 && (got.im - want.im).abs() < 1e-9, "{i} {m}");
             }
         }
     }

@@ -228,14 +228,23 @@ impl PhoneMaps {
         Some(PhoneMaps::new(plan, wifi_map, mag, Some(walk)))
     }
 
-    /// The wall tests of a move, skipped when the move is shorter than the start point's
-    /// clearance (no wall can be reached): most steps in open space cost one look-up.
+    /// The wall tests of a move, skipped when the move is shorter than the sum of its two
+    /// end points' clearances: a wall touching the segment at w would be at least c(p) from
+    /// p and c(q) from q, and |p − w| + |w − q| = |p − q|. Most steps cost two look-ups; only
+    /// moves that brush a wall take the exact test.
     #[inline]
     pub fn check_move(&self, p: Vec2, q: Vec2) -> (bool, usize) {
         let d2 = (q.x - p.x) * (q.x - p.x) + (q.y - p.y) * (q.y - p.y);
         let c = self.clearance.at(p);
         if c > 0.0 && d2 < c * c {
             return (false, 0);
+        }
+        let c = c.max(0.0) + self.clearance.at(q).max(0.0);
+        if c > 0.0 && d2 < c * c {
+            return (false, 0);
+        }
+        if let Some(r) = self.clearance.check_move_near(&self.plan, p, q, d2) {
+            return r;
         }
         self.plan.check_move(p, q)
     }
@@ -346,15 +355,24 @@ impl DirectionPrior {
         DirectionPrior { table }
     }
 
+    /// The prior's log-weight of heading `h` (rad, any turn): its bin modulo 180°, taken from
+    /// the angle itself (no arctangent of its sine and cosine).
     #[inline]
-    fn log_weight(&self, sin_h: f64, cos_h: f64) -> f64 {
-        self.table[direction_bin(sin_h, cos_h).min(self.table.len() - 1)]
+    fn log_weight(&self, h: f64) -> f64 {
+        use core::f64::consts::PI;
+        let a = h - PI * crate::math::floor(h * (1.0 / PI));
+        let bin = (a * (self.table.len() as f64 / PI)) as usize;
+        self.table[bin.min(self.table.len() - 1)]
     }
 }
 
 /// The distance from each 0.5 m cell's centre to the nearest wall (any kind); a point's
 /// clearance is bounded below by its cell's distance minus its own distance from the centre
 /// (triangle inequality; 0 outside the plan's bounds).
+///
+/// Each cell also lists the walls within [`Clearance::NEAR_M`] of its square (compressed
+/// rows), so the exact test of a move no longer than that visits only those walls, without
+/// walking the plan's wall index.
 #[derive(Debug, Clone)]
 struct Clearance {
     origin: Vec2,
@@ -362,6 +380,10 @@ struct Clearance {
     nx: usize,
     ny: usize,
     d: Vec<f32>,
+    /// `near[near_start[c]..near_start[c + 1]]`: the walls (indices into the plan's walls)
+    /// within `NEAR_M` of cell `c`; empty `near_start` when the lists were not built.
+    near_start: Vec<u32>,
+    near: Vec<u32>,
 }
 
 impl Clearance {
@@ -378,7 +400,15 @@ impl Clearance {
             ((libm::ceil(b.width() / cell) as usize).max(1), (libm::ceil(b.height() / cell) as usize).max(1))
         };
         if nx.saturating_mul(ny) > Self::MAX_CELLS || nx == 0 {
-            return Clearance { origin: Vec2::default(), cell, nx: 0, ny: 0, d: Vec::new() };
+            return Clearance {
+                origin: Vec2::default(),
+                cell,
+                nx: 0,
+                ny: 0,
+                d: Vec::new(),
+                near_start: Vec::new(),
+                near: Vec::new(),
+            };
         }
         let d = (0..nx * ny)
             .map(|i| {
@@ -390,13 +420,99 @@ impl Clearance {
                 plan.distance_to_nearest_wall(c).map_or(0.0, |d| (d - 1e-3).max(0.0) as f32)
             })
             .collect();
-        Clearance { origin: b.min, cell, nx, ny, d }
+        let (near_start, near) = Self::near_lists(plan, b.min, cell, nx, ny);
+        Clearance { origin: b.min, cell, nx, ny, d, near_start, near }
+    }
+
+    /// Moves up to this long (m) are tested against their start cell's wall list.
+    const NEAR_M: f64 = 1.5;
+    /// Beyond this many list entries the lists are not built (moves use the wall index).
+    const MAX_NEAR: usize = 1 << 24;
+
+    /// Per cell, the walls within `NEAR_M` of any point of it: a wall is listed when its
+    /// distance from the cell's centre is at most `NEAR_M` plus the half-diagonal (a point of
+    /// the cell is within the half-diagonal of the centre). Two passes: count, then fill.
+    fn near_lists(plan: &FloorPlan, origin: Vec2, cell: f64, nx: usize, ny: usize) -> (Vec<u32>, Vec<u32>) {
+        let reach = Self::NEAR_M + 0.5 * core::f64::consts::SQRT_2 * cell + 1e-9;
+        let span = |lo: f64, hi: f64, o: f64, n: usize| {
+            let f = |v: f64| ((v - o) / cell).clamp(0.0, n as f64 - 1.0) as usize;
+            (f(lo - reach), f(hi + reach))
+        };
+        let visit = |f: &mut dyn FnMut(usize, u32)| {
+            for (i, w) in plan.walls().iter().enumerate() {
+                let s = &w.segment;
+                let (x0, x1) = span(s.a.x.min(s.b.x), s.a.x.max(s.b.x), origin.x, nx);
+                let (y0, y1) = span(s.a.y.min(s.b.y), s.a.y.max(s.b.y), origin.y, ny);
+                for iy in y0..=y1 {
+                    for ix in x0..=x1 {
+                        let c = Vec2::new(
+                            origin.x + (ix as f64 + 0.5) * cell,
+                            origin.y + (iy as f64 + 0.5) * cell,
+                        );
+                        if s.distance_to(c) <= reach {
+                            f(iy * nx + ix, i as u32);
+                        }
+                    }
+                }
+            }
+        };
+        let mut start = alloc::vec![0u32; nx * ny + 1];
+        let mut total = 0usize;
+        visit(&mut |c, _| {
+            start[c + 1] += 1;
+            total += 1;
+        });
+        if total > Self::MAX_NEAR || plan.walls().len() > u32::MAX as usize {
+            return (Vec::new(), Vec::new());
+        }
+        for c in 0..nx * ny {
+            start[c + 1] += start[c];
+        }
+        let mut fill: Vec<u32> = start[..nx * ny].to_vec();
+        let mut near = alloc::vec![0u32; total];
+        visit(&mut |c, i| {
+            near[fill[c] as usize] = i;
+            fill[c] += 1;
+        });
+        (start, near)
+    }
+
+    /// The exact wall test of `p → q` against `p`'s cell's list — whether it touches a hard
+    /// wall and how many soft walls it touches (at most 16, as [`FloorPlan::check_move`]
+    /// counts) — or `None` when the move is too long for the lists or starts outside them.
+    #[inline]
+    fn check_move_near(&self, plan: &FloorPlan, p: Vec2, q: Vec2, d2: f64) -> Option<(bool, usize)> {
+        if self.near_start.is_empty() || d2 > Self::NEAR_M * Self::NEAR_M {
+            return None;
+        }
+        let inv = 1.0 / Self::CELL_M;
+        let (gx, gy) = ((p.x - self.origin.x) * inv, (p.y - self.origin.y) * inv);
+        if !(gx >= 0.0 && gy >= 0.0 && (gx as usize) < self.nx && (gy as usize) < self.ny) {
+            return None;
+        }
+        let c = gy as usize * self.nx + gx as usize;
+        let (a, b) = (self.near_start[c] as usize, self.near_start[c + 1] as usize);
+        let step = crate::geometry::Segment::new(p, q);
+        let walls = plan.walls();
+        let mut soft = 0usize;
+        for &i in &self.near[a..b] {
+            let w = &walls[i as usize];
+            if w.segment.intersects(&step) {
+                match w.kind {
+                    crate::geometry::WallKind::Hard => return Some((true, soft)),
+                    crate::geometry::WallKind::Soft => soft = (soft + 1).min(16),
+                }
+            }
+        }
+        Some((false, soft))
     }
 
     /// A lower bound of the distance from `p` to the nearest wall (0: unknown).
     #[inline]
     fn at(&self, p: Vec2) -> f64 {
-        let (gx, gy) = ((p.x - self.origin.x) / self.cell, (p.y - self.origin.y) / self.cell);
+        // A product by the reciprocal, not two divisions (exact for the 0.5 m cell).
+        let inv = 1.0 / Self::CELL_M;
+        let (gx, gy) = ((p.x - self.origin.x) * inv, (p.y - self.origin.y) * inv);
         if !(gx >= 0.0 && gy >= 0.0 && (gx as usize) < self.nx && (gy as usize) < self.ny) {
             return 0.0;
         }
@@ -457,10 +573,12 @@ fn lattice_cell(cell_m: f64) -> f64 {
     if cell_m.is_finite() && cell_m >= 0.1 { cell_m } else { 1.0 }
 }
 
-/// The lattice cell holding `p` (integer coordinates: p lies in [k, k + 1)·cell).
+/// The lattice cell holding `p` (integer coordinates: p lies in [k, k + 1)·cell; a product
+/// by the reciprocal, exact for the default 2 m cell).
 #[inline]
 fn lattice_key(p: Vec2, cell: f64) -> (i64, i64) {
-    (crate::math::floor(p.x / cell) as i64, crate::math::floor(p.y / cell) as i64)
+    let inv = 1.0 / cell;
+    (crate::math::floor(p.x * inv) as i64, crate::math::floor(p.y * inv) as i64)
 }
 
 /// The point at `k + shift` (in cells): the cell's corner node (shift 0) or centre (0.5).
@@ -491,32 +609,31 @@ impl Cells {
         // Lattice coordinates of a position: nodes at multiples of `cell` (bilinear), cell
         // centres otherwise.
         let shift = if bilinear { 0.0 } else { 0.5 };
-        let grid = |p: &Vec2| (p.x / cell, p.y / cell);
+        // The same product as `lattice_key`'s, so that a corner's cell is never outside the
+        // bounds the keys set.
+        let inv = 1.0 / cell;
         let corners = |p: &Vec2| {
-            let (gx, gy) = grid(p);
+            let (gx, gy) = (p.x * inv, p.y * inv);
             let (fx, fy) = (crate::math::floor(gx), crate::math::floor(gy));
             let k = (fx as i64, fy as i64);
-            if bilinear {
-                let (u, v) = (gx - fx, gy - fy);
-                (
-                    // Saturating: absurd coordinates (corrupt input) must not overflow.
-                    [
-                        k,
-                        (k.0.saturating_add(1), k.1),
-                        (k.0, k.1.saturating_add(1)),
-                        (k.0.saturating_add(1), k.1.saturating_add(1)),
-                    ],
-                    [(1.0 - u) * (1.0 - v), u * (1.0 - v), (1.0 - u) * v, u * v],
-                )
-            } else {
-                ([k; 4], [1.0, 0.0, 0.0, 0.0])
-            }
+            let (u, v) = (gx - fx, gy - fy);
+            (
+                // Saturating: absurd coordinates (corrupt input) must not overflow.
+                [
+                    k,
+                    (k.0.saturating_add(1), k.1),
+                    (k.0, k.1.saturating_add(1)),
+                    (k.0.saturating_add(1), k.1.saturating_add(1)),
+                ],
+                [(1.0 - u) * (1.0 - v), u * (1.0 - v), (1.0 - u) * v, u * v],
+            )
         };
         let node = |k: (i64, i64)| lattice_point(k, cell, shift);
         let mut out = Cells { of_particle: Vec::with_capacity(pos.len()), centres: Vec::new(), bilinear };
         let (mut lo, mut hi) = ((i64::MAX, i64::MAX), (i64::MIN, i64::MIN));
-        for p in pos {
-            let k = lattice_key(*p, cell);
+        // Each particle's cell once (the second pass reads them back).
+        let keys: Vec<(i64, i64)> = pos.iter().map(|p| lattice_key(*p, cell)).collect();
+        for k in &keys {
             lo = (lo.0.min(k.0), lo.1.min(k.1));
             hi = (hi.0.max(k.0.saturating_add(1)), hi.1.max(k.1.saturating_add(1)));
         }
@@ -526,8 +643,8 @@ impl Cells {
         let mut dense = (!pos.is_empty() && w > 0 && h > 0 && w.saturating_mul(h) <= 65_536)
             .then(|| alloc::vec![u32::MAX; (w * h) as usize]);
         let mut sparse: BTreeMap<(i64, i64), u32> = BTreeMap::new();
-        for p in pos {
-            let (ks, ws) = corners(p);
+        for (p, k) in pos.iter().zip(&keys) {
+            let (ks, ws) = if bilinear { corners(p) } else { ([*k; 4], [1.0, 0.0, 0.0, 0.0]) };
             let mut idx = [0u32; 4];
             let used = if bilinear { 4 } else { 1 };
             for (i, k) in ks.iter().take(used).enumerate() {
@@ -739,6 +856,10 @@ impl PhoneLocalizer {
             self.recent_headings.pop_front();
         }
         let directions = (straight && cfg.direction_weight > 0.0).then_some(&self.direction_prior);
+        let magnitude = match (&maps.magnetic, mag) {
+            (Some(m), Some(z)) if cfg.magnitude_temper > 0.0 => Some((m, z)),
+            _ => None,
+        };
         pf.predict(|q, r| {
             let (g0, g1, g2) = (normal(r), normal(r), normal(r));
             let (g3, g4, g5) = (normal(r), normal(r), normal(r));
@@ -769,18 +890,19 @@ impl PhoneLocalizer {
                 Some(w) if off_log < 0.0 && !w.walked(to) => off_log,
                 _ => 0.0,
             };
-            let along = directions.map_or(0.0, |d| d.log_weight(sh, ch));
-            soft as f64 * soft_log + off + along
+            let along = directions.map_or(0.0, |d| d.log_weight(h));
+            // The field magnitude over the step, scored at the particle's new position (in
+            // the same pass: one visit of each particle per step).
+            let field = match magnitude {
+                Some((m, z)) => {
+                    let (mean, var) = m.magnitude(to);
+                    let l = -0.5 * cfg.magnitude_temper * (z - mean) * (z - mean) / var.max(1.0);
+                    if l.is_nan() { f64::NEG_INFINITY } else { l }
+                }
+                None => 0.0,
+            };
+            soft as f64 * soft_log + off + along + field
         });
-        if cfg.magnitude_temper > 0.0
-            && let (Some(m), Some(z)) = (&maps.magnetic, mag)
-        {
-            let temper = cfg.magnitude_temper;
-            pf.update(|q| {
-                let (mean, var) = m.magnitude(q.p);
-                -0.5 * temper * (z - mean) * (z - mean) / var.max(1.0)
-            });
-        }
         self.settle(t);
         self.record(t);
     }
@@ -929,14 +1051,14 @@ impl PhoneLocalizer {
             };
             let Some(cells) = cells else { break };
             per_cell.clear();
-            per_cell.resize(cells.centres.len(), 0.0);
-            for &r in &order[at..end] {
-                let (k, z, _) = readings[r];
-                let f = &maps.wifi.fields[k];
-                for (acc, c) in per_cell.iter_mut().zip(&cells.centres) {
-                    *acc += reading_loglik(f.predict(*c), z, &cfg);
-                }
-            }
+            let group: Vec<(&crate::field::wifi::WifiField, f64)> =
+                order[at..end].iter().map(|&r| (&maps.wifi.fields[readings[r].0], readings[r].1)).collect();
+            per_cell.extend(
+                cells
+                    .centres
+                    .iter()
+                    .map(|c| readings_loglik(group.iter().map(|(f, z)| (f.predict(*c), *z)), &cfg)),
+            );
             cells.spread(&per_cell, &mut ll);
             at = end;
         }
@@ -1057,10 +1179,10 @@ impl PhoneLocalizer {
                 Some(l) if !l.is_nan() => *l,
                 _ => {
                     let c = lattice_point((kx, ky), cell, 0.5);
-                    let l: f64 = readings
-                        .iter()
-                        .map(|(k, z, _)| reading_loglik(maps.wifi.fields[*k].predict(c), *z, &cfg))
-                        .sum();
+                    let l = readings_loglik(
+                        readings.iter().map(|(k, z, _)| (maps.wifi.fields[*k].predict(c), *z)),
+                        &cfg,
+                    );
                     if let Some(v) = memo.get_mut(slot) {
                         *v = l;
                     }
@@ -1111,9 +1233,13 @@ impl PhoneLocalizer {
         let (mut lo, mut hi) =
             (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
         let (mut total, mut sum_d, mut sum_d2, mut sum_bias) = (0.0, Vec2::default(), 0.0, 0.0);
+        // Comparisons rather than f64::min/max (which carry NaN rules the bounds do not
+        // need: a NaN coordinate leaves them unchanged either way).
+        let (mn, mx) =
+            (|a: f64, b: f64| if b < a { b } else { a }, |a: f64, b: f64| if b > a { b } else { a });
         for (q, &w) in pf.particles().iter().zip(ws) {
-            lo = Vec2::new(lo.x.min(q.p.x), lo.y.min(q.p.y));
-            hi = Vec2::new(hi.x.max(q.p.x), hi.y.max(q.p.y));
+            lo = Vec2::new(mn(lo.x, q.p.x), mn(lo.y, q.p.y));
+            hi = Vec2::new(mx(hi.x, q.p.x), mx(hi.y, q.p.y));
             let d = q.p - o;
             total += w;
             sum_d = sum_d + d * w;
@@ -1125,37 +1251,58 @@ impl PhoneLocalizer {
         }
         // Weight per 1.5 m cell on a dense grid over the cloud (a sorted map when it is spread
         // over a large area, e.g. right after a global start).
-        let key = |p: Vec2| {
-            (crate::math::floor((p.x - lo.x) / cell) as i64, crate::math::floor((p.y - lo.y) / cell) as i64)
-        };
+        let inv = 1.0 / cell;
+        // Offsets from the cloud's lower corner are never negative: truncation is the floor.
+        let key = |p: Vec2| (((p.x - lo.x) * inv) as i64, ((p.y - lo.y) * inv) as i64);
         let (kx, ky) = key(hi);
         // Saturating: a cloud set kilometres wide (a bad start) takes the sorted-map path.
         let (nx, ny) = (kx.saturating_add(1).max(1) as usize, ky.saturating_add(1).max(1) as usize);
         let best: (i64, i64) = if nx.saturating_mul(ny) <= 65_536 {
-            let mut grid = alloc::vec![0.0f64; nx * ny];
-            for (q, w) in pf.particles().iter().zip(ws) {
+            // A margin of one empty cell all round: neighbourhoods need no bounds tests.
+            let w = nx + 2;
+            let mut grid = alloc::vec![0.0f64; w * (ny + 2)];
+            for (q, wt) in pf.particles().iter().zip(ws) {
                 let (i, j) = key(q.p);
-                grid[j as usize * nx + i as usize] += w;
+                grid[(j as usize + 1) * w + i as usize + 1] += wt;
             }
-            let at = |i: i64, j: i64| {
-                if i < 0 || j < 0 || i >= nx as i64 || j >= ny as i64 {
-                    0.0
-                } else {
-                    grid[j as usize * nx + i as usize]
+            // The 3×3 sums, separably (column triples, then rows of them); the sums of the
+            // best candidates are then taken again in one fixed order, so that the chosen
+            // cell does not depend on the rounding of the separable sums.
+            let mut col = alloc::vec![0.0f64; w * ny];
+            for j in 0..ny {
+                for i in 0..w {
+                    col[j * w + i] = grid[j * w + i] + grid[(j + 1) * w + i] + grid[(j + 2) * w + i];
                 }
-            };
-            let mut best = ((0, 0), f64::NEG_INFINITY);
-            for j in 0..ny as i64 {
-                for i in 0..nx as i64 {
-                    if at(i, j) <= 0.0 {
-                        continue;
+            }
+            let box_sum = |i: usize, j: usize| col[j * w + i] + col[j * w + i + 1] + col[j * w + i + 2];
+            let occupied = |i: usize, j: usize| grid[(j + 1) * w + i + 1] > 0.0;
+            let mut top = f64::NEG_INFINITY;
+            for j in 0..ny {
+                for i in 0..nx {
+                    if occupied(i, j) {
+                        top = top.max(box_sum(i, j));
                     }
-                    let s: f64 = (-1..=1)
-                        .flat_map(|di| (-1..=1).map(move |dj| (di, dj)))
-                        .map(|(di, dj)| at(i + di, j + dj))
-                        .sum();
-                    if s > best.1 {
-                        best = ((i, j), s);
+                }
+            }
+            let exact = |i: usize, j: usize| {
+                let mut s = 0.0;
+                for di in 0..3 {
+                    for dj in 0..3 {
+                        s += grid[(j + dj) * w + i + di];
+                    }
+                }
+                s
+            };
+            // Rounding moves a sum of nine weights (total 1) by far less than this.
+            let tol = 1e-9 * total.max(top);
+            let mut best = ((0, 0), f64::NEG_INFINITY);
+            for j in 0..ny {
+                for i in 0..nx {
+                    if occupied(i, j) && box_sum(i, j) >= top - tol {
+                        let s = exact(i, j);
+                        if s > best.1 {
+                            best = ((i as i64, j as i64), s);
+                        }
                     }
                 }
             }
@@ -1239,16 +1386,53 @@ fn scan_temper(n: usize, rho: f64) -> f64 {
 
 /// Log-likelihood of one RSSI reading `z` given the map's prediction: detection probability
 /// times a Student-t of the reading around the mapped mean.
-#[inline]
+#[cfg(test)]
 fn reading_loglik(pr: crate::field::wifi::WifiPrediction, z: f64, cfg: &PhoneConfig) -> f64 {
     residual_loglik(z - pr.mean_dbm, pr.var_db2 + cfg.wifi_extra_var_db2, pr.p_detect, cfg.wifi_nu)
 }
 
-/// log p_detect + log t_ν(r; 0, var) (up to a constant).
+/// The summed log-likelihood (log p_detect + log t_ν, as each reading's alone) of several
+/// readings at one place (the hot loop of every scan): Σ ½·log(p²/var) − ½(ν+1)·Σ log(1 + r²/(ν·var)) with the logarithms of products of
+/// up to eight factors, so that eight readings cost two logarithms instead of sixteen.
+/// Factors far from 1 (a degenerate map or setting) take their own logarithms, so products
+/// never underflow or overflow.
 #[inline]
+fn readings_loglik(
+    readings: impl Iterator<Item = (crate::field::wifi::WifiPrediction, f64)>,
+    cfg: &PhoneConfig,
+) -> f64 {
+    const CHUNK: u32 = 8;
+    const LO: f64 = 1e-30;
+    const HI: f64 = 1e30;
+    let half_nu1 = 0.5 * (cfg.wifi_nu + 1.0);
+    let (mut det, mut tail, mut n, mut sum) = (1.0, 1.0, 0u32, 0.0);
+    for (pr, z) in readings {
+        let var = pr.var_db2 + cfg.wifi_extra_var_db2;
+        let p = pr.p_detect.clamp(0.02, 1.0);
+        let r = z - pr.mean_dbm;
+        let (d, t) = (p * p / var, 1.0 + r * r / (var * cfg.wifi_nu));
+        if (LO..=HI).contains(&d) && (LO..=HI).contains(&t) {
+            det *= d;
+            tail *= t;
+            n += 1;
+            if n == CHUNK {
+                sum += 0.5 * libm::log(det) - half_nu1 * libm::log(tail);
+                (det, tail, n) = (1.0, 1.0, 0);
+            }
+        } else {
+            sum += 0.5 * libm::log(d) - half_nu1 * libm::log(t);
+        }
+    }
+    if n > 0 {
+        sum += 0.5 * libm::log(det) - half_nu1 * libm::log(tail);
+    }
+    sum
+}
+
+/// log p_detect + log t_ν(r; 0, var) (up to a constant), one reading at a time: the
+/// reference [`readings_loglik`] is tested against.
+#[cfg(test)]
 fn residual_loglik(r: f64, var: f64, p_detect: f64, nu: f64) -> f64 {
-    // log p − ½·log var − ½(ν+1)·log(1 + r²/(ν·var)), the first two terms in one logarithm
-    // (the hot loop of every scan: two logarithms instead of three).
     libm::log(p_detect.clamp(0.02, 1.0) / libm::sqrt(var))
         - 0.5 * (nu + 1.0) * libm::log(1.0 + r * r / (var * nu))
 }

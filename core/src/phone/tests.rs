@@ -189,10 +189,17 @@ fn wall_direction_prior_peaks_along_the_walls() {
     assert!((w[20] - 0.5).abs() < 1e-9 && (w[110] - 0.5).abs() < 1e-9, "{:?}", &w[18..23]);
     let cfg = PhoneConfig { direction_temper: 1.0, ..PhoneConfig::default() };
     let prior = DirectionPrior::new(&cfg, &w);
-    let at = |deg: f64| {
-        let (s, c) = libm::sincos(deg.to_radians());
-        prior.log_weight(s, c)
-    };
+    let at = |deg: f64| prior.log_weight(deg.to_radians());
+    // The bin from the angle is the bin of its direction (sine and cosine), whatever the turn,
+    // away from a bin's edges (the arctangent's 2e-5 rad).
+    for k in 0..10_000 {
+        let h = -20.0 + 40.0 * k as f64 / 10_000.0;
+        let (s, c) = libm::sincos(h);
+        let edge = h.rem_euclid(core::f64::consts::PI) * (WALL_DIRECTION_BINS as f64 / core::f64::consts::PI);
+        if (edge - edge.round()).abs() > 1e-3 {
+            assert_eq!(prior.log_weight(h), prior.table[direction_bin(s, c)], "{h} rad");
+        }
+    }
     // Along either wall, in both walking directions, likelier than uniform; between them less.
     for deg in [20.5, 200.5, 110.5, -69.5] {
         assert!(at(deg) > 0.5, "{deg}°: {}", at(deg));
@@ -239,4 +246,97 @@ fn accuracy_radius_is_the_clouds_rms_distance_from_the_estimate() {
         libm::sqrt(ps.iter().map(|q| q.p.distance(c) * q.p.distance(c)).sum::<f64>() / ps.len() as f64);
     assert!(direct > 1.0, "a 2 m start spread: {direct}");
     assert!((e.accuracy_m - direct).abs() < 1e-9, "{} vs {direct}", e.accuracy_m);
+}
+
+/// The clearance shortcuts and the per-cell wall lists give the plan's own wall test's answer
+/// (hard hit; soft walls touched) on random moves in the office — short and long ones,
+/// starting anywhere in the bounds, many of them across walls.
+#[test]
+fn fast_wall_test_agrees_with_the_plans() {
+    use rand::SeedableRng;
+    let maps = maps(1);
+    assert!(!maps.clearance.near_start.is_empty(), "the office's wall lists are built");
+    assert!(maps.plan.walls().iter().any(|w| w.kind == crate::geometry::WallKind::Soft));
+    let b = maps.plan.bounds();
+    let mut rng = FilterRng::seed_from_u64(5);
+    let (mut listed, mut hard, mut soft) = (0, 0, 0);
+    for k in 0..200_000 {
+        let p = Vec2::new(
+            rng.random_range(b.min.x - 1.0..b.max.x + 1.0),
+            rng.random_range(b.min.y - 1.0..b.max.y + 1.0),
+        );
+        // Mostly steps up to the lists' reach, half of them near it (where a list missing a
+        // wall would show), some longer moves for the fallback.
+        let len = match k % 10 {
+            0 => rng.random_range(0.0..6.0),
+            1..=5 => rng.random_range(0.8 * Clearance::NEAR_M..Clearance::NEAR_M),
+            _ => rng.random_range(0.0..Clearance::NEAR_M),
+        };
+        let a = rng.random_range(0.0..core::f64::consts::TAU);
+        let q = p + Vec2::new(len * libm::cos(a), len * libm::sin(a));
+        let want = maps.plan.check_move(p, q);
+        let got = maps.check_move(p, q);
+        assert_eq!(got.0, want.0, "hard wall: {p:?} → {q:?}");
+        if !want.0 {
+            assert_eq!(got.1, want.1, "soft walls: {p:?} → {q:?}");
+            soft += usize::from(want.1 > 0);
+        }
+        hard += usize::from(want.0);
+        let d2 = (q.x - p.x) * (q.x - p.x) + (q.y - p.y) * (q.y - p.y);
+        listed += usize::from(maps.clearance.check_move_near(&maps.plan, p, q, d2).is_some());
+    }
+    // Each cell's list holds every wall within the lists' reach of any of its points.
+    let c = &maps.clearance;
+    for _ in 0..50_000 {
+        let p = Vec2::new(rng.random_range(b.min.x..b.max.x), rng.random_range(b.min.y..b.max.y));
+        let (ix, iy) = (((p.x - c.origin.x) / c.cell) as usize, ((p.y - c.origin.y) / c.cell) as usize);
+        if ix >= c.nx || iy >= c.ny {
+            continue;
+        }
+        let cell = iy * c.nx + ix;
+        let list = &c.near[c.near_start[cell] as usize..c.near_start[cell + 1] as usize];
+        for (i, w) in maps.plan.walls().iter().enumerate() {
+            if w.segment.distance_to(p) <= Clearance::NEAR_M {
+                assert!(list.contains(&(i as u32)), "wall {i} is {} m from {p:?}", w.segment.distance_to(p));
+            }
+        }
+    }
+    // The sample exercises every path: hard hits, soft crossings, the lists and the fallback.
+    assert!(hard > 5_000 && soft > 1_000 && listed > 100_000, "hard {hard} soft {soft} listed {listed}");
+}
+
+/// The chunked log-likelihood of a scan's readings equals the sum of the readings' own, for
+/// any number of readings (chunks and a rest), with extreme predictions among them.
+#[test]
+fn chunked_scan_loglik_matches_the_per_reading_sum() {
+    use crate::field::wifi::WifiPrediction;
+    use rand::SeedableRng;
+    let mut rng = FilterRng::seed_from_u64(9);
+    for cfg in [
+        PhoneConfig::default(),
+        PhoneConfig { wifi_nu: 0.5, wifi_extra_var_db2: 0.0, ..PhoneConfig::default() },
+    ] {
+        for n in [0, 1, 7, 8, 9, 16, 17, 60, 200] {
+            let reads: Vec<(WifiPrediction, f64)> = (0..n)
+                .map(|i| {
+                    let pr = WifiPrediction {
+                        mean_dbm: rng.random_range(-100.0..-30.0),
+                        // Now and then a nearly exact or a hopeless map value.
+                        var_db2: match i % 13 {
+                            0 => 1e-12,
+                            1 => 1e12,
+                            // Beyond the products' range without the extra variance.
+                            2 => 1e-40,
+                            _ => rng.random_range(1.0..150.0),
+                        },
+                        p_detect: rng.random_range(0.0..1.0),
+                    };
+                    (pr, rng.random_range(-110.0..-20.0))
+                })
+                .collect();
+            let want: f64 = reads.iter().map(|(pr, z)| reading_loglik(*pr, *z, &cfg)).sum();
+            let got = readings_loglik(reads.iter().copied(), &cfg);
+            assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "n {n}: {got} against {want}");
+        }
+    }
 }
