@@ -426,8 +426,9 @@ impl Clearance {
 
     /// Moves up to this long (m) are tested against their start cell's wall list.
     const NEAR_M: f64 = 1.5;
-    /// Beyond this many list entries the lists are not built (moves use the wall index).
-    const MAX_NEAR: usize = 1 << 24;
+    /// Beyond this many list entries (16 MB) the lists are not built (moves use the wall
+    /// index); site1/F1's 1 008 walls need 137 000 over 169 000 cells.
+    const MAX_NEAR: usize = 1 << 22;
 
     /// Per cell, the walls within `NEAR_M` of any point of it: a wall is listed when its
     /// distance from the cell's centre is at most `NEAR_M` plus the half-diagonal (a point of
