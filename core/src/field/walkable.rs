@@ -51,10 +51,8 @@ impl WalkableGrid {
     /// Whether `p` is in a walked cell (outside the grid: no).
     #[inline]
     pub fn walked(&self, p: Vec2) -> bool {
-        // One division (hoisted out of a particle loop), two products.
-        let inv = 1.0 / self.spec.cell_m;
-        let gx = (p.x - self.spec.origin[0]) * inv;
-        let gy = (p.y - self.spec.origin[1]) * inv;
+        let gx = (p.x - self.spec.origin[0]) / self.spec.cell_m;
+        let gy = (p.y - self.spec.origin[1]) / self.spec.cell_m;
         if !(gx >= 0.0 && gy >= 0.0 && gx < self.spec.nx as f64 && gy < self.spec.ny as f64) {
             return false;
         }

@@ -486,11 +486,7 @@ impl Clearance {
         if self.near_start.is_empty() || d2 > Self::NEAR_M * Self::NEAR_M {
             return None;
         }
-        let inv = 1.0 / Self::CELL_M;
-        let (gx, gy) = ((p.x - self.origin.x) * inv, (p.y - self.origin.y) * inv);
-        if !(gx >= 0.0 && gy >= 0.0 && (gx as usize) < self.nx && (gy as usize) < self.ny) {
-            return None;
-        }
+        let (gx, gy) = self.grid_coords(p)?;
         let c = gy as usize * self.nx + gx as usize;
         let (a, b) = (self.near_start[c] as usize, self.near_start[c + 1] as usize);
         let step = crate::geometry::Segment::new(p, q);
@@ -508,15 +504,19 @@ impl Clearance {
         Some((false, soft))
     }
 
+    /// `p` in grid units from the origin, when it lies on the grid (a product by the
+    /// reciprocal, exact for the 0.5 m cell).
+    #[inline]
+    fn grid_coords(&self, p: Vec2) -> Option<(f64, f64)> {
+        let inv = 1.0 / Self::CELL_M;
+        let (gx, gy) = ((p.x - self.origin.x) * inv, (p.y - self.origin.y) * inv);
+        (gx >= 0.0 && gy >= 0.0 && (gx as usize) < self.nx && (gy as usize) < self.ny).then_some((gx, gy))
+    }
+
     /// A lower bound of the distance from `p` to the nearest wall (0: unknown).
     #[inline]
     fn at(&self, p: Vec2) -> f64 {
-        // A product by the reciprocal, not two divisions (exact for the 0.5 m cell).
-        let inv = 1.0 / Self::CELL_M;
-        let (gx, gy) = ((p.x - self.origin.x) * inv, (p.y - self.origin.y) * inv);
-        if !(gx >= 0.0 && gy >= 0.0 && (gx as usize) < self.nx && (gy as usize) < self.ny) {
-            return 0.0;
-        }
+        let Some((gx, gy)) = self.grid_coords(p) else { return 0.0 };
         let (ix, iy) = (gx as usize, gy as usize);
         let (dx, dy) = ((gx - ix as f64 - 0.5).abs() * self.cell, (gy - iy as f64 - 0.5).abs() * self.cell);
         // |(dx, dy)| ≤ max + (√2 − 1)·min (within 8 %, no square root): the bound stays a
@@ -1393,8 +1393,9 @@ fn reading_loglik(pr: crate::field::wifi::WifiPrediction, z: f64, cfg: &PhoneCon
 }
 
 /// The summed log-likelihood (log p_detect + log t_ν, as each reading's alone) of several
-/// readings at one place (the hot loop of every scan): Σ ½·log(p²/var) − ½(ν+1)·Σ log(1 + r²/(ν·var)) with the logarithms of products of
-/// up to eight factors, so that eight readings cost two logarithms instead of sixteen.
+/// readings at one place (the hot loop of every scan):
+/// Σ ½·log(p²/var) − ½(ν+1)·Σ log(1 + r²/(ν·var)), with the logarithms of products of up to
+/// eight factors, so that eight readings cost two logarithms instead of sixteen.
 /// Factors far from 1 (a degenerate map or setting) take their own logarithms, so products
 /// never underflow or overflow.
 #[inline]
