@@ -9,7 +9,9 @@
 //! on that split. Diagnostics: `PER_WALK=1` prints each walk's errors, `PDR=1` scores the
 //! odometry alone, `ORACLE=1` gives each walk its true heading offset (from its own taps — an
 //! upper bound on what learning the heading could gain, never a result), `SHIFT_S=x` scores
-//! x seconds after each tap (a timing diagnostic), `REPEAT=k` reports the least CPU of k runs.
+//! x seconds after each tap (a timing diagnostic), `REPEAT=k` reports the least CPU of k runs,
+//! `ALONG=1` prints each tap's error along and across the leg that ends there (of the odometry
+//! with `PDR=1`).
 //!
 //!     cargo run --release -p lodestone-mapping --example pf_floor -- office N [NAME=VALUE… [-- …]]
 //!
@@ -184,6 +186,31 @@ fn main() -> anyhow::Result<()> {
                     .map(|w| lodestone_core::event::Waypoint { t_ns: w.t_ns + shift_ns, ..*w })
                     .collect();
                 let (pts, _) = lodestone_core::eval::score_at_waypoints(&shifted, &est);
+                if std::env::var("ALONG").is_ok() {
+                    // Diagnostic: each tap's error along and across the leg that ends there
+                    // (of the odometry alone with `PDR=1`).
+                    let pts = if std::env::var("PDR").is_ok() {
+                        let od = lodestone_mapping::eval::run_odometry(ev, &wps[0], &model).estimates;
+                        lodestone_core::eval::score_at_waypoints(&shifted, &od).0
+                    } else {
+                        pts.clone()
+                    };
+                    for (k, p) in pts.iter().enumerate() {
+                        let (a, b) = (&wps[k], &wps[k + 1]);
+                        let (dx, dy) = (b.x_m - a.x_m, b.y_m - a.y_m);
+                        let len = (dx * dx + dy * dy).sqrt().max(1e-9);
+                        let (ex, ey) = (p.est_x_m - p.truth_x_m, p.est_y_m - p.truth_y_m);
+                        println!(
+                            "ALONG k {} len {:.2} along {:.3} across {:.3} err {:.3} dt {:.2}",
+                            k + 1,
+                            len,
+                            (ex * dx + ey * dy) / len,
+                            (ey * dx - ex * dy) / len,
+                            p.error_m,
+                            (b.t_ns - a.t_ns) as f64 * 1e-9
+                        );
+                    }
+                }
                 let dur =
                     (ev.last().map_or(0, |e| e.t_ns()) - ev.first().map_or(0, |e| e.t_ns())) as f64 * 1e-9;
                 if std::env::var("PDR").is_ok() {

@@ -92,7 +92,7 @@ fn eval_floor_pdr_runs_end_to_end_with_the_contract_fields() {
     // Each test walk is scored at its waypoints after the first.
     assert_eq!(r.summary.waypoints, r.per_trace.iter().map(|t| t.summary.waypoints).sum::<usize>());
     assert!(r.summary.waypoints > 100);
-    // Regression margin (measured 4.45 m mean, 8.89 m p90 with the gait odometry; the
+    // Regression margin (measured 4.19 m mean, 8.55 m p90 with the gait odometry; the
     // surveys select the constant-stride model, cadence weight 0).
     let mean = r.summary.mean_m.unwrap();
     assert!(mean < 5.0, "pdr mean error regressed: {mean:.2} m");
@@ -182,7 +182,7 @@ fn eval_floor_pf_runs_with_a_regression_margin() {
     }
     assert_eq!(json["method"], "pf");
     assert_eq!(r.traces, 22);
-    // Measured 2.63 m mean, 4.50 m p90 (seeds 1, 2: 2.74 / 2.66 m mean, 5.00 / 4.43 m p90) —
+    // Measured 2.68 m mean, 4.93 m p90 (seeds 1, 2: 2.69 / 2.73 m mean, 4.77 / 4.64 m p90) —
     // the goal of 2.0 m is not reached; this bound catches regressions (the peers on
     // this split: 3.51 / 6.96 m and 3.67 / 7.60 m).
     let (mean, p90) = (r.summary.mean_m.unwrap(), r.summary.p90_m.unwrap());

@@ -15,6 +15,9 @@
 //!   lags a stop by over a second). A phone on the leg (pocket) gets credit for steps through a
 //!   drop-out of this test while a weak rhythm at the cadence persists (a slow-down). Otherwise the motion is `Still` (little energy) or
 //!   `Handling` (energy without gait rhythm: the phone is being moved by hand); no steps then.
+//! - **Start.** After a reset the analysis waits for `min_window_s` of signal (1.5 s), not
+//!   the whole window: the spectrum of a partly filled window is that of the samples so far.
+//!   A log that starts mid-walk then moves after 1.5 s, and the onset counts the steps in it.
 //! - **Walking direction.** At the step frequency the horizontal phasor (east, north) traces an
 //!   ellipse whose major axis is the forward axis; its sign comes from the phase relative to
 //!   the vertical phasor: forward acceleration leads the vertical one (the push-off follows
@@ -53,6 +56,9 @@ use sdft::{Complex, SlidingDft};
 
 /// Vertical amplitude at the last cadence (m/s²) that still counts as stepping slowly.
 const WEAK_STEP_MPS2: f64 = 0.12;
+
+/// Default of [`GaitConfig::min_window_s`].
+const MIN_WINDOW_S: f64 = 1.5;
 
 /// Mean resultant length of the device yaw over a stride above which the stride counts as
 /// straight walking (yaw spread within about ±15°).
@@ -109,6 +115,11 @@ pub struct GaitConfig {
     pub forward_phase_rad: f64,
     /// Gaps longer than this (s) reset the DFT windows.
     pub max_gap_s: f64,
+    /// Analysis starts once this much of the window (s) has filled after a start or a gap;
+    /// until the window is full the spectrum is that of the samples so far. A walk already
+    /// under way when the log starts then moves the estimate after this long instead of
+    /// after a whole window.
+    pub min_window_s: f64,
 }
 
 impl Default for GaitConfig {
@@ -128,6 +139,7 @@ impl Default for GaitConfig {
             // heading relative to the vertical at the step frequency): mode ≈ 40°.
             forward_phase_rad: 40f64.to_radians(),
             max_gap_s: 0.5,
+            min_window_s: MIN_WINDOW_S,
         }
     }
 }
@@ -264,7 +276,9 @@ impl GaitOdometry {
     /// Ticks at the end of the window with walking-level vertical energy (0.5 s energy above
     /// a quarter of the window's).
     fn active_ticks(&self, fs: f64) -> usize {
-        let x: Vec<f64> = self.vertical.window().collect();
+        // The filled part of the window only (after a start it begins with zeros).
+        let filled = self.vertical.filled();
+        let x: Vec<f64> = self.vertical.window().skip(self.vertical.len() - filled).collect();
         let n = x.len();
         let k = libm::round(0.5 * fs).max(2.0) as usize;
         let total = x.iter().map(|v| v * v).sum::<f64>() / n as f64;
@@ -387,10 +401,14 @@ impl GaitOdometry {
         self.vertical.push(a.z);
         self.east.push(a.x);
         self.north.push(a.y);
-        if !self.vertical.is_full() {
+        // Samples in the window so far: the spectrum of a partly filled window is that of
+        // those samples (the rest of the ring is zero), normalised by their count.
+        let filled = self.vertical.filled();
+        let min_fill = libm::round(self.cfg.min_window_s * self.cfg.analysis_hz).max(4.0) as usize;
+        if filled < min_fill.min(self.vertical.len()) {
             return None;
         }
-        let n = self.vertical.len() as f64;
+        let n = filled as f64;
         let fs = self.cfg.analysis_hz;
         let bins = self.vertical.bins();
         let power: Vec<f64> = bins.iter().map(|b| b.re * b.re + b.im * b.im).collect();
@@ -429,7 +447,7 @@ impl GaitOdometry {
         let recent = self.vertical.window().skip(self.vertical.len() - recent_n).map(|x| x * x).sum::<f64>()
             / recent_n as f64;
         // …and the step rhythm must be present in the last stride too, not only in the window.
-        let stride = (libm::round(4.0 * PI / omega) as usize).clamp(2, self.vertical.len());
+        let stride = (libm::round(4.0 * PI / omega) as usize).clamp(2, filled);
         let recent_amp = 2.0 * self.vertical.direct_recent(omega, stride).norm() / stride as f64;
         let stopped =
             recent < 0.1 * energy || recent_amp < (0.4 * amplitude).max(self.cfg.min_amplitude_mps2);
@@ -452,7 +470,7 @@ impl GaitOdometry {
             let on_leg = y_world.z.abs() >= 0.77;
             if on_leg && self.step_hz > 0.0 && self.last_walking_t.is_some() {
                 let w = 2.0 * PI * self.step_hz / fs;
-                let stride = (libm::round(4.0 * PI / w) as usize).clamp(2, self.vertical.len());
+                let stride = (libm::round(4.0 * PI / w) as usize).clamp(2, filled);
                 let weak = 2.0 * self.vertical.direct_recent(w, stride).norm() / stride as f64;
                 if weak >= WEAK_STEP_MPS2 {
                     self.weak_stepping_s += 1.0 / fs;
@@ -467,7 +485,7 @@ impl GaitOdometry {
         self.step_hz = f;
         self.confidence =
             ((share - self.cfg.min_peak_share) / (1.0 - self.cfg.min_peak_share)).clamp(0.0, 1.0);
-        self.update_direction(omega);
+        self.update_direction(omega, filled);
         let before = libm::floor(self.phase);
         if !self.was_walking {
             // Onset: the window already holds the first steps; count its active tail, but never
@@ -514,10 +532,10 @@ impl GaitOdometry {
 
     /// Measures the walking direction at the step frequency and folds it into the smoothed
     /// device-frame direction.
-    fn update_direction(&mut self, omega: f64) {
+    fn update_direction(&mut self, omega: f64, filled: usize) {
         // Over the last stride (two steps) only: fresh after a turn or a re-grip, and the
         // sideways sway at half the step frequency cancels over a whole stride.
-        let m = libm::round(4.0 * PI / omega) as usize;
+        let m = (libm::round(4.0 * PI / omega) as usize).clamp(1, filled.max(1));
         let v = self.vertical.direct_recent(omega, m);
         let (he, hn) = (self.east.direct_recent(omega, m), self.north.direct_recent(omega, m));
         // Major axis of the ellipse traced by (Re, Im) of (he, hn): principal eigenvector of

@@ -101,6 +101,11 @@ impl SlidingDft {
         self.filled == 0
     }
 
+    /// Samples in the window since the last reset (at most N).
+    pub fn filled(&self) -> usize {
+        self.filled
+    }
+
     /// Whether the window is full (bins describe N real samples).
     pub fn is_full(&self) -> bool {
         self.filled >= self.n

@@ -122,3 +122,43 @@ fn works_without_a_gyroscope_in_the_hand() {
     assert!(step_err < 0.04, "steps {} vs {}", r.steps_est, r.steps_true);
     assert!(r.median_heading_err_deg < 12.0, "{}°", r.median_heading_err_deg);
 }
+
+#[test]
+fn a_walk_under_way_when_the_log_starts_moves_after_the_short_window() {
+    // A log that starts mid-walk (as the public traces do: the first tap is the log's first
+    // second): steps come once `min_window_s` of signal is in, not after a whole window, and
+    // the onset counts the steps walked until then.
+    let out = sim(120.0, Carry::Hand, 50.0, 6);
+    // The first heel strike at full gait after 20 s: the log is cut there.
+    let i = (0..out.steps_ns.len())
+        .find(|&i| out.steps_ns[i] > crate::sim::T0_NS + 20_000_000_000 && out.step_envelopes[i] > 0.95)
+        .expect("a walking stretch");
+    let t0 = out.steps_ns[i];
+    // The stretch stays at full gait for the next 4 s (else another seed is needed).
+    let horizon = t0 + 4_000_000_000;
+    assert!(
+        (i..out.steps_ns.len())
+            .take_while(|&j| out.steps_ns[j] <= horizon)
+            .all(|j| out.step_envelopes[j] > 0.9)
+    );
+    let run = |cfg: GaitConfig| {
+        let mut odo = GaitOdometry::new(cfg, OrientationConfig::default());
+        let (mut first, mut counted) = (None, 0u32);
+        for e in out.events.iter().filter(|e| e.t_ns() >= t0 && e.t_ns() <= horizon) {
+            if let Some(s) = odo.push(e) {
+                first.get_or_insert(s.t_ns);
+                counted += s.steps;
+            }
+        }
+        (first.map(|t| (t - t0) as f64 * 1e-9), counted)
+    };
+    let walked = out.steps_ns.iter().filter(|&&t| t > t0 && t <= horizon).count() as i64;
+    let cfg = GaitConfig::default();
+    let (first, counted) = run(cfg);
+    let first = first.expect("steps within 4 s");
+    assert!(first <= cfg.min_window_s + 0.3, "first step after {first} s");
+    assert!((counted as i64 - walked).abs() <= 1, "{counted} steps counted, {walked} walked");
+    // The whole window first (the behaviour before min_window_s): no step for 2.5 s.
+    let (first_full, _) = run(GaitConfig { min_window_s: cfg.window_s, ..cfg });
+    assert!(first_full.is_some_and(|f| f >= cfg.window_s), "{first_full:?}");
+}
