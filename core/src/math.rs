@@ -54,6 +54,46 @@ pub fn floor(x: f64) -> f64 {
     }
 }
 
+/// e^x for the x ≤ 0 of normalised log-weights (x = log w − max log w), branch-free so a loop
+/// over a slice of weights vectorises (`libm::exp` is a call per weight). Within a few ulp of
+/// `libm::exp` on [−708, 0]; 0 below −708 (and for −∞: a dead particle), NaN for NaN. Not for
+/// x > 0 beyond rounding (no overflow handling).
+#[inline]
+pub fn exp_nonpositive(x: f64) -> f64 {
+    const LOG2E: f64 = core::f64::consts::LOG2_E;
+    // ln 2 split into a part with trailing zero bits (k·LN2_HI is exact) and the rest.
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    // 1.5·2⁵²: adding it rounds to an integer, which then sits in the low mantissa bits.
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    let t = x * LOG2E + SHIFT;
+    let k = t - SHIFT;
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    // e^r on |r| ≤ ln2/2 by its Taylor series to r¹³ (remainder below 1e-17).
+    let mut p = 1.0 / 6_227_020_800.0;
+    for c in [
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ] {
+        p = p * r + c;
+    }
+    // 2^k from k's bits in t (k ≥ −1021 for x ≥ −708: a normal number).
+    let ki = t.to_bits().wrapping_sub(SHIFT.to_bits()) as i64;
+    let scale = f64::from_bits((ki.wrapping_add(1023) as u64) << 52);
+    if x < -708.0 { 0.0 } else { p * scale }
+}
+
 /// Wraps an angle to (-pi, pi].
 pub fn wrap_angle(a: f64) -> f64 {
     let two_pi = 2.0 * core::f64::consts::PI;
@@ -92,6 +132,27 @@ mod tests {
             }
             m *= 3.1;
         }
+    }
+
+    #[test]
+    fn exp_nonpositive_matches_libm() {
+        let mut worst = 0.0f64;
+        let mut x = 0.0;
+        while x > -708.0 {
+            for v in [x, libm::nextafter(x, f64::NEG_INFINITY), x * 0.999_999_7] {
+                let (a, b) = (exp_nonpositive(v), libm::exp(v));
+                worst = worst.max(((a - b) / b).abs());
+            }
+            x -= 0.000_731 + x.abs() * 1e-4;
+        }
+        assert!(worst < 1e-15, "relative error {worst:e}");
+        assert_eq!(exp_nonpositive(0.0), 1.0);
+        assert_eq!(exp_nonpositive(-0.0), 1.0);
+        assert_eq!(exp_nonpositive(-709.0), 0.0);
+        assert_eq!(exp_nonpositive(f64::NEG_INFINITY), 0.0);
+        assert!(exp_nonpositive(f64::NAN).is_nan());
+        // Rounding-level positive arguments (log-sum-exp of equal weights).
+        assert!((exp_nonpositive(1e-15) - 1.0).abs() < 1e-14);
     }
 
     #[test]

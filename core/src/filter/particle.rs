@@ -141,8 +141,11 @@ impl<S: Clone> ParticleFilter<S> {
         if max == f64::NEG_INFINITY || max.is_nan() {
             return None;
         }
-        self.w.clear();
-        self.w.extend(self.log_w.iter().map(|w| libm::exp(w - max)));
+        // One branch-free pass (it vectorises): this exp is most of a step's normalisation.
+        self.w.resize(self.log_w.len(), 0.0);
+        for (w, lw) in self.w.iter_mut().zip(&self.log_w) {
+            *w = crate::math::exp_nonpositive(lw - max);
+        }
         let sum: f64 = self.w.iter().sum();
         let lse = max + libm::log(sum);
         let inv = 1.0 / sum;
