@@ -62,8 +62,8 @@ pub fn floor(x: f64) -> f64 {
 pub fn exp_nonpositive(x: f64) -> f64 {
     const LOG2E: f64 = core::f64::consts::LOG2_E;
     // ln 2 split into a part with trailing zero bits (k·LN2_HI is exact) and the rest.
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    const LN2_HI: f64 = f64::from_bits(0x3FE6_2E42_FEE0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3DEA_39EF_3579_3C76);
     // 1.5·2⁵²: adding it rounds to an integer, which then sits in the low mantissa bits.
     const SHIFT: f64 = 6_755_399_441_055_744.0;
     let t = x * LOG2E + SHIFT;
