@@ -195,7 +195,10 @@ fn main() -> anyhow::Result<()> {
                     } else {
                         pts.clone()
                     };
-                    for (k, p) in pts.iter().enumerate() {
+                    for p in &pts {
+                        // The tap this point scored (waypoints before the first estimate are
+                        // left out of `pts`): the leg ends at wps[k + 1].
+                        let Some(k) = shifted.iter().position(|w| w.t_ns == p.t_ns) else { continue };
                         let (a, b) = (&wps[k], &wps[k + 1]);
                         let (dx, dy) = (b.x_m - a.x_m, b.y_m - a.y_m);
                         let len = (dx * dx + dy * dy).sqrt().max(1e-9);
