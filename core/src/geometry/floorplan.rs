@@ -100,6 +100,43 @@ fn check_polygon(p: &Polygon, feature: usize) -> Result<(), FloorPlanError> {
     p.holes.iter().try_for_each(|h| check_ring(h, feature))
 }
 
+/// The walls a move touches, gathered wall by wall: [`FloorPlan::check_move`]'s rule (a hard
+/// wall ends the test; distinct soft walls are counted, at most 16) for any source of candidate
+/// walls.
+#[derive(Debug, Default)]
+pub(crate) struct WallContacts {
+    soft: [u32; 16],
+    n: usize,
+}
+
+impl WallContacts {
+    /// Tests `step` against wall `i` of `walls`: true when it touches a hard wall (the test
+    /// can stop), a touched soft wall is counted once.
+    #[inline]
+    pub(crate) fn touch(&mut self, walls: &[Wall], i: usize, step: &Segment) -> bool {
+        let w = &walls[i];
+        if !w.segment.intersects(step) {
+            return false;
+        }
+        match w.kind {
+            WallKind::Hard => true,
+            WallKind::Soft => {
+                let i = i as u32;
+                if self.n < self.soft.len() && !self.soft[..self.n].contains(&i) {
+                    self.soft[self.n] = i;
+                    self.n += 1;
+                }
+                false
+            }
+        }
+    }
+
+    /// How many distinct soft walls were touched (at most 16).
+    pub(crate) fn soft(&self) -> usize {
+        self.n
+    }
+}
+
 impl FloorPlan {
     /// Default wall-index cell size.
     pub const CELL_M: f64 = 2.0;
@@ -180,26 +217,9 @@ impl FloorPlan {
     /// (the pass stops there) and, if not, how many distinct soft segments it touches.
     pub fn check_move(&self, p: Vec2, q: Vec2) -> (bool, usize) {
         let step = Segment::new(p, q);
-        let mut soft = [0u32; 16];
-        let mut n = 0usize;
-        let hard = self.index.any_candidate(&step, |i| {
-            let w = &self.walls[i];
-            if !w.segment.intersects(&step) {
-                return false;
-            }
-            match w.kind {
-                WallKind::Hard => true,
-                WallKind::Soft => {
-                    let i = i as u32;
-                    if n < soft.len() && !soft[..n].contains(&i) {
-                        soft[n] = i;
-                        n += 1;
-                    }
-                    false
-                }
-            }
-        });
-        (hard, n)
+        let mut contacts = WallContacts::default();
+        let hard = self.index.any_candidate(&step, |i| contacts.touch(&self.walls, i, &step));
+        (hard, contacts.soft())
     }
 
     /// How many distinct soft wall segments the move `p → q` touches. A move through a corner

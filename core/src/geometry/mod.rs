@@ -3,6 +3,7 @@
 mod floorplan;
 mod grid;
 
+pub(crate) use floorplan::WallContacts;
 pub use floorplan::{Area, FloorPlan, FloorPlanError, Wall, WallKind};
 pub use grid::WallIndex;
 

@@ -376,7 +376,6 @@ impl DirectionPrior {
 #[derive(Debug, Clone)]
 struct Clearance {
     origin: Vec2,
-    cell: f64,
     nx: usize,
     ny: usize,
     d: Vec<f32>,
@@ -402,7 +401,6 @@ impl Clearance {
         if nx.saturating_mul(ny) > Self::MAX_CELLS || nx == 0 {
             return Clearance {
                 origin: Vec2::default(),
-                cell,
                 nx: 0,
                 ny: 0,
                 d: Vec::new(),
@@ -421,7 +419,7 @@ impl Clearance {
             })
             .collect();
         let (near_start, near) = Self::near_lists(plan, b.min, cell, nx, ny);
-        Clearance { origin: b.min, cell, nx, ny, d, near_start, near }
+        Clearance { origin: b.min, nx, ny, d, near_start, near }
     }
 
     /// Moves up to this long (m) are tested against their start cell's wall list.
@@ -479,8 +477,8 @@ impl Clearance {
     }
 
     /// The exact wall test of `p → q` against `p`'s cell's list — whether it touches a hard
-    /// wall and how many soft walls it touches (at most 16, as [`FloorPlan::check_move`]
-    /// counts) — or `None` when the move is too long for the lists or starts outside them.
+    /// wall and how many soft walls it touches, by [`FloorPlan::check_move`]'s rule — or
+    /// `None` when the move is too long for the lists or starts outside them.
     #[inline]
     fn check_move_near(&self, plan: &FloorPlan, p: Vec2, q: Vec2, d2: f64) -> Option<(bool, usize)> {
         if self.near_start.is_empty() || d2 > Self::NEAR_M * Self::NEAR_M {
@@ -490,18 +488,9 @@ impl Clearance {
         let c = gy as usize * self.nx + gx as usize;
         let (a, b) = (self.near_start[c] as usize, self.near_start[c + 1] as usize);
         let step = crate::geometry::Segment::new(p, q);
-        let walls = plan.walls();
-        let mut soft = 0usize;
-        for &i in &self.near[a..b] {
-            let w = &walls[i as usize];
-            if w.segment.intersects(&step) {
-                match w.kind {
-                    crate::geometry::WallKind::Hard => return Some((true, soft)),
-                    crate::geometry::WallKind::Soft => soft = (soft + 1).min(16),
-                }
-            }
-        }
-        Some((false, soft))
+        let mut contacts = crate::geometry::WallContacts::default();
+        let hard = self.near[a..b].iter().any(|&i| contacts.touch(plan.walls(), i as usize, &step));
+        Some((hard, contacts.soft()))
     }
 
     /// `p` in grid units from the origin, when it lies on the grid (a product by the
@@ -518,7 +507,8 @@ impl Clearance {
     fn at(&self, p: Vec2) -> f64 {
         let Some((gx, gy)) = self.grid_coords(p) else { return 0.0 };
         let (ix, iy) = (gx as usize, gy as usize);
-        let (dx, dy) = ((gx - ix as f64 - 0.5).abs() * self.cell, (gy - iy as f64 - 0.5).abs() * self.cell);
+        let cell = Self::CELL_M;
+        let (dx, dy) = ((gx - ix as f64 - 0.5).abs() * cell, (gy - iy as f64 - 0.5).abs() * cell);
         // |(dx, dy)| ≤ max + (√2 − 1)·min (within 8 %, no square root): the bound stays a
         // lower bound, and a looser one only sends a move to the exact wall test.
         self.d[iy * self.nx + ix] as f64 - (dx.max(dy) + 0.414_213_6 * dx.min(dy))

@@ -289,7 +289,8 @@ fn fast_wall_test_agrees_with_the_plans() {
     let c = &maps.clearance;
     for _ in 0..50_000 {
         let p = Vec2::new(rng.random_range(b.min.x..b.max.x), rng.random_range(b.min.y..b.max.y));
-        let (ix, iy) = (((p.x - c.origin.x) / c.cell) as usize, ((p.y - c.origin.y) / c.cell) as usize);
+        let cell_m = Clearance::CELL_M;
+        let (ix, iy) = (((p.x - c.origin.x) / cell_m) as usize, ((p.y - c.origin.y) / cell_m) as usize);
         if ix >= c.nx || iy >= c.ny {
             continue;
         }
