@@ -1,6 +1,7 @@
 //! Particle-filter costs at 1000 particles on the office maps: one motion update (odometry
 //! step with walls, path prior and noise), one Wi-Fi update (a real simulated scan), and the
-//! global start's draw of the cloud from one scan; and the wall test of one move.
+//! global start's draw of the cloud from one scan; the wall test of one move; the weights'
+//! normalisation and its exponential.
 //!
 //!     cargo bench -p lodestone-core --bench phone
 
@@ -122,6 +123,48 @@ fn benches(c: &mut Criterion) {
             )
         },
     );
+    // Normalisation of 1000 spread log-weights (a cloud after a few updates, some particles
+    // dead), and the exponential it is made of: `math::exp_nonpositive` in one pass over the
+    // weights against `libm::exp` per weight.
+    let log_lik: Vec<f64> = (0..1000)
+        .map(|i| if i % 97 == 0 { f64::NEG_INFINITY } else { -0.013 * ((i * 7919) % 1000) as f64 })
+        .collect();
+    g.bench_function("normalise (spread weights)", |b| {
+        use lodestone_core::filter::particle::{ParticleConfig, ParticleFilter};
+        b.iter_batched_ref(
+            || {
+                let mut pf = ParticleFilter::new(vec![0u8; 1000], ParticleConfig::default(), 0);
+                let mut j = 0;
+                pf.update(|_| {
+                    j += 1;
+                    log_lik[j - 1]
+                });
+                pf
+            },
+            |pf| pf.normalise(),
+            BatchSize::LargeInput,
+        )
+    });
+    let mut out = vec![0.0f64; log_lik.len()];
+    for (name, fast) in
+        [("exp of 1000 weights (exp_nonpositive)", true), ("exp of 1000 weights (libm)", false)]
+    {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let x = std::hint::black_box(&log_lik);
+                if fast {
+                    for (o, v) in out.iter_mut().zip(x) {
+                        *o = lodestone_core::math::exp_nonpositive(*v);
+                    }
+                } else {
+                    for (o, v) in out.iter_mut().zip(x) {
+                        *o = libm::exp(*v);
+                    }
+                }
+                std::hint::black_box(&out);
+            })
+        });
+    }
     g.finish();
 }
 
