@@ -48,6 +48,9 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "nondet" => cfg.use_nondetections = f != 0.0,
         "decl" => cfg.declination_gain = f,
         "mag" => cfg.magnitude_temper = f,
+        "vert" => cfg.vertical_temper = f,
+        "moff" => cfg.mag_offset_init_ut = f,
+        "moff_walk" => cfg.mag_offset_walk_ut = f,
         "global" => cfg.global = f != 0.0,
         "inject" => cfg.inject_when_tracking = f != 0.0,
         "inject_r" => cfg.injection_radius_m = f,
@@ -113,6 +116,50 @@ fn office(args: &[String]) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `BLE=1` (diagnostic): the BLE beacon readings since the previous Wi-Fi scan appended to each
+/// scan as entries keyed by the beacon's MAC, seen at the reading's time.
+fn ble_merged(ev: Vec<SensorEvent>) -> Vec<SensorEvent> {
+    if std::env::var("BLE").is_err() {
+        return ev;
+    }
+    // `BLE_MIN=x`: only readings of at least x dBm.
+    let min: f32 = std::env::var("BLE_MIN").map_or(-200.0, |v| v.parse().unwrap_or(-200.0));
+    let mut pending: Vec<lodestone_core::event::WifiEntry> = Vec::new();
+    let mut out = Vec::with_capacity(ev.len());
+    for e in ev {
+        match e {
+            SensorEvent::Ble(b) if b.rssi_dbm < min => {}
+            SensorEvent::Ble(b) => pending.push(lodestone_core::event::WifiEntry {
+                bssid: b.mac,
+                ssid: String::new(),
+                rssi_dbm: b.rssi_dbm,
+                freq_mhz: 2402,
+                last_seen_ns: b.t_ns,
+            }),
+            SensorEvent::Wifi(mut s) => {
+                let (now, later): (Vec<_>, Vec<_>) =
+                    pending.drain(..).partition(|x| x.last_seen_ns <= s.t_ns);
+                s.entries.extend(now);
+                pending = later;
+                out.push(SensorEvent::Wifi(s));
+            }
+            other => out.push(other),
+        }
+    }
+    out
+}
+
+/// `WIFI_MIN=x` (diagnostic, walks only): Wi-Fi readings weaker than x dBm left out.
+fn weak_dropped(mut ev: Vec<SensorEvent>) -> Vec<SensorEvent> {
+    let Some(min) = std::env::var("WIFI_MIN").ok().and_then(|v| v.parse::<f32>().ok()) else { return ev };
+    for e in ev.iter_mut() {
+        if let SensorEvent::Wifi(s) = e {
+            s.entries.retain(|x| x.rssi_dbm >= min);
+        }
+    }
+    ev
+}
+
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).is_some_and(|a| a == "office") {
@@ -127,7 +174,8 @@ fn main() -> anyhow::Result<()> {
         let (mut v, mut s) = (Vec::new(), Vec::new());
         let fold: usize = std::env::var("FOLD").map_or(0, |f| f.parse().expect("FOLD=0..4"));
         for (i, e) in surveys.into_iter().enumerate() {
-            if i % 5 == fold { v.push(e) } else { s.push(e) }
+            let e = ble_merged(e);
+            if i % 5 == fold { v.push(weak_dropped(e)) } else { s.push(e) }
         }
         (floor, v, s)
     } else {
@@ -144,7 +192,54 @@ fn main() -> anyhow::Result<()> {
     let refs: Vec<&[SensorEvent]> = sv.iter().map(|v| v.as_slice()).collect();
     let (wifi, magnetic, walkable, _) =
         lodestone_mapping::map::build_all(&refs, &floor.plan, &Default::default())?;
+    // `WALK_R=r` (diagnostic): the walkable grid rebuilt with radius r (m) instead of 2.
+    let walkable = match std::env::var("WALK_R").ok().and_then(|v| v.parse::<f64>().ok()) {
+        Some(r) => {
+            use lodestone_core::field::survey::{Positioning, position_survey};
+            let tracks: Vec<_> =
+                refs.iter().filter_map(|e| position_survey(e, Positioning::Odometry)).collect();
+            let t: Vec<_> = tracks.iter().collect();
+            lodestone_core::field::walkable::WalkableGrid::from_tracks(&t, &floor.plan.bounds(), 1.0, r)
+        }
+        None => walkable,
+    };
     let maps = Arc::new(PhoneMaps::new(floor.plan.clone(), wifi, magnetic, Some(walkable)));
+    if std::env::var("MAGBIAS").is_ok() {
+        // Diagnostic: per walk, the magnetometer magnitude against the map's at the tapped
+        // track (linear between taps): the walk's mean residual (a device offset) and the
+        // spread around it.
+        let m = maps.magnetic.as_ref().expect("magnetic map");
+        let mut means = Vec::new();
+        for ev in &tv {
+            let wps = waypoints_of(ev);
+            let mut r = Vec::new();
+            for e in ev {
+                let SensorEvent::Mag(g) = e else { continue };
+                let Some(k) = wps.windows(2).position(|w| w[0].t_ns <= g.t_ns && g.t_ns <= w[1].t_ns) else {
+                    continue;
+                };
+                let (a, b) = (&wps[k], &wps[k + 1]);
+                let u = (g.t_ns - a.t_ns) as f64 / (b.t_ns - a.t_ns).max(1) as f64;
+                let p = lodestone_core::geometry::Vec2::new(
+                    a.x_m + u * (b.x_m - a.x_m),
+                    a.y_m + u * (b.y_m - a.y_m),
+                );
+                let (mean, _) = m.magnitude(p);
+                let z = ((g.x * g.x + g.y * g.y + g.z * g.z) as f64).sqrt();
+                r.push(z - mean);
+            }
+            if r.len() > 10 {
+                let mu = r.iter().sum::<f64>() / r.len() as f64;
+                let sd = (r.iter().map(|x| (x - mu) * (x - mu)).sum::<f64>() / r.len() as f64).sqrt();
+                println!("MAGBIAS mean {mu:.2} sd {sd:.2} n {}", r.len());
+                means.push(mu);
+            }
+        }
+        let mu = means.iter().sum::<f64>() / means.len() as f64;
+        let sd = (means.iter().map(|x| (x - mu) * (x - mu)).sum::<f64>() / means.len() as f64).sqrt();
+        println!("MAGBIAS walks {} mean of means {mu:.2} sd of means {sd:.2}", means.len());
+        return Ok(());
+    }
     // Each remaining argument group separated by "--" is one setting; "base" alone is the default.
     let first = if validate { 3 } else { 2 };
     let groups: Vec<Vec<String>> =
