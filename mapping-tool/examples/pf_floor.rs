@@ -11,7 +11,12 @@
 //! upper bound on what learning the heading could gain, never a result), `SHIFT_S=x` scores
 //! x seconds after each tap (a timing diagnostic), `REPEAT=k` reports the least CPU of k runs,
 //! `ALONG=1` prints each tap's error along and across the leg that ends there (of the odometry
-//! with `PDR=1`).
+//! with `PDR=1`). With `validate` only: `BLE=1` appends the BLE beacon readings since the
+//! previous Wi-Fi scan to each scan, keyed by the beacon's MAC (maps and walks; `BLE_MIN=x`
+//! keeps readings of at least x dBm), `WIFI_MIN=x` leaves Wi-Fi readings under x dBm out of
+//! the validation walks, `WALK_R=r` rebuilds the walkable grid with radius r m (2 by
+//! default), `MAGBIAS=1` prints each validation walk's magnetometer magnitude against the
+//! map along its tapped track (a per-phone offset shows as the walk's mean) and stops.
 //!
 //!     cargo run --release -p lodestone-mapping --example pf_floor -- office N [NAME=VALUE… [-- …]]
 //!
@@ -48,9 +53,6 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "nondet" => cfg.use_nondetections = f != 0.0,
         "decl" => cfg.declination_gain = f,
         "mag" => cfg.magnitude_temper = f,
-        "vert" => cfg.vertical_temper = f,
-        "moff" => cfg.mag_offset_init_ut = f,
-        "moff_walk" => cfg.mag_offset_walk_ut = f,
         "global" => cfg.global = f != 0.0,
         "inject" => cfg.inject_when_tracking = f != 0.0,
         "inject_r" => cfg.injection_radius_m = f,

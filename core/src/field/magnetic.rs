@@ -122,19 +122,7 @@ impl MagneticMap {
     /// look-ups, same values.
     #[inline]
     pub fn magnitude(&self, p: Vec2) -> (f64, f64) {
-        self.component_at(3, p)
-    }
-
-    /// The vertical component (µT, up) and its variance (µT²) at `p`: with the magnitude, a
-    /// second fingerprint that needs no heading (only the tilt).
-    #[inline]
-    pub fn vertical(&self, p: Vec2) -> (f64, f64) {
-        self.component_at(2, p)
-    }
-
-    #[inline]
-    fn component_at(&self, i: usize, p: Vec2) -> (f64, f64) {
-        let comp = &self.components[i];
+        let comp = &self.components[3];
         let (idx, w) = comp.mean.spec.bilinear(p);
         let s = comp.std.at_weights(&idx, &w);
         (comp.mean.at_weights(&idx, &w), s * s + comp.hyper.noise_var)

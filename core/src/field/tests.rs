@@ -334,26 +334,3 @@ fn survey_positions_follow_the_true_path() {
     assert!(used > fell_back);
     assert!(odo < 1.2 && odo < lin, "odometry {odo:.2} m vs linear {lin:.2} m");
 }
-
-/// The per-step look-ups of the localizer read the same values as the full prediction: the
-/// magnitude from the magnitude grids, the vertical component from the up grids — and the
-/// vertical one follows the field it was built from (a linear gradient in up).
-#[test]
-fn magnetic_lookups_match_the_full_prediction() {
-    use super::magnetic::{MagneticMapConfig, build_magnetic_map};
-    use crate::geometry::{Aabb, Vec2};
-    let readings: Vec<([f64; 2], [f64; 3])> = (0..2000)
-        .map(|i| {
-            let (x, y) = ((i % 50) as f64 * 0.4, (i / 50) as f64 * 0.4);
-            ([x, y], [10.0, 20.0, -40.0 + 0.5 * x])
-        })
-        .collect();
-    let floor = Aabb { min: Vec2::new(0.0, 0.0), max: Vec2::new(20.0, 16.0) };
-    let m = build_magnetic_map(&readings, &floor, &MagneticMapConfig::default()).unwrap();
-    for p in [Vec2::new(3.1, 4.2), Vec2::new(12.7, 9.9), Vec2::new(18.0, 2.5)] {
-        let full = m.predict(p);
-        assert_eq!(m.vertical(p), (full.field_ut[2], full.var_ut2[2]));
-        assert_eq!(m.magnitude(p), (full.magnitude_ut, full.magnitude_var_ut2));
-        assert!((full.field_ut[2] - (-40.0 + 0.5 * p.x)).abs() < 0.3, "{p:?}: {}", full.field_ut[2]);
-    }
-}

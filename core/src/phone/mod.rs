@@ -92,12 +92,6 @@ pub struct PhoneConfig {
     pub declination_gain: f64,
     /// Exponent of the magnitude likelihood per step (0: off).
     pub magnitude_temper: f64,
-    /// Exponent of the vertical component's likelihood per step (0: off).
-    pub vertical_temper: f64,
-    /// Initial spread (µT) and random walk per step (µT) of each particle's magnetometer
-    /// magnitude offset (0: not learned).
-    pub mag_offset_init_ut: f64,
-    pub mag_offset_walk_ut: f64,
     /// Initial position spread in tracking mode (m).
     pub start_sigma_m: f64,
     /// Global localization: the first informative Wi-Fi scan seeds the cloud. When false the
@@ -162,9 +156,6 @@ impl Default for PhoneConfig {
             wifi_bilinear: false,
             declination_gain: 0.0,
             magnitude_temper: 0.1,
-            vertical_temper: 0.0,
-            mag_offset_init_ut: 0.0,
-            mag_offset_walk_ut: 0.0,
             start_sigma_m: 0.5,
             global: false,
             inject_when_tracking: true,
@@ -189,10 +180,6 @@ pub struct Particle {
     pub p: Vec2,
     pub heading_bias: f64,
     pub scale: f64,
-    /// The phone's magnetometer magnitude offset against the map (µT): residual
-    /// hard-iron calibration differs from phone to phone (site1/F1's surveys: 3.1 µT between
-    /// walks, `MAGBIAS=1` in the `pf_floor` example).
-    pub mag_offset: f64,
 }
 
 /// The maps the localizer uses (shared, read-only).
@@ -567,9 +554,6 @@ pub struct PhoneLocalizer {
     last_imu_t: Option<TimeNs>,
     mag_sum: f64,
     mag_n: u32,
-    /// Sum and count of the world-frame vertical component of the magnetometer since the last step.
-    up_sum: f64,
-    up_n: u32,
     last: Option<PositionEstimate>,
     stats: PhoneStats,
     init_rng: FilterRng,
@@ -726,8 +710,6 @@ impl PhoneLocalizer {
             last_imu_t: None,
             mag_sum: 0.0,
             mag_n: 0,
-            up_sum: 0.0,
-            up_n: 0,
             last: None,
             stats: PhoneStats::default(),
             init_rng: FilterRng::seed_from_u64(cfg.seed ^ 0x005E_ED0F_1A17),
@@ -768,7 +750,6 @@ impl PhoneLocalizer {
                     p: q,
                     heading_bias: cfg.bias_init_rad * gauss(rng),
                     scale: 1.0 + cfg.scale_init * gauss(rng),
-                    mag_offset: mag_offset_draw(&cfg, rng),
                 }
             })
             .collect();
@@ -818,11 +799,6 @@ impl PhoneLocalizer {
             let n = libm::sqrt(x * x + y * y + z * z);
             self.mag_sum += n;
             self.mag_n += 1;
-            let o = self.odo.orientation();
-            if self.cfg.vertical_temper > 0.0 && o.is_initialised() {
-                self.up_sum += (o.attitude() * nalgebra::Vector3::new(x, y, z)).z;
-                self.up_n += 1;
-            }
         }
         if let Some(step) = self.odo.push(ev) {
             self.stats.steps += step.steps as u64;
@@ -853,8 +829,6 @@ impl PhoneLocalizer {
         self.last_step_t = Some(t);
         let mag = (self.mag_n > 0).then(|| self.mag_sum / self.mag_n as f64);
         (self.mag_sum, self.mag_n) = (0.0, 0);
-        let up = (self.up_n > 0).then(|| self.up_sum / self.up_n as f64);
-        (self.up_sum, self.up_n) = (0.0, 0);
         let length = length * self.cal.scale;
         let heading = heading + self.cal.heading_offset_rad;
         let soft_log = libm::log(cfg.soft_wall_penalty.clamp(1e-6, 1.0));
@@ -877,17 +851,10 @@ impl PhoneLocalizer {
             (Some(m), Some(z)) if cfg.magnitude_temper > 0.0 => Some((m, z)),
             _ => None,
         };
-        let vertical = match (&maps.magnetic, up) {
-            (Some(m), Some(z)) if cfg.vertical_temper > 0.0 => Some((m, z)),
-            _ => None,
-        };
         pf.predict(|q, r| {
             let (g0, g1, g2) = (normal(r), normal(r), normal(r));
             let (g3, g4, g5) = (normal(r), normal(r), normal(r));
             q.heading_bias += cfg.bias_walk_rad * g0;
-            if cfg.mag_offset_walk_ut > 0.0 {
-                q.mag_offset += cfg.mag_offset_walk_ut * normal(r);
-            }
             q.scale = (q.scale + cfg.scale_walk * g1).clamp(0.5, 1.6);
             let mut h = heading + q.heading_bias + cfg.heading_noise_rad * g2;
             if cfg.declination_gain != 0.0
@@ -920,21 +887,11 @@ impl PhoneLocalizer {
             let field = match magnitude {
                 Some((m, z)) => {
                     let (mean, var) = m.magnitude(to);
-                    let d = z - q.mag_offset - mean;
-                    let l = -0.5 * cfg.magnitude_temper * d * d / var.max(1.0);
+                    let l = -0.5 * cfg.magnitude_temper * (z - mean) * (z - mean) / var.max(1.0);
                     if l.is_nan() { f64::NEG_INFINITY } else { l }
                 }
                 None => 0.0,
             };
-            let field = field
-                + match vertical {
-                    Some((m, z)) => {
-                        let (mean, var) = m.vertical(to);
-                        let l = -0.5 * cfg.vertical_temper * (z - mean) * (z - mean) / var.max(1.0);
-                        if l.is_nan() { f64::NEG_INFINITY } else { l }
-                    }
-                    None => 0.0,
-                };
             soft as f64 * soft_log + off + along + field
         });
         self.settle(t);
@@ -1246,7 +1203,6 @@ impl PhoneLocalizer {
                 p: cands[i].0 + jitter,
                 heading_bias: cfg.bias_init_rad * gauss(rng),
                 scale: 1.0 + cfg.scale_init * gauss(rng),
-                mag_offset: mag_offset_draw(&cfg, rng),
             });
             u += step;
         }
@@ -1415,12 +1371,6 @@ pub fn step_model_of(m: Option<crate::bundle::StepModelRecord>) -> (GaitConfig, 
 /// The exponent of a scan of `n` readings whose residuals correlate by `rho`: 1/(1 + (n−1)ρ),
 /// the effective number of independent readings per reading.
 #[inline]
-/// A new particle's magnetometer offset (no draw when the offset is not learned, so that the
-/// stream of the other draws stays as it was).
-fn mag_offset_draw(cfg: &PhoneConfig, rng: &mut FilterRng) -> f64 {
-    if cfg.mag_offset_init_ut > 0.0 { cfg.mag_offset_init_ut * gauss(rng) } else { 0.0 }
-}
-
 fn scan_temper(n: usize, rho: f64) -> f64 {
     1.0 / (1.0 + n.saturating_sub(1) as f64 * rho.clamp(0.0, 1.0))
 }
