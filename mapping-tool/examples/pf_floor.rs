@@ -162,6 +162,39 @@ fn weak_dropped(mut ev: Vec<SensorEvent>) -> Vec<SensorEvent> {
     ev
 }
 
+/// `MAGBIAS=1` (diagnostic): per walk, the magnetometer magnitude against the map's along the
+/// tapped track (linear between taps): the walk's mean residual (a device offset) and the
+/// spread around it.
+fn mag_bias_report(maps: &PhoneMaps, walks: &[Vec<SensorEvent>]) {
+    use lodestone_core::field::survey::{Positioning, position_survey};
+    let m = maps.magnetic.as_ref().expect("magnetic map");
+    let mut means = Vec::new();
+    for ev in walks {
+        let Some(track) = position_survey(ev, Positioning::Linear) else { continue };
+        let r: Vec<f64> = ev
+            .iter()
+            .filter_map(|e| if let SensorEvent::Mag(g) = e { Some(g) } else { None })
+            .filter_map(|g| {
+                let p = track.position_at(g.t_ns)?;
+                Some(((g.x * g.x + g.y * g.y + g.z * g.z) as f64).sqrt() - m.magnitude(p).0)
+            })
+            .collect();
+        if r.len() > 10 {
+            let (mu, sd) = mean_sd(&r);
+            println!("MAGBIAS mean {mu:.2} sd {sd:.2} n {}", r.len());
+            means.push(mu);
+        }
+    }
+    let (mu, sd) = mean_sd(&means);
+    println!("MAGBIAS walks {} mean of means {mu:.2} sd of means {sd:.2}", means.len());
+}
+
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let mu = v.iter().sum::<f64>() / n;
+    (mu, (v.iter().map(|x| (x - mu) * (x - mu)).sum::<f64>() / n).sqrt())
+}
+
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).is_some_and(|a| a == "office") {
@@ -207,39 +240,7 @@ fn main() -> anyhow::Result<()> {
     };
     let maps = Arc::new(PhoneMaps::new(floor.plan.clone(), wifi, magnetic, Some(walkable)));
     if std::env::var("MAGBIAS").is_ok() {
-        // Diagnostic: per walk, the magnetometer magnitude against the map's at the tapped
-        // track (linear between taps): the walk's mean residual (a device offset) and the
-        // spread around it.
-        let m = maps.magnetic.as_ref().expect("magnetic map");
-        let mut means = Vec::new();
-        for ev in &tv {
-            let wps = waypoints_of(ev);
-            let mut r = Vec::new();
-            for e in ev {
-                let SensorEvent::Mag(g) = e else { continue };
-                let Some(k) = wps.windows(2).position(|w| w[0].t_ns <= g.t_ns && g.t_ns <= w[1].t_ns) else {
-                    continue;
-                };
-                let (a, b) = (&wps[k], &wps[k + 1]);
-                let u = (g.t_ns - a.t_ns) as f64 / (b.t_ns - a.t_ns).max(1) as f64;
-                let p = lodestone_core::geometry::Vec2::new(
-                    a.x_m + u * (b.x_m - a.x_m),
-                    a.y_m + u * (b.y_m - a.y_m),
-                );
-                let (mean, _) = m.magnitude(p);
-                let z = ((g.x * g.x + g.y * g.y + g.z * g.z) as f64).sqrt();
-                r.push(z - mean);
-            }
-            if r.len() > 10 {
-                let mu = r.iter().sum::<f64>() / r.len() as f64;
-                let sd = (r.iter().map(|x| (x - mu) * (x - mu)).sum::<f64>() / r.len() as f64).sqrt();
-                println!("MAGBIAS mean {mu:.2} sd {sd:.2} n {}", r.len());
-                means.push(mu);
-            }
-        }
-        let mu = means.iter().sum::<f64>() / means.len() as f64;
-        let sd = (means.iter().map(|x| (x - mu) * (x - mu)).sum::<f64>() / means.len() as f64).sqrt();
-        println!("MAGBIAS walks {} mean of means {mu:.2} sd of means {sd:.2}", means.len());
+        mag_bias_report(&maps, &tv);
         return Ok(());
     }
     // Each remaining argument group separated by "--" is one setting; "base" alone is the default.
