@@ -1,7 +1,7 @@
 //! Particle-filter costs at 1000 particles on the office maps: one motion update (odometry
 //! step with walls, path prior and noise), one Wi-Fi update (a real simulated scan), and the
 //! global start's draw of the cloud from one scan; the wall test of one move; the weights'
-//! normalisation and its exponential.
+//! normalisation and its exponential; the motion pass's normals and sine/cosine.
 //!
 //!     cargo bench -p lodestone-core --bench phone
 
@@ -162,6 +162,44 @@ fn benches(c: &mut Criterion) {
                     }
                 }
                 std::hint::black_box(&out);
+            })
+        });
+    }
+    // The motion pass's other per-particle primitives: six standard normals per particle
+    // (the filter's ziggurat, two samples per 64-bit draw, against rand_distr's) and the
+    // sine and cosine of its heading (`math::sincos` against `libm::sincos`).
+    for (name, ours) in
+        [("1000 normals (filter ziggurat, pairs)", true), ("1000 normals (rand_distr)", false)]
+    {
+        use lodestone_core::filter::particle::{FilterRng, normal_pair};
+        use rand::{RngExt, SeedableRng};
+        let mut r = FilterRng::seed_from_u64(1);
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut acc = 0.0;
+                for _ in 0..500 {
+                    let (x, y) = if ours {
+                        normal_pair(&mut r)
+                    } else {
+                        (r.sample(rand_distr::StandardNormal), r.sample(rand_distr::StandardNormal))
+                    };
+                    acc += x + y;
+                }
+                std::hint::black_box(acc)
+            })
+        });
+    }
+    let headings: Vec<f64> = (0..1000).map(|i| (i as f64 * 0.618_034).sin() * 3.5).collect();
+    for (name, ours) in [("sincos of 1000 headings (math)", true), ("sincos of 1000 headings (libm)", false)]
+    {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut acc = 0.0;
+                for h in std::hint::black_box(&headings) {
+                    let (s, c) = if ours { lodestone_core::math::sincos(*h) } else { libm::sincos(*h) };
+                    acc += s * c;
+                }
+                std::hint::black_box(acc)
             })
         });
     }

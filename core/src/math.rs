@@ -94,6 +94,63 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     if x < -708.0 { 0.0 } else { p * scale }
 }
 
+/// Sine and cosine of `x`, for the headings the particle filter turns every particle by on
+/// every step: inlined, without `libm::sincos`'s general argument reduction (a call with a
+/// branchy reduction that handles any magnitude). |x| ≤ 10⁵ is reduced by π/2 in three parts
+/// (Cody–Waite: k·P1 and k·P2 are exact for |k| < 2¹⁷) and evaluated by Taylor polynomials
+/// on |r| ≤ π/4 (remainders below 1e-16); anything larger, and NaN/∞, goes to `libm`.
+/// Within 1e-15 of `libm::sincos` (tested).
+#[inline]
+pub fn sincos(x: f64) -> (f64, f64) {
+    // (NaN fails every comparison: it goes to libm too.)
+    if libm::fabs(x) > 1e5 || x.is_nan() {
+        return libm::sincos(x);
+    }
+    // π/2 = P1 + P2 + P3, P1 and P2 with 33 significant bits (fdlibm's split, by bits).
+    const P1: f64 = f64::from_bits(0x3FF9_21FB_5440_0000);
+    const P2: f64 = f64::from_bits(0x3DD0_B461_1A60_0000);
+    const P3: f64 = f64::from_bits(0x3BA3_198A_2E00_0000);
+    // The nearest integer (1.5·2⁵² added and taken away rounds it, no call).
+    const SHIFT: f64 = 6_755_399_441_055_744.0;
+    let k = (x * core::f64::consts::FRAC_2_PI + SHIFT) - SHIFT;
+    let r = ((x - k * P1) - k * P2) - k * P3;
+    let r2 = r * r;
+    // sin r = r (1 − r²/3! + r⁴/5! − …), to r¹⁷; cos r = 1 − r²/2! + r⁴/4! − …, to r¹⁸
+    // (Horner in r², highest term first).
+    let mut s = 1.0 / 355_687_428_096_000.0;
+    for v in [
+        -1.0 / 1_307_674_368_000.0,
+        1.0 / 6_227_020_800.0,
+        -1.0 / 39_916_800.0,
+        1.0 / 362_880.0,
+        -1.0 / 5_040.0,
+        1.0 / 120.0,
+        -1.0 / 6.0,
+    ] {
+        s = s * r2 + v;
+    }
+    let s = r + r * r2 * s;
+    let mut c = -1.0 / 6_402_373_705_728_000.0;
+    for v in [
+        1.0 / 20_922_789_888_000.0,
+        -1.0 / 87_178_291_200.0,
+        1.0 / 479_001_600.0,
+        -1.0 / 3_628_800.0,
+        1.0 / 40_320.0,
+        -1.0 / 720.0,
+        1.0 / 24.0,
+    ] {
+        c = c * r2 + v;
+    }
+    let c = (1.0 - 0.5 * r2) + r2 * r2 * c;
+    match (k as i64) & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
 /// Wraps an angle to (-pi, pi].
 pub fn wrap_angle(a: f64) -> f64 {
     let two_pi = 2.0 * core::f64::consts::PI;
@@ -153,6 +210,29 @@ mod tests {
         assert!(exp_nonpositive(f64::NAN).is_nan());
         // Rounding-level positive arguments (log-sum-exp of equal weights).
         assert!((exp_nonpositive(1e-15) - 1.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn sincos_matches_libm() {
+        let mut worst = 0.0f64;
+        let mut x = -1e5;
+        while x <= 1e5 {
+            for v in [x, x * 1e-5, x * 3.1e-4, libm::nextafter(x * 1e-3, 0.0)] {
+                let ((s, c), (ls, lc)) = (sincos(v), libm::sincos(v));
+                worst = worst.max((s - ls).abs()).max((c - lc).abs());
+            }
+            x += 0.731;
+        }
+        assert!(worst < 1e-15, "error {worst:e}");
+        // Multiples of π/2 (quadrant edges), large and odd arguments.
+        for k in -8..=8 {
+            let v = k as f64 * PI / 2.0;
+            let ((s, c), (ls, lc)) = (sincos(v), libm::sincos(v));
+            assert!((s - ls).abs() < 1e-15 && (c - lc).abs() < 1e-15, "{v}");
+        }
+        assert_eq!(sincos(0.0), (0.0, 1.0));
+        assert_eq!(sincos(1e6), libm::sincos(1e6));
+        assert!(sincos(f64::NAN).0.is_nan() && sincos(f64::INFINITY).1.is_nan());
     }
 
     #[test]

@@ -7,3 +7,4 @@
 
 pub mod kalman;
 pub mod particle;
+mod ziggurat_tables;

@@ -150,6 +150,20 @@ pub struct OrientationFilter {
     stats: OrientationStats,
 }
 
+/// P ← F P Fᵀ for F = [[I, G], [0, I]], by 3 × 3 blocks: with P = [[A, B], [Bᵀ, C]] and
+/// Y = B + G C it is [[A + G Bᵀ + Y Gᵀ, Y], [Yᵀ, C]] — 81 products instead of the two 6 × 6
+/// ones (432) the gyro's every sample would cost.
+fn propagate_covariance(p: &mut Matrix6<f64>, g: &Matrix3<f64>) {
+    let a = p.fixed_view::<3, 3>(0, 0).into_owned();
+    let b = p.fixed_view::<3, 3>(0, 3).into_owned();
+    let c = p.fixed_view::<3, 3>(3, 3).into_owned();
+    let y = b + g * c;
+    let a = a + g * b.transpose() + y * g.transpose();
+    p.fixed_view_mut::<3, 3>(0, 0).copy_from(&a);
+    p.fixed_view_mut::<3, 3>(0, 3).copy_from(&y);
+    p.fixed_view_mut::<3, 3>(3, 0).copy_from(&y.transpose());
+}
+
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
@@ -314,33 +328,24 @@ impl OrientationFilter {
             }
             return;
         }
-        let r = self.q.to_rotation_matrix().into_inner();
-        let mut f = Matrix6::identity();
-        let mut qn = Matrix6::zeros();
-        match (self.has_gyro, self.last_gyro) {
+        // F = [[I, G], [0, I]] with G = −R·dt: the attitude error picks up the bias error.
+        let (qa, qb) = match (self.has_gyro, self.last_gyro) {
             (true, Some((_, w))) => {
                 let omega = w - self.bias;
+                let g = -self.q.to_rotation_matrix().into_inner() * dt;
                 self.q *= UnitQuaternion::from_scaled_axis(omega * dt);
-                f.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-r * dt));
+                propagate_covariance(&mut self.p, &g);
                 let gn = self.cfg.gyro_noise * self.cfg.gyro_noise * dt;
-                let bn = self.cfg.gyro_bias_walk * self.cfg.gyro_bias_walk * dt;
-                for i in 0..3 {
-                    qn[(i, i)] = gn;
-                    qn[(i + 3, i + 3)] = bn;
-                }
+                (gn, self.cfg.gyro_bias_walk * self.cfg.gyro_bias_walk * dt)
             }
-            _ => {
-                let wn = self.cfg.no_gyro_walk * self.cfg.no_gyro_walk * dt;
-                for i in 0..3 {
-                    qn[(i, i)] = wn;
-                }
-            }
-        }
+            _ => (self.cfg.no_gyro_walk * self.cfg.no_gyro_walk * dt, 0.0),
+        };
         // The error state's attitude is in the world frame: axes 0 and 1 are the tilt.
         let tw = self.cfg.tilt_walk * self.cfg.tilt_walk * dt;
-        qn[(0, 0)] += tw;
-        qn[(1, 1)] += tw;
-        self.p = f * self.p * f.transpose() + qn;
+        for i in 0..3 {
+            self.p[(i, i)] += qa + if i < 2 { tw } else { 0.0 };
+            self.p[(i + 3, i + 3)] += qb;
+        }
     }
 
     fn initialise(&mut self, a: Vector3<f64>) {

@@ -175,3 +175,17 @@ fn tilt_walk_widens_the_tilt_variance_only() {
     let yaw_ratio = p1[(2, 2)] / p0[(2, 2)];
     assert!((yaw_ratio - 1.0).abs() < 0.05, "yaw variance changed by {yaw_ratio}");
 }
+
+/// The block form of F P Fᵀ equals the full product.
+#[test]
+fn block_covariance_propagation_equals_the_full_product() {
+    let m = nalgebra::Matrix6::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 * 0.1 - 0.4);
+    let p0 = m * m.transpose() + nalgebra::Matrix6::identity();
+    let g = Matrix3::from_fn(|i, j| ((i + 2 * j) as f64 * 0.37).sin() * 0.02);
+    let mut f = nalgebra::Matrix6::identity();
+    f.fixed_view_mut::<3, 3>(0, 3).copy_from(&g);
+    let want = f * p0 * f.transpose();
+    let mut p = p0;
+    propagate_covariance(&mut p, &g);
+    assert!((p - want).abs().max() < 1e-14, "{}", (p - want).abs().max());
+}

@@ -33,7 +33,7 @@
 use crate::event::{Bssid, PositionEstimate, SensorEvent, TimeNs, WifiScan};
 use crate::field::magnetic::MagneticMap;
 use crate::field::wifi::WifiMap;
-use crate::filter::particle::{FilterRng, ParticleConfig, ParticleFilter, gauss, normal};
+use crate::filter::particle::{FilterRng, ParticleConfig, ParticleFilter, gauss, normal, normal_pair};
 use crate::gait::calibration::Calibration;
 use crate::gait::{GaitConfig, GaitOdometry};
 use crate::geometry::{FloorPlan, Vec2};
@@ -569,7 +569,14 @@ fn lattice_cell(cell_m: f64) -> f64 {
 #[inline]
 fn lattice_key(p: Vec2, cell: f64) -> (i64, i64) {
     let inv = 1.0 / cell;
-    (crate::math::floor(p.x * inv) as i64, crate::math::floor(p.y * inv) as i64)
+    (floor_key(p.x * inv), floor_key(p.y * inv))
+}
+
+/// ⌊x⌋ as an integer, saturating (NaN: 0) — `floor(x) as i64` without the float floor.
+#[inline]
+fn floor_key(x: f64) -> i64 {
+    let t = x as i64;
+    t.saturating_sub(((t as f64) > x) as i64)
 }
 
 /// The point at `k + shift` (in cells): the cell's corner node (shift 0) or centre (0.5).
@@ -600,54 +607,68 @@ impl Cells {
         // Lattice coordinates of a position: nodes at multiples of `cell` (bilinear), cell
         // centres otherwise.
         let shift = if bilinear { 0.0 } else { 0.5 };
-        // The same product as `lattice_key`'s, so that a corner's cell is never outside the
-        // bounds the keys set.
         let inv = 1.0 / cell;
-        let corners = |p: &Vec2| {
-            let (gx, gy) = (p.x * inv, p.y * inv);
-            let (fx, fy) = (crate::math::floor(gx), crate::math::floor(gy));
-            let k = (fx as i64, fy as i64);
-            let (u, v) = (gx - fx, gy - fy);
-            (
-                // Saturating: absurd coordinates (corrupt input) must not overflow.
-                [
-                    k,
-                    (k.0.saturating_add(1), k.1),
-                    (k.0, k.1.saturating_add(1)),
-                    (k.0.saturating_add(1), k.1.saturating_add(1)),
-                ],
-                [(1.0 - u) * (1.0 - v), u * (1.0 - v), (1.0 - u) * v, u * v],
-            )
-        };
         let node = |k: (i64, i64)| lattice_point(k, cell, shift);
         let mut out = Cells { of_particle: Vec::with_capacity(pos.len()), centres: Vec::new(), bilinear };
+        // Each particle's cell (its lower-left node; `lattice_key`'s product and floor, which
+        // the scans' other look-ups use) and its position inside it, once.
+        let keyed: Vec<((i64, i64), (f64, f64))> = pos
+            .iter()
+            .map(|p| {
+                let (gx, gy) = (p.x * inv, p.y * inv);
+                let (kx, ky) = (floor_key(gx), floor_key(gy));
+                ((kx, ky), (gx - kx as f64, gy - ky as f64))
+            })
+            .collect();
         let (mut lo, mut hi) = ((i64::MAX, i64::MAX), (i64::MIN, i64::MIN));
-        // Each particle's cell once (the second pass reads them back).
-        let keys: Vec<(i64, i64)> = pos.iter().map(|p| lattice_key(*p, cell)).collect();
-        for k in &keys {
+        for (k, _) in &keyed {
             lo = (lo.0.min(k.0), lo.1.min(k.1));
             hi = (hi.0.max(k.0.saturating_add(1)), hi.1.max(k.1.saturating_add(1)));
         }
         let (w, h) =
             (hi.0.saturating_sub(lo.0).saturating_add(1), hi.1.saturating_sub(lo.1).saturating_add(1));
         // Node ids (u32::MAX: not met yet): dense over the bounding box when it is small.
-        let mut dense = (!pos.is_empty() && w > 0 && h > 0 && w.saturating_mul(h) <= 65_536)
-            .then(|| alloc::vec![u32::MAX; (w * h) as usize]);
+        // (Only when no key saturated — absurd coordinates from corrupt input — so that a
+        // corner, key + 1, is inside the box.)
+        let small = w > 0 && h > 0 && w.saturating_mul(h) <= 65_536 && hi.0 < i64::MAX && hi.1 < i64::MAX;
+        let mut dense = (!pos.is_empty() && small).then(|| alloc::vec![u32::MAX; (w * h) as usize]);
         let mut sparse: BTreeMap<(i64, i64), u32> = BTreeMap::new();
-        for (p, k) in pos.iter().zip(&keys) {
-            let (ks, ws) = if bilinear { corners(p) } else { ([*k; 4], [1.0, 0.0, 0.0, 0.0]) };
+        let used = if bilinear { 4 } else { 1 };
+        // The four corners in order: the cell's node, then +x, +y, +x+y.
+        let step = [(0, 0), (1, 0), (0, 1), (1, 1)];
+        for (k, (u, v)) in &keyed {
+            let ws = if bilinear {
+                [(1.0 - u) * (1.0 - v), u * (1.0 - v), (1.0 - u) * v, u * v]
+            } else {
+                [1.0, 0.0, 0.0, 0.0]
+            };
             let mut idx = [0u32; 4];
-            let used = if bilinear { 4 } else { 1 };
-            for (i, k) in ks.iter().take(used).enumerate() {
-                let slot = match &mut dense {
-                    Some(ids) => &mut ids[((k.1 - lo.1) * w + (k.0 - lo.0)) as usize],
-                    None => sparse.entry(*k).or_insert(u32::MAX),
-                };
-                if *slot == u32::MAX {
-                    *slot = out.centres.len() as u32;
-                    out.centres.push(node(*k));
+            match &mut dense {
+                Some(ids) => {
+                    // Inside the bounding box: the corners are cells +1, +w and +w+1 away.
+                    let base = ((k.1 - lo.1) * w + (k.0 - lo.0)) as usize;
+                    let wu = w as usize;
+                    for (i, (d, o)) in step.iter().zip([0, 1, wu, wu + 1]).take(used).enumerate() {
+                        let slot = &mut ids[base + o];
+                        if *slot == u32::MAX {
+                            *slot = out.centres.len() as u32;
+                            out.centres.push(node((k.0 + d.0, k.1 + d.1)));
+                        }
+                        idx[i] = *slot;
+                    }
                 }
-                idx[i] = *slot;
+                None => {
+                    for (i, d) in step.iter().take(used).enumerate() {
+                        // Saturating: absurd coordinates (corrupt input) must not overflow.
+                        let c = (k.0.saturating_add(d.0), k.1.saturating_add(d.1));
+                        let slot = sparse.entry(c).or_insert(u32::MAX);
+                        if *slot == u32::MAX {
+                            *slot = out.centres.len() as u32;
+                            out.centres.push(node(c));
+                        }
+                        idx[i] = *slot;
+                    }
+                }
             }
             if !bilinear {
                 idx = [idx[0]; 4];
@@ -852,8 +873,7 @@ impl PhoneLocalizer {
             _ => None,
         };
         pf.predict(|q, r| {
-            let (g0, g1, g2) = (normal(r), normal(r), normal(r));
-            let (g3, g4, g5) = (normal(r), normal(r), normal(r));
+            let ((g0, g1), (g2, g3), (g4, g5)) = (normal_pair(r), normal_pair(r), normal_pair(r));
             q.heading_bias += cfg.bias_walk_rad * g0;
             q.scale = (q.scale + cfg.scale_walk * g1).clamp(0.5, 1.6);
             let mut h = heading + q.heading_bias + cfg.heading_noise_rad * g2;
@@ -870,7 +890,7 @@ impl PhoneLocalizer {
             }
             let l = length * q.scale * (1.0 + cfg.length_noise * g3);
             let noise = cfg.xy_noise_m + standing;
-            let (sh, ch) = libm::sincos(h);
+            let (sh, ch) = crate::math::sincos(h);
             let to = q.p + Vec2::new(l * ch + noise * g4, l * sh + noise * g5);
             let (hard, soft) = maps.check_move(q.p, to);
             if hard {

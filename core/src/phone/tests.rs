@@ -341,3 +341,28 @@ fn chunked_scan_loglik_matches_the_per_reading_sum() {
         }
     }
 }
+
+#[test]
+fn floor_key_is_the_floor_saturating() {
+    for x in [0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.999_999, -2.000_001, 1e15 + 0.5, -1e15 - 0.5, 9e18, -9e18] {
+        assert_eq!(super::floor_key(x), crate::math::floor(x) as i64, "{x}");
+    }
+    assert_eq!(super::floor_key(1e300), i64::MAX);
+    assert_eq!(super::floor_key(-1e300), i64::MIN);
+    assert_eq!(super::floor_key(f64::NAN), 0);
+}
+
+/// Absurd particle positions (corrupt input) give cells, not a panic: saturated keys take the
+/// sparse index.
+#[test]
+fn cells_of_absurd_positions_do_not_panic() {
+    for bilinear in [true, false] {
+        for x in [1e300, -1e300, f64::NAN, 9.2e18] {
+            let pos = [Vec2::new(x, x), Vec2::new(x, 3.0), Vec2::new(1.0, 1.0)];
+            let c = Cells::of(&pos, 2.0, bilinear);
+            assert_eq!(c.of_particle.len(), 3);
+            let single = Cells::of(&pos[..1], 2.0, bilinear);
+            assert!(single.of_particle[0].0.iter().all(|i| (*i as usize) < single.centres.len()));
+        }
+    }
+}
