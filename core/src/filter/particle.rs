@@ -57,8 +57,9 @@ fn ziggurat(bits: u32, r: &mut FilterRng) -> f64 {
     ziggurat_slow(i, j, r)
 }
 
-/// The ziggurat's rare path (about 1.5 % of the samples): the base layer's tail, or a point
-/// near a layer's curved edge, accepted against the density itself; a rejection starts over.
+/// The ziggurat's rare path (2.8 % of the samples; the top layer's 0.8 % always come here):
+/// the base layer's tail beyond R, or a point near a layer's curved edge, accepted against the
+/// density itself; a rejection starts over.
 #[cold]
 fn ziggurat_slow(mut i: usize, mut j: i32, r: &mut FilterRng) -> f64 {
     use super::ziggurat_tables::{F, K, R, W};
