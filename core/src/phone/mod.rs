@@ -568,8 +568,26 @@ fn lattice_cell(cell_m: f64) -> f64 {
 /// by the reciprocal, exact for the default 2 m cell).
 #[inline]
 fn lattice_key(p: Vec2, cell: f64) -> (i64, i64) {
-    let inv = 1.0 / cell;
-    (floor_key(p.x * inv), floor_key(p.y * inv))
+    lattice_coords(p, 1.0 / cell).0
+}
+
+/// [`lattice_key`] from the cell's reciprocal, with `p`'s position inside the cell (0..1 each).
+#[inline]
+fn lattice_coords(p: Vec2, inv: f64) -> ((i64, i64), (f64, f64)) {
+    let (gx, gy) = (p.x * inv, p.y * inv);
+    let (kx, ky) = (floor_key(gx), floor_key(gy));
+    ((kx, ky), (gx - kx as f64, gy - ky as f64))
+}
+
+/// The lattice node id held in `slot` of an index; a slot not met yet (`u32::MAX`) gets the
+/// next id, and the node's position (`at`) is appended to `centres`.
+#[inline]
+fn node_id(slot: &mut u32, centres: &mut Vec<Vec2>, at: impl FnOnce() -> Vec2) -> u32 {
+    if *slot == u32::MAX {
+        *slot = centres.len() as u32;
+        centres.push(at());
+    }
+    *slot
 }
 
 /// ⌊x⌋ as an integer, saturating (NaN: 0) — `floor(x) as i64` without the float floor.
@@ -610,16 +628,9 @@ impl Cells {
         let inv = 1.0 / cell;
         let node = |k: (i64, i64)| lattice_point(k, cell, shift);
         let mut out = Cells { of_particle: Vec::with_capacity(pos.len()), centres: Vec::new(), bilinear };
-        // Each particle's cell (its lower-left node; `lattice_key`'s product and floor, which
-        // the scans' other look-ups use) and its position inside it, once.
-        let keyed: Vec<((i64, i64), (f64, f64))> = pos
-            .iter()
-            .map(|p| {
-                let (gx, gy) = (p.x * inv, p.y * inv);
-                let (kx, ky) = (floor_key(gx), floor_key(gy));
-                ((kx, ky), (gx - kx as f64, gy - ky as f64))
-            })
-            .collect();
+        // Each particle's cell (its lower-left node, as `lattice_key` finds it for the scans'
+        // other look-ups) and its position inside it, once.
+        let keyed: Vec<((i64, i64), (f64, f64))> = pos.iter().map(|p| lattice_coords(*p, inv)).collect();
         let (mut lo, mut hi) = ((i64::MAX, i64::MAX), (i64::MIN, i64::MIN));
         for (k, _) in &keyed {
             lo = (lo.0.min(k.0), lo.1.min(k.1));
@@ -649,24 +660,15 @@ impl Cells {
                     let base = ((k.1 - lo.1) * w + (k.0 - lo.0)) as usize;
                     let wu = w as usize;
                     for (i, (d, o)) in step.iter().zip([0, 1, wu, wu + 1]).take(used).enumerate() {
-                        let slot = &mut ids[base + o];
-                        if *slot == u32::MAX {
-                            *slot = out.centres.len() as u32;
-                            out.centres.push(node((k.0 + d.0, k.1 + d.1)));
-                        }
-                        idx[i] = *slot;
+                        idx[i] =
+                            node_id(&mut ids[base + o], &mut out.centres, || node((k.0 + d.0, k.1 + d.1)));
                     }
                 }
                 None => {
                     for (i, d) in step.iter().take(used).enumerate() {
                         // Saturating: absurd coordinates (corrupt input) must not overflow.
                         let c = (k.0.saturating_add(d.0), k.1.saturating_add(d.1));
-                        let slot = sparse.entry(c).or_insert(u32::MAX);
-                        if *slot == u32::MAX {
-                            *slot = out.centres.len() as u32;
-                            out.centres.push(node(c));
-                        }
-                        idx[i] = *slot;
+                        idx[i] = node_id(sparse.entry(c).or_insert(u32::MAX), &mut out.centres, || node(c));
                     }
                 }
             }
