@@ -52,7 +52,6 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "rho" => cfg.wifi_correlation = f,
         "nondet" => cfg.use_nondetections = f != 0.0,
         "decl" => cfg.declination_gain = f,
-        "decl_lag" => cfg.declination_lag = f != 0.0,
         "mag" => cfg.magnitude_temper = f,
         "global" => cfg.global = f != 0.0,
         "inject" => cfg.inject_when_tracking = f != 0.0,

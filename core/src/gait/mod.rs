@@ -227,11 +227,6 @@ impl GaitOdometry {
         &self.orientation
     }
 
-    /// [`OrientationFilter::take_mag_keep`] of the odometry's orientation filter.
-    pub fn take_mag_keep(&mut self) -> f64 {
-        self.orientation.take_mag_keep()
-    }
-
     pub fn motion(&self) -> Motion {
         self.motion
     }

@@ -147,9 +147,6 @@ pub struct OrientationFilter {
     accel_freeze: FreezeDetector,
     gyro_freeze: FreezeDetector,
     mag_freeze: FreezeDetector,
-    /// Π (1 − K) over the magnetic heading updates since [`take_mag_keep`](Self::take_mag_keep)
-    /// (K each update's gain on the yaw).
-    mag_keep: f64,
     stats: OrientationStats,
 }
 
@@ -205,7 +202,6 @@ impl OrientationFilter {
             accel_freeze: FreezeDetector::default(),
             gyro_freeze: FreezeDetector::default(),
             mag_freeze: FreezeDetector::default(),
-            mag_keep: 1.0,
             stats: OrientationStats::default(),
         }
     }
@@ -358,12 +354,7 @@ impl OrientationFilter {
         let level = if up.y.abs() < 0.9 { Vector3::y() } else { Vector3::x() };
         // East from the magnetometer when available, else that horizontal axis; a field
         // parallel to gravity (or none) gives no east, and the level axis stands in.
-        let pending = self.pending_mag.take();
-        if pending.is_some() {
-            // The heading is the magnetometer's alone: a gain of 1.
-            self.mag_keep = 0.0;
-        }
-        let m = pending.unwrap_or(level);
+        let m = self.pending_mag.take().unwrap_or(level);
         let east = m.cross(&up);
         let east = if east.norm() > 1e-6 * m.norm() && east.iter().all(|c| c.is_finite()) {
             east.normalize()
@@ -428,7 +419,7 @@ impl OrientationFilter {
         hm.fixed_view_mut::<3, 3>(0, 0).copy_from(&(r.transpose() * skew(&Vector3::z())));
         let sigma = self.cfg.accel_noise + 0.5 * dev / G;
         let rn = Matrix3::identity() * (sigma * sigma);
-        let _ = self.correct(&hm, &(z - h), &rn);
+        self.correct(&hm, &(z - h), &rn);
     }
 
     fn on_rotation_vector(&mut self, r: &crate::event::RotationVectorSample) -> bool {
@@ -451,7 +442,7 @@ impl OrientationFilter {
         let mut hm = SMatrix::<f64, 1, 6>::zeros();
         hm[(0, 2)] = 1.0;
         let rn = SMatrix::<f64, 1, 1>::new(noise * noise);
-        let _ = self.correct(&hm, &SVector::<f64, 1>::new(yaw), &rn);
+        self.correct(&hm, &SVector::<f64, 1>::new(yaw), &rn);
         true
     }
 
@@ -487,22 +478,8 @@ impl OrientationFilter {
         let y = wrap(self.cfg.reference_heading_rad - measured);
         let mut hm = SMatrix::<f64, 1, 6>::zeros();
         hm[(0, 2)] = 1.0;
-        let r = self.cfg.mag_heading_noise * self.cfg.mag_heading_noise;
-        let pyy = self.p[(2, 2)].max(0.0);
-        let rn = SMatrix::<f64, 1, 1>::new(r);
-        if self.correct(&hm, &SVector::<f64, 1>::new(y), &rn) {
-            // The update's gain on the yaw (H picks the yaw alone).
-            self.mag_keep *= r / (pyy + r);
-        }
-    }
-
-    /// How much of the yaw error the magnetometer has left alone since the last call:
-    /// Π (1 − K) over the magnetic heading updates since then (1: none; 0: the heading was
-    /// set from the magnetometer alone). A field turned by δ at those updates moves the
-    /// heading error e to `keep · e + (1 − keep) · δ` (to first order, leaving out what the
-    /// updates did to the gyro bias) — what a per-position declination correction needs.
-    pub fn take_mag_keep(&mut self) -> f64 {
-        core::mem::replace(&mut self.mag_keep, 1.0)
+        let rn = SMatrix::<f64, 1, 1>::new(self.cfg.mag_heading_noise * self.cfg.mag_heading_noise);
+        self.correct(&hm, &SVector::<f64, 1>::new(y), &rn);
     }
 
     fn correct<const M: usize>(
@@ -510,13 +487,13 @@ impl OrientationFilter {
         h: &SMatrix<f64, M, 6>,
         y: &SVector<f64, M>,
         r: &SMatrix<f64, M, M>,
-    ) -> bool {
+    ) {
         let s = h * self.p * h.transpose() + r;
-        let Some(s_inv) = s.try_inverse() else { return false };
+        let Some(s_inv) = s.try_inverse() else { return };
         let k = self.p * h.transpose() * s_inv;
         let dx = k * y;
         if dx.iter().any(|v| !v.is_finite()) {
-            return false;
+            return;
         }
         let dtheta = Vector3::new(dx[0], dx[1], dx[2]);
         self.q = UnitQuaternion::from_scaled_axis(dtheta) * self.q;
@@ -527,7 +504,6 @@ impl OrientationFilter {
         let ikh = Matrix6::identity() - k * h;
         self.p = ikh * self.p * ikh.transpose() + k * r * k.transpose();
         self.p = (self.p + self.p.transpose()) * 0.5;
-        true
     }
 }
 

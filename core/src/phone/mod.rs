@@ -90,10 +90,6 @@ pub struct PhoneConfig {
     pub wifi_bilinear: bool,
     /// Share of the mapped declination applied as a heading correction (0: off).
     pub declination_gain: f64,
-    /// Apply the declination through the orientation filter's own magnetic gains (each
-    /// particle's heading error follows the declination along its path as the filter's
-    /// updates let it) instead of the declination at the particle's position alone.
-    pub declination_lag: bool,
     /// Exponent of the magnitude likelihood per step (0: off).
     pub magnitude_temper: f64,
     /// Initial position spread in tracking mode (m).
@@ -159,7 +155,6 @@ impl Default for PhoneConfig {
             wifi_cell_m: 2.0,
             wifi_bilinear: false,
             declination_gain: 0.0,
-            declination_lag: false,
             magnitude_temper: 0.1,
             start_sigma_m: 0.5,
             global: false,
@@ -185,9 +180,6 @@ pub struct Particle {
     pub p: Vec2,
     pub heading_bias: f64,
     pub scale: f64,
-    /// The odometry heading's error from magnetic disturbances along this hypothesis's path
-    /// (rad; with [`PhoneConfig::declination_lag`]).
-    pub mag_err: f64,
 }
 
 /// The maps the localizer uses (shared, read-only).
@@ -761,21 +753,11 @@ impl PhoneLocalizer {
         self.pf.as_ref().map_or(&[], |p| p.particles())
     }
 
-    /// The cloud's mean magnetic heading error (0 without a cloud): what a new hypothesis
-    /// inherits, the phone's heading having the same history whichever hypothesis is right.
-    fn mean_mag_err(&self) -> f64 {
-        let Some(pf) = &self.pf else { return 0.0 };
-        let ps = pf.particles();
-        let s: f64 = ps.iter().map(|q| q.mag_err).sum();
-        if ps.is_empty() || !s.is_finite() { 0.0 } else { s / ps.len() as f64 }
-    }
-
     /// Starts (or restarts) tracking at a known position with `sigma_m` spread.
     pub fn set_position(&mut self, t_ns: TimeNs, p: Vec2, sigma_m: f64) {
         let n = self.cfg.particles.max(1);
         let sigma = if sigma_m.is_finite() && sigma_m > 0.0 { sigma_m } else { self.cfg.start_sigma_m };
         let cfg = self.cfg;
-        let mag_err = self.mean_mag_err();
         let plan = &self.maps.plan;
         let rng = &mut self.init_rng;
         let particles: Vec<Particle> = (0..n)
@@ -791,7 +773,6 @@ impl PhoneLocalizer {
                     p: q,
                     heading_bias: cfg.bias_init_rad * gauss(rng),
                     scale: 1.0 + cfg.scale_init * gauss(rng),
-                    mag_err,
                 }
             })
             .collect();
@@ -875,7 +856,6 @@ impl PhoneLocalizer {
         let heading = heading + self.cal.heading_offset_rad;
         let soft_log = libm::log(cfg.soft_wall_penalty.clamp(1e-6, 1.0));
         let off_log = libm::log(cfg.off_path_penalty.clamp(1e-6, 1.0));
-        let keep = self.odo.take_mag_keep();
         let Some(pf) = &mut self.pf else { return };
         let standing = cfg.standing_noise_m * libm::sqrt(dt);
         // Heuristic drift elimination, generalised: on a straight stretch, headings parallel
@@ -903,12 +883,7 @@ impl PhoneLocalizer {
                 && let Some(m) = &maps.magnetic
             {
                 let (d, sd) = m.predict(q.p).declination();
-                if cfg.declination_lag {
-                    if sd < 0.3 {
-                        q.mag_err += (1.0 - keep) * crate::math::wrap_angle(d - q.mag_err);
-                    }
-                    h -= cfg.declination_gain * q.mag_err;
-                } else if sd < 0.3 {
+                if sd < 0.3 {
                     // The map's declination is the field's angle east of north; the odometry
                     // assumed magnetic north is +y, so a field turned east by d turned the
                     // heading measured from it west by d.
@@ -1169,7 +1144,6 @@ impl PhoneLocalizer {
         n: usize,
         near: Option<(Vec2, f64)>,
     ) -> Vec<Particle> {
-        let mag_err = self.mean_mag_err();
         let maps = Arc::clone(&self.maps);
         let mut b = maps.plan.bounds();
         if let Some((c, r)) = near {
@@ -1251,7 +1225,6 @@ impl PhoneLocalizer {
                 p: cands[i].0 + jitter,
                 heading_bias: cfg.bias_init_rad * gauss(rng),
                 scale: 1.0 + cfg.scale_init * gauss(rng),
-                mag_err,
             });
             u += step;
         }
