@@ -56,7 +56,8 @@ impl WalkableGrid {
         if !(gx >= 0.0 && gy >= 0.0 && gx < self.spec.nx as f64 && gy < self.spec.ny as f64) {
             return false;
         }
-        self.cells[gy as usize * self.spec.nx as usize + gx as usize] != 0
+        // In range (below nx, ny, which are u32), so the truncations are exact.
+        self.cells[gy as u32 as usize * self.spec.nx as usize + gx as u32 as usize] != 0
     }
 
     /// Share of walked cells.

@@ -377,7 +377,8 @@ impl DirectionPrior {
 struct Clearance {
     origin: Vec2,
     nx: usize,
-    ny: usize,
+    /// The grid's columns and rows as floats (the look-up's bounds test).
+    size: (f64, f64),
     d: Vec<f32>,
     /// `near[near_start[c]..near_start[c + 1]]`: the walls (indices into the plan's walls)
     /// within `NEAR_M` of cell `c`; empty `near_start` when the lists were not built.
@@ -402,7 +403,7 @@ impl Clearance {
             return Clearance {
                 origin: Vec2::default(),
                 nx: 0,
-                ny: 0,
+                size: (0.0, 0.0),
                 d: Vec::new(),
                 near_start: Vec::new(),
                 near: Vec::new(),
@@ -419,7 +420,7 @@ impl Clearance {
             })
             .collect();
         let (near_start, near) = Self::near_lists(plan, b.min, cell, nx, ny);
-        Clearance { origin: b.min, nx, ny, d, near_start, near }
+        Clearance { origin: b.min, nx, size: (nx as f64, ny as f64), d, near_start, near }
     }
 
     /// Moves up to this long (m) are tested against their start cell's wall list.
@@ -484,8 +485,7 @@ impl Clearance {
         if self.near_start.is_empty() || d2 > Self::NEAR_M * Self::NEAR_M {
             return None;
         }
-        let (gx, gy) = self.grid_coords(p)?;
-        let c = gy as usize * self.nx + gx as usize;
+        let (_, c) = self.grid_coords(p)?;
         let (a, b) = (self.near_start[c] as usize, self.near_start[c + 1] as usize);
         let step = crate::geometry::Segment::new(p, q);
         let mut contacts = crate::geometry::WallContacts::default();
@@ -493,25 +493,30 @@ impl Clearance {
         Some((hard, contacts.soft()))
     }
 
-    /// `p` in grid units from the origin, when it lies on the grid (a product by the
-    /// reciprocal, exact for the 0.5 m cell).
+    /// Where `p` lies in its cell (grid units from the cell's corner) and the cell's index,
+    /// when it lies on the grid (a product by the reciprocal, exact for the 0.5 m cell).
     #[inline]
-    fn grid_coords(&self, p: Vec2) -> Option<(f64, f64)> {
+    fn grid_coords(&self, p: Vec2) -> Option<((f64, f64), usize)> {
         let inv = 1.0 / Self::CELL_M;
         let (gx, gy) = ((p.x - self.origin.x) * inv, (p.y - self.origin.y) * inv);
-        (gx >= 0.0 && gy >= 0.0 && (gx as usize) < self.nx && (gy as usize) < self.ny).then_some((gx, gy))
+        // For gx ≥ 0, gx < nx is trunc(gx) < nx (nx is an integer); NaN fails `>=`.
+        if !(gx >= 0.0 && gy >= 0.0 && gx < self.size.0 && gy < self.size.1) {
+            return None;
+        }
+        // In range (the grid has at most `MAX_CELLS` cells), so the truncations are exact.
+        let (ix, iy) = (gx as u32, gy as u32);
+        Some(((gx - f64::from(ix), gy - f64::from(iy)), iy as usize * self.nx + ix as usize))
     }
 
     /// A lower bound of the distance from `p` to the nearest wall (0: unknown).
     #[inline]
     fn at(&self, p: Vec2) -> f64 {
-        let Some((gx, gy)) = self.grid_coords(p) else { return 0.0 };
-        let (ix, iy) = (gx as usize, gy as usize);
+        let Some(((fx, fy), c)) = self.grid_coords(p) else { return 0.0 };
         let cell = Self::CELL_M;
-        let (dx, dy) = ((gx - ix as f64 - 0.5).abs() * cell, (gy - iy as f64 - 0.5).abs() * cell);
+        let (dx, dy) = ((fx - 0.5).abs() * cell, (fy - 0.5).abs() * cell);
         // |(dx, dy)| ≤ max + (√2 − 1)·min (within 8 %, no square root): the bound stays a
         // lower bound, and a looser one only sends a move to the exact wall test.
-        self.d[iy * self.nx + ix] as f64 - (dx.max(dy) + 0.414_213_6 * dx.min(dy))
+        self.d[c] as f64 - (dx.max(dy) + 0.414_213_6 * dx.min(dy))
     }
 }
 

@@ -291,7 +291,7 @@ fn fast_wall_test_agrees_with_the_plans() {
         let p = Vec2::new(rng.random_range(b.min.x..b.max.x), rng.random_range(b.min.y..b.max.y));
         let cell_m = Clearance::CELL_M;
         let (ix, iy) = (((p.x - c.origin.x) / cell_m) as usize, ((p.y - c.origin.y) / cell_m) as usize);
-        if ix >= c.nx || iy >= c.ny {
+        if ix >= c.nx || iy >= c.size.1 as usize {
             continue;
         }
         let cell = iy * c.nx + ix;
