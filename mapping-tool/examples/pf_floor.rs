@@ -20,7 +20,9 @@
 //!
 //!     cargo run --release -p lodestone-mapping --example pf_floor -- office N [NAME=VALUE… [-- …]]
 //!
-//! runs the demo's simulated office walks of seeds 1..=N instead.
+//! runs the demo's simulated office walks of seeds 1..=N instead (`SURVEY_S=x` simulates
+//! x-second surveys instead of the demo's; `COVER=1` prints how much of each test walk lies
+//! more than 2 m from its survey's path).
 use lodestone_core::event::SensorEvent;
 use lodestone_core::phone::{PhoneConfig, PhoneMaps, PhoneStats, WifiUse};
 use lodestone_mapping::eval::{StepModel, run_pf, select_step_model, survey_pairs, waypoints_of};
@@ -82,9 +84,27 @@ fn office(args: &[String]) -> anyhow::Result<()> {
     let plan = lodestone_core::sim::office::office_plan();
     let walks: Vec<_> = (1..=n)
         .map(|seed| {
-            let (survey_cfg, test_cfg) = lodestone_mapping::demo::demo_walks(seed);
+            let (mut survey_cfg, test_cfg) = lodestone_mapping::demo::demo_walks(seed);
+            if let Some(s) = std::env::var("SURVEY_S").ok().and_then(|v| v.parse().ok()) {
+                survey_cfg.seconds = s;
+            }
             let survey = simulate(&plan, &survey_cfg).expect("survey");
             let test = simulate(&plan, &test_cfg).expect("test walk");
+            if std::env::var("COVER").is_ok() {
+                // The share of the test walk (truth every 0.5 s) farther than 2 m from the
+                // survey's path (truth every 0.1 s): where the maps had no data.
+                let sv = lodestone_mapping::eval::truth_poses_of(&survey.events);
+                let tv: Vec<_> =
+                    lodestone_mapping::eval::truth_poses_of(&test.events).into_iter().step_by(50).collect();
+                let far = tv
+                    .iter()
+                    .filter(|p| sv.iter().step_by(10).all(|q| (p.x_m - q.x_m).hypot(p.y_m - q.y_m) > 2.0))
+                    .count();
+                println!(
+                    "seed {seed}: {:.0} % of the test walk farther than 2 m from the survey path",
+                    100.0 * far as f64 / tv.len().max(1) as f64
+                );
+            }
             let model = lodestone_mapping::eval::calibrate(std::iter::once(survey.events.as_slice()));
             let build = lodestone_mapping::map::MapBuildOptions { threads: 2, ..Default::default() };
             let (wifi, magnetic, walkable, _) =

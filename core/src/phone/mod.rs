@@ -614,12 +614,13 @@ fn lattice_point(k: (i64, i64), cell: f64, shift: f64) -> Vec2 {
 /// loses little and costs a quarter of a 1 m one.
 #[derive(Debug, Default, Clone)]
 struct Cells {
-    /// Per particle: four node indices and their weights.
-    of_particle: Vec<([u32; 4], [f64; 4])>,
+    /// Per particle: its cell's node (the lower-left one with `bilinear`).
+    node: Vec<u32>,
+    /// With `bilinear` only, per particle: the other three nodes (+x, +y, +x+y) and the four
+    /// weights; empty otherwise (a particle's value is its one node's).
+    corners: Vec<([u32; 3], [f64; 4])>,
     /// The nodes' positions, in the order the particles first reach them.
     centres: Vec<Vec2>,
-    /// Without interpolation each particle has one node (the first of its four, weight 1).
-    bilinear: bool,
 }
 
 impl Cells {
@@ -632,12 +633,17 @@ impl Cells {
         let shift = if bilinear { 0.0 } else { 0.5 };
         let inv = 1.0 / cell;
         let node = |k: (i64, i64)| lattice_point(k, cell, shift);
-        let mut out = Cells { of_particle: Vec::with_capacity(pos.len()), centres: Vec::new(), bilinear };
+        let mut out = Cells {
+            node: Vec::with_capacity(pos.len()),
+            corners: Vec::with_capacity(if bilinear { pos.len() } else { 0 }),
+            centres: Vec::new(),
+        };
         // Each particle's cell (its lower-left node, as `lattice_key` finds it for the scans'
-        // other look-ups) and its position inside it, once.
-        let keyed: Vec<((i64, i64), (f64, f64))> = pos.iter().map(|p| lattice_coords(*p, inv)).collect();
+        // other look-ups), once; its position inside the cell is found again where the
+        // bilinear weights need it.
+        let keys: Vec<(i64, i64)> = pos.iter().map(|p| lattice_coords(*p, inv).0).collect();
         let (mut lo, mut hi) = ((i64::MAX, i64::MAX), (i64::MIN, i64::MIN));
-        for (k, _) in &keyed {
+        for k in &keys {
             lo = (lo.0.min(k.0), lo.1.min(k.1));
             hi = (hi.0.max(k.0.saturating_add(1)), hi.1.max(k.1.saturating_add(1)));
         }
@@ -648,16 +654,19 @@ impl Cells {
         // corner, key + 1, is inside the box.)
         let small = w > 0 && h > 0 && w.saturating_mul(h) <= 65_536 && hi.0 < i64::MAX && hi.1 < i64::MAX;
         let mut dense = (!pos.is_empty() && small).then(|| alloc::vec![u32::MAX; (w * h) as usize]);
+        if let (Some(ids), false) = (&mut dense, bilinear) {
+            // The usual case, one node per particle from the dense index.
+            for &k in &keys {
+                let slot = &mut ids[((k.1 - lo.1) * w + (k.0 - lo.0)) as usize];
+                out.node.push(node_id(slot, &mut out.centres, || node(k)));
+            }
+            return out;
+        }
         let mut sparse: BTreeMap<(i64, i64), u32> = BTreeMap::new();
-        let used = if bilinear { 4 } else { 1 };
         // The four corners in order: the cell's node, then +x, +y, +x+y.
         let step = [(0, 0), (1, 0), (0, 1), (1, 1)];
-        for (k, (u, v)) in &keyed {
-            let ws = if bilinear {
-                [(1.0 - u) * (1.0 - v), u * (1.0 - v), (1.0 - u) * v, u * v]
-            } else {
-                [1.0, 0.0, 0.0, 0.0]
-            };
+        let used = if bilinear { 4 } else { 1 };
+        for (p, &k) in pos.iter().zip(&keys) {
             let mut idx = [0u32; 4];
             match &mut dense {
                 Some(ids) => {
@@ -677,27 +686,29 @@ impl Cells {
                     }
                 }
             }
-            if !bilinear {
-                idx = [idx[0]; 4];
+            out.node.push(idx[0]);
+            if bilinear {
+                let (u, v) = lattice_coords(*p, inv).1;
+                let ws = [(1.0 - u) * (1.0 - v), u * (1.0 - v), (1.0 - u) * v, u * v];
+                out.corners.push(([idx[1], idx[2], idx[3]], ws));
             }
-            out.of_particle.push((idx, ws));
         }
         out
     }
 
     /// Adds each particle's interpolated share of `per_node` to `ll`.
     fn spread(&self, per_node: &[f64], ll: &mut [f64]) {
-        if !self.bilinear {
-            for (l, (idx, _)) in ll.iter_mut().zip(&self.of_particle) {
-                *l += per_node[idx[0] as usize];
+        if self.corners.is_empty() {
+            for (l, &i) in ll.iter_mut().zip(&self.node) {
+                *l += per_node[i as usize];
             }
             return;
         }
-        for (l, (idx, w)) in ll.iter_mut().zip(&self.of_particle) {
-            *l += w[0] * per_node[idx[0] as usize]
-                + w[1] * per_node[idx[1] as usize]
-                + w[2] * per_node[idx[2] as usize]
-                + w[3] * per_node[idx[3] as usize];
+        for ((l, &i), (idx, w)) in ll.iter_mut().zip(&self.node).zip(&self.corners) {
+            *l += w[0] * per_node[i as usize]
+                + w[1] * per_node[idx[0] as usize]
+                + w[2] * per_node[idx[1] as usize]
+                + w[3] * per_node[idx[2] as usize];
         }
     }
 }

@@ -360,9 +360,47 @@ fn cells_of_absurd_positions_do_not_panic() {
         for x in [1e300, -1e300, f64::NAN, 9.2e18] {
             let pos = [Vec2::new(x, x), Vec2::new(x, 3.0), Vec2::new(1.0, 1.0)];
             let c = Cells::of(&pos, 2.0, bilinear);
-            assert_eq!(c.of_particle.len(), 3);
+            assert_eq!(c.node.len(), 3);
+            assert_eq!(c.corners.len(), if bilinear { 3 } else { 0 });
             let single = Cells::of(&pos[..1], 2.0, bilinear);
-            assert!(single.of_particle[0].0.iter().all(|i| (*i as usize) < single.centres.len()));
+            let n = single.centres.len();
+            assert!((single.node[0] as usize) < n);
+            assert!(single.corners.iter().flat_map(|c| c.0).all(|i| (i as usize) < n));
+        }
+    }
+}
+
+/// A scan's per-node values reach each particle as its cell centre's value (nearest) or as
+/// the bilinear interpolation between the four nodes around it, which reproduces a linear
+/// function exactly; the dense index and the sparse one (a cloud too wide for the dense box)
+/// give every particle the same value.
+#[test]
+fn cells_spread_node_values_to_particles() {
+    let f = |p: Vec2| 3.0 + 0.25 * p.x - 0.5 * p.y;
+    // Quasi-random points (golden-ratio sequences) over 30 m x 30 m.
+    let frac = |x: f64| x - x.floor();
+    let near: Vec<Vec2> = (0..500)
+        .map(|i| {
+            Vec2::new(20.0 + 30.0 * frac(i as f64 * 0.618_034), -10.0 + 30.0 * frac(i as f64 * 0.754_878))
+        })
+        .collect();
+    // The same points with one far outlier: the bounding box is too big for the dense index.
+    let mut wide = near.clone();
+    wide.push(Vec2::new(4.0e6, 4.0e6));
+    for bilinear in [false, true] {
+        for pos in [&near, &wide] {
+            let cells = Cells::of(pos, 2.0, bilinear);
+            let per_node: Vec<f64> = cells.centres.iter().map(|&c| f(c)).collect();
+            let mut ll = alloc::vec![1.0; pos.len()];
+            cells.spread(&per_node, &mut ll);
+            for (p, l) in pos.iter().zip(&ll).take(near.len()) {
+                let want = if bilinear {
+                    f(*p)
+                } else {
+                    f(Vec2::new((p.x / 2.0).floor() * 2.0 + 1.0, (p.y / 2.0).floor() * 2.0 + 1.0))
+                };
+                assert!((l - 1.0 - want).abs() < 1e-9, "bilinear {bilinear}: {p:?} {l} vs {}", want + 1.0);
+            }
         }
     }
 }
