@@ -80,10 +80,32 @@ impl Segment {
         Segment { a, b }
     }
 
+    /// The segment's closed bounding box (lower and upper corner).
+    #[inline]
+    pub fn bounds(&self) -> (Vec2, Vec2) {
+        (
+            Vec2::new(self.a.x.min(self.b.x), self.a.y.min(self.b.y)),
+            Vec2::new(self.a.x.max(self.b.x), self.a.y.max(self.b.y)),
+        )
+    }
+
+    /// Whether the segment's bounding box meets the closed box [lo, hi]: a segment that shares
+    /// a point with another meets the other's box.
+    #[inline]
+    pub fn box_meets(&self, lo: Vec2, hi: Vec2) -> bool {
+        let (a, b) = self.bounds();
+        a.x <= hi.x && lo.x <= b.x && a.y <= hi.y && lo.y <= b.y
+    }
+
     /// Whether two closed segments share at least one point: proper crossings, touching at an
     /// end point and collinear overlap all count. A step that ends exactly on a wall has
-    /// reached the wall.
+    /// reached the wall. Segments whose bounding boxes are apart share no point: that cheaper
+    /// test comes first.
     pub fn intersects(&self, o: &Segment) -> bool {
+        let (lo, hi) = o.bounds();
+        if !self.box_meets(lo, hi) {
+            return false;
+        }
         let d1 = orient(o.a, o.b, self.a);
         let d2 = orient(o.a, o.b, self.b);
         let d3 = orient(self.a, self.b, o.a);
@@ -248,6 +270,21 @@ mod tests {
         assert!(!seg(0.0, 0.0, 1.0, 1.0).intersects(&seg(0.0, 2.0, 0.9, 1.2)));
         // parallel, not collinear
         assert!(!seg(0.0, 0.0, 2.0, 0.0).intersects(&seg(0.0, 1.0, 2.0, 1.0)));
+    }
+
+    #[test]
+    fn segment_box_test() {
+        let s = seg(1.0, 3.0, 0.0, 1.0);
+        assert_eq!(s.bounds(), (Vec2::new(0.0, 1.0), Vec2::new(1.0, 3.0)));
+        assert!(s.box_meets(Vec2::new(0.5, 0.0), Vec2::new(2.0, 1.5)));
+        // Closed: a box that only touches an edge meets it.
+        assert!(s.box_meets(Vec2::new(1.0, 3.0), Vec2::new(2.0, 4.0)));
+        assert!(!s.box_meets(Vec2::new(1.001, 0.0), Vec2::new(2.0, 4.0)));
+        assert!(!s.box_meets(Vec2::new(-1.0, 3.001), Vec2::new(2.0, 4.0)));
+        // A segment crossing the box's corner region but not its box still meets the box test
+        // (it is only a necessary condition), and intersects() decides.
+        let t = seg(0.0, 2.9, 0.2, 5.0);
+        assert!(t.box_meets(s.bounds().0, s.bounds().1) && !t.intersects(&s));
     }
 
     #[test]
