@@ -80,21 +80,21 @@ impl Segment {
         Segment { a, b }
     }
 
-    /// The segment's closed bounding box (lower and upper corner).
+    /// The segment's closed bounding box.
     #[inline]
-    pub fn bounds(&self) -> (Vec2, Vec2) {
-        (
-            Vec2::new(self.a.x.min(self.b.x), self.a.y.min(self.b.y)),
-            Vec2::new(self.a.x.max(self.b.x), self.a.y.max(self.b.y)),
-        )
+    pub fn bounds(&self) -> Aabb {
+        Aabb {
+            min: Vec2::new(self.a.x.min(self.b.x), self.a.y.min(self.b.y)),
+            max: Vec2::new(self.a.x.max(self.b.x), self.a.y.max(self.b.y)),
+        }
     }
 
-    /// Whether the segment's bounding box meets the closed box [lo, hi]: a segment that shares
-    /// a point with another meets the other's box.
+    /// Whether the segment's bounding box meets the closed box `b`: a segment that shares a
+    /// point with another meets the other's box.
     #[inline]
-    pub fn box_meets(&self, lo: Vec2, hi: Vec2) -> bool {
-        let (a, b) = self.bounds();
-        a.x <= hi.x && lo.x <= b.x && a.y <= hi.y && lo.y <= b.y
+    pub fn box_meets(&self, b: &Aabb) -> bool {
+        let s = self.bounds();
+        s.min.x <= b.max.x && b.min.x <= s.max.x && s.min.y <= b.max.y && b.min.y <= s.max.y
     }
 
     /// Whether two closed segments share at least one point: proper crossings, touching at an
@@ -102,8 +102,7 @@ impl Segment {
     /// reached the wall. Segments whose bounding boxes are apart share no point: that cheaper
     /// test comes first.
     pub fn intersects(&self, o: &Segment) -> bool {
-        let (lo, hi) = o.bounds();
-        if !self.box_meets(lo, hi) {
+        if !self.box_meets(&o.bounds()) {
             return false;
         }
         let d1 = orient(o.a, o.b, self.a);
@@ -275,16 +274,17 @@ mod tests {
     #[test]
     fn segment_box_test() {
         let s = seg(1.0, 3.0, 0.0, 1.0);
-        assert_eq!(s.bounds(), (Vec2::new(0.0, 1.0), Vec2::new(1.0, 3.0)));
-        assert!(s.box_meets(Vec2::new(0.5, 0.0), Vec2::new(2.0, 1.5)));
+        let b = |x0: f64, y0: f64, x1: f64, y1: f64| Aabb { min: Vec2::new(x0, y0), max: Vec2::new(x1, y1) };
+        assert_eq!(s.bounds(), b(0.0, 1.0, 1.0, 3.0));
+        assert!(s.box_meets(&b(0.5, 0.0, 2.0, 1.5)));
         // Closed: a box that only touches an edge meets it.
-        assert!(s.box_meets(Vec2::new(1.0, 3.0), Vec2::new(2.0, 4.0)));
-        assert!(!s.box_meets(Vec2::new(1.001, 0.0), Vec2::new(2.0, 4.0)));
-        assert!(!s.box_meets(Vec2::new(-1.0, 3.001), Vec2::new(2.0, 4.0)));
+        assert!(s.box_meets(&b(1.0, 3.0, 2.0, 4.0)));
+        assert!(!s.box_meets(&b(1.001, 0.0, 2.0, 4.0)));
+        assert!(!s.box_meets(&b(-1.0, 3.001, 2.0, 4.0)));
         // A segment crossing the box's corner region but not its box still meets the box test
         // (it is only a necessary condition), and intersects() decides.
         let t = seg(0.0, 2.9, 0.2, 5.0);
-        assert!(t.box_meets(s.bounds().0, s.bounds().1) && !t.intersects(&s));
+        assert!(t.box_meets(&s.bounds()) && !t.intersects(&s));
     }
 
     #[test]

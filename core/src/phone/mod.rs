@@ -488,12 +488,12 @@ impl Clearance {
         let (_, c) = self.grid_coords(p)?;
         let (a, b) = (self.near_start[c] as usize, self.near_start[c + 1] as usize);
         let step = crate::geometry::Segment::new(p, q);
-        let (lo, hi) = step.bounds();
+        let reach = step.bounds();
         let walls = plan.walls();
         let mut contacts = crate::geometry::WallContacts::default();
         // The box test first, inline: most listed walls are nowhere near a short step.
         let hard = self.near[a..b].iter().any(|&i| {
-            walls.get(i as usize).is_some_and(|w| w.segment.box_meets(lo, hi))
+            walls.get(i as usize).is_some_and(|w| w.segment.box_meets(&reach))
                 && contacts.touch(walls, i as usize, &step)
         });
         Some((hard, contacts.soft()))
