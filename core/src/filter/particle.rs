@@ -118,6 +118,10 @@ pub struct ParticleFilter<S> {
     w_fast: f64,
     w_slow: f64,
     resamples: u64,
+    /// Per particle, the index it was drawn from in the last resampling.
+    ancestors: Vec<u32>,
+    /// The indices the last injection replaced.
+    replaced: Vec<u32>,
 }
 
 impl<S: Clone> ParticleFilter<S> {
@@ -133,6 +137,8 @@ impl<S: Clone> ParticleFilter<S> {
             w_fast: 0.0,
             w_slow: 0.0,
             resamples: 0,
+            ancestors: Vec::new(),
+            replaced: Vec::new(),
         }
     }
 
@@ -156,6 +162,19 @@ impl<S: Clone> ParticleFilter<S> {
         self.resamples
     }
 
+    /// For each particle, the index it was drawn from in the last resampling (empty before
+    /// the first). A caller that keeps per-particle data from earlier times (positions at
+    /// a measurement's own time, say) follows the cloud's lineage with it.
+    pub fn ancestors(&self) -> &[u32] {
+        &self.ancestors
+    }
+
+    /// The indices of the particles the last injection replaced (empty before the first):
+    /// they have no past in the cloud.
+    pub fn replaced(&self) -> &[u32] {
+        &self.replaced
+    }
+
     /// Replaces every particle (equal weights) — a re-initialisation.
     pub fn reset(&mut self, particles: Vec<S>) {
         self.log_w = alloc::vec![0.0; particles.len()];
@@ -163,6 +182,8 @@ impl<S: Clone> ParticleFilter<S> {
         self.particles = particles;
         self.w_fast = 0.0;
         self.w_slow = 0.0;
+        self.ancestors.clear();
+        self.replaced.clear();
     }
 
     /// Moves every particle; the closure returns a log-weight increment (−∞ kills).
@@ -262,12 +283,14 @@ impl<S: Clone> ParticleFilter<S> {
         let mut c = weights[0];
         let mut i = 0;
         let mut out = Vec::with_capacity(n);
+        self.ancestors.clear();
         for _ in 0..n {
             while u > c && i + 1 < n {
                 i += 1;
                 c += weights[i];
             }
             out.push(self.particles[i].clone());
+            self.ancestors.push(i as u32);
             u += step;
         }
         self.particles = out;
@@ -283,6 +306,7 @@ impl<S: Clone> ParticleFilter<S> {
     pub fn inject(&mut self, share: f64, mut proposal: impl FnMut(&mut FilterRng) -> S) -> usize {
         let n = self.particles.len();
         let k = (libm::round(share.clamp(0.0, 1.0) * n as f64) as usize).min(n);
+        self.replaced.clear();
         if k == 0 {
             return 0;
         }
@@ -292,6 +316,7 @@ impl<S: Clone> ParticleFilter<S> {
         for &i in order.iter().take(k) {
             self.particles[i] = proposal(&mut self.rng);
             self.log_w[i] = mean_w;
+            self.replaced.push(i as u32);
         }
         self.normalise();
         k
@@ -414,6 +439,30 @@ mod tests {
         assert!(err < 0.7, "mean error {err}");
         assert_eq!(a, run(1).1, "same seed, same particles");
         assert_ne!(a, run(2).1);
+    }
+
+    /// Each resampled particle is a copy of the one `ancestors` names; `replaced` lists the
+    /// particles an injection overwrote.
+    #[test]
+    fn resampling_and_injection_report_the_lineage() {
+        let before: Vec<f64> = (0..50).map(|i| i as f64).collect();
+        let mut pf = ParticleFilter::new(before.clone(), ParticleConfig::default(), 3);
+        assert!(pf.ancestors().is_empty() && pf.replaced().is_empty());
+        pf.update(|p| -0.01 * (p - 30.0) * (p - 30.0));
+        pf.normalise().unwrap();
+        assert!(pf.resample_if_needed(true));
+        let anc = pf.ancestors().to_vec();
+        assert_eq!(anc.len(), 50);
+        assert!(anc.iter().zip(pf.particles()).all(|(&a, p)| before[a as usize] == *p));
+        assert!(anc.iter().any(|&a| anc[a as usize] != a), "an uneven cloud is not copied in place");
+        pf.update(|p| -*p);
+        pf.normalise().unwrap();
+        assert_eq!(pf.inject(0.1, |_| -1.0), 5);
+        let rep = pf.replaced().to_vec();
+        assert_eq!(rep.len(), 5);
+        assert!(rep.iter().all(|&i| pf.particles()[i as usize] == -1.0));
+        assert_eq!(pf.inject(0.0, |_| -2.0), 0);
+        assert!(pf.replaced().is_empty());
     }
 
     #[test]

@@ -9,7 +9,8 @@
 //! - **Walls**: a move that touches a hard wall kills the particle; each soft wall crossed
 //!   multiplies its weight by `soft_wall_penalty` (shop fronts without doors in the data).
 //! - **Wi-Fi**: every fresh entry (seen since the previous scan) of a mapped BSSID, at its
-//!   `last_seen` position — the particle's position then, kept in a short history — scores
+//!   `last_seen` position — the particle's position then, kept in a short history that
+//!   follows the cloud's lineage through resampling (the position of its ancestor) — scores
 //!   log p_detect + log t_ν(z; μ, σ²) with the map's mean and variance (latent + noise; heavy
 //!   tail, thesis eq. 3.48); mapped BSSIDs the map expects to hear (p_detect ≥ 0.5 at the cloud)
 //!   but the scan did not contribute log(1 − p_detect). The whole scan is tempered by one
@@ -554,6 +555,8 @@ pub struct PhoneLocalizer {
     pf: Option<ParticleFilter<Particle>>,
     /// Recent particle positions (time, positions), for Wi-Fi readings placed at `last_seen`.
     history: VecDeque<HistoryEntry>,
+    /// A buffer for reordering history entries.
+    spare: Vec<Vec2>,
     scan_times: VecDeque<TimeNs>,
     prev_scan_t: Option<TimeNs>,
     last_step_t: Option<TimeNs>,
@@ -727,6 +730,20 @@ struct HistoryEntry {
     cells: Option<Cells>,
 }
 
+/// Reorders each history entry's positions after a resampling (particle j drew from
+/// `ancestors[j]`); an entry's cells are dropped (found again if a reading needs them).
+fn follow_lineage(history: &mut VecDeque<HistoryEntry>, ancestors: &[u32], spare: &mut Vec<Vec2>) {
+    for e in history.iter_mut() {
+        if e.pos.len() != ancestors.len() {
+            continue;
+        }
+        spare.clear();
+        spare.extend(ancestors.iter().map(|&a| e.pos[a as usize]));
+        core::mem::swap(&mut e.pos, spare);
+        e.cells = None;
+    }
+}
+
 /// How long the position history reaches back (Wi-Fi cache ages beyond are placed at the
 /// oldest entry).
 const HISTORY_NS: TimeNs = 20_000_000_000;
@@ -747,6 +764,7 @@ impl PhoneLocalizer {
             cal,
             pf: None,
             history: VecDeque::new(),
+            spare: Vec::new(),
             scan_times: VecDeque::new(),
             prev_scan_t: None,
             last_step_t: None,
@@ -813,6 +831,14 @@ impl PhoneLocalizer {
 
     fn record(&mut self, t: TimeNs) {
         if let Some(pf) = &self.pf {
+            // A later scan's readings are fresh only after the last scan: the entries before
+            // the one that covers it are never read again (and need not follow the lineage).
+            if let Some(ps) = self.prev_scan_t {
+                let keep = self.history.partition_point(|h| h.t <= ps).saturating_sub(1);
+                for _ in 0..keep {
+                    self.history.pop_front();
+                }
+            }
             // The oldest entry's buffer is reused once it has aged out.
             let mut pos = match self.history.front() {
                 Some(h) if t.saturating_sub(h.t) > HISTORY_NS => {
@@ -956,7 +982,13 @@ impl PhoneLocalizer {
             return;
         }
         let (rh, rm) = (self.cfg.roughen_heading_rad, self.cfg.roughen_m);
-        if pf.resample_if_needed(false) && (rh > 0.0 || rm > 0.0) {
+        let resampled = pf.resample_if_needed(false);
+        if resampled {
+            // Particle j now descends from particle ancestors[j]: its past positions are
+            // that particle's.
+            follow_lineage(&mut self.history, pf.ancestors(), &mut self.spare);
+        }
+        if resampled && (rh > 0.0 || rm > 0.0) {
             let plan = &self.maps.plan;
             pf.predict(|q, r| {
                 q.heading_bias += rh * normal(r);
@@ -1150,6 +1182,17 @@ impl PhoneLocalizer {
                 });
                 if injected > 0 {
                     self.stats.injections += 1;
+                    // An injected particle has no past: a later reading from before now
+                    // is scored where it is.
+                    let now = pf.particles();
+                    for e in self.history.iter_mut() {
+                        for &i in pf.replaced() {
+                            if let (Some(slot), Some(q)) = (e.pos.get_mut(i as usize), now.get(i as usize)) {
+                                *slot = q.p;
+                            }
+                        }
+                        e.cells = None;
+                    }
                 }
             }
         }

@@ -404,3 +404,37 @@ fn cells_spread_node_values_to_particles() {
         }
     }
 }
+
+/// After a resampling, a history entry's position j is the past position of particle j's
+/// ancestor, so a Wi-Fi reading from before the resampling scores each particle where its
+/// own lineage was (it scored an unrelated particle's position before this was kept).
+#[test]
+fn history_follows_the_lineage_through_resampling() {
+    let n = 64;
+    let start: Vec<Particle> =
+        (0..n).map(|i| Particle { p: Vec2::new(i as f64, 0.0), heading_bias: 0.0, scale: 1.0 }).collect();
+    let mut pf = ParticleFilter::new(start, ParticleConfig::default(), 7);
+    let mut history: VecDeque<HistoryEntry> = VecDeque::new();
+    history.push_back(HistoryEntry { t: 0, pos: pf.particles().iter().map(|q| q.p).collect(), cells: None });
+    // Every particle moves north; x tells its lineage apart.
+    pf.predict(|q, _| {
+        q.p.y += 1.0;
+        0.0
+    });
+    pf.update(|q| -0.02 * (q.p.x - 40.0) * (q.p.x - 40.0));
+    pf.normalise().unwrap();
+    assert!(pf.resample_if_needed(true));
+    let mut spare = Vec::new();
+    follow_lineage(&mut history, pf.ancestors(), &mut spare);
+    let then = &history[0].pos;
+    let mut moved = 0;
+    for (j, q) in pf.particles().iter().enumerate() {
+        assert_eq!(then[j], Vec2::new(q.p.x, 0.0), "particle {j}");
+        moved += usize::from(q.p.x != j as f64);
+    }
+    assert!(moved > n / 2, "the test needs a resampling that reorders the cloud");
+    // An entry of another size (from before a re-initialisation) is left alone.
+    history.push_back(HistoryEntry { t: 1, pos: alloc::vec![Vec2::new(9.0, 9.0); 3], cells: None });
+    follow_lineage(&mut history, pf.ancestors(), &mut spare);
+    assert_eq!(history[1].pos, alloc::vec![Vec2::new(9.0, 9.0); 3]);
+}
