@@ -744,6 +744,20 @@ fn follow_lineage(history: &mut VecDeque<HistoryEntry>, ancestors: &[u32], spare
     }
 }
 
+/// An injected particle has no past: each history entry's position of the `replaced` ones
+/// becomes their present one (`now`), so a later reading from before now scores them where
+/// they are; the entries' cells are dropped.
+fn forget_past(history: &mut VecDeque<HistoryEntry>, replaced: &[u32], now: &[Particle]) {
+    for e in history.iter_mut() {
+        for &i in replaced {
+            if let (Some(slot), Some(q)) = (e.pos.get_mut(i as usize), now.get(i as usize)) {
+                *slot = q.p;
+            }
+        }
+        e.cells = None;
+    }
+}
+
 /// How long the position history reaches back (Wi-Fi cache ages beyond are placed at the
 /// oldest entry).
 const HISTORY_NS: TimeNs = 20_000_000_000;
@@ -831,27 +845,23 @@ impl PhoneLocalizer {
 
     fn record(&mut self, t: TimeNs) {
         if let Some(pf) = &self.pf {
-            // A later scan's readings are fresh only after the last scan: the entries before
-            // the one that covers it are never read again (and need not follow the lineage).
-            if let Some(ps) = self.prev_scan_t {
-                let keep = self.history.partition_point(|h| h.t <= ps).saturating_sub(1);
-                for _ in 0..keep {
-                    self.history.pop_front();
+            // Entries no later reading can use are dropped: those before the one that covers
+            // the last scan (a later scan's readings are fresh only after it; they need not
+            // follow the lineage either) and those beyond the history's reach. The last one
+            // dropped lends its buffer.
+            let stale = self
+                .prev_scan_t
+                .map_or(0, |ps| self.history.partition_point(|h| h.t <= ps).saturating_sub(1));
+            let aged = self.history.iter().take_while(|h| t.saturating_sub(h.t) > HISTORY_NS).count();
+            let mut pos = Vec::new();
+            for _ in 0..stale.max(aged) {
+                if let Some(h) = self.history.pop_front() {
+                    pos = h.pos;
                 }
             }
-            // The oldest entry's buffer is reused once it has aged out.
-            let mut pos = match self.history.front() {
-                Some(h) if t.saturating_sub(h.t) > HISTORY_NS => {
-                    self.history.pop_front().map(|h| h.pos).unwrap_or_default()
-                }
-                _ => Vec::new(),
-            };
             pos.clear();
             pos.extend(pf.particles().iter().map(|q| q.p));
             self.history.push_back(HistoryEntry { t, pos, cells: None });
-            while self.history.front().is_some_and(|h| t.saturating_sub(h.t) > HISTORY_NS) {
-                self.history.pop_front();
-            }
         }
     }
 
@@ -1182,17 +1192,7 @@ impl PhoneLocalizer {
                 });
                 if injected > 0 {
                     self.stats.injections += 1;
-                    // An injected particle has no past: a later reading from before now
-                    // is scored where it is.
-                    let now = pf.particles();
-                    for e in self.history.iter_mut() {
-                        for &i in pf.replaced() {
-                            if let (Some(slot), Some(q)) = (e.pos.get_mut(i as usize), now.get(i as usize)) {
-                                *slot = q.p;
-                            }
-                        }
-                        e.cells = None;
-                    }
+                    forget_past(&mut self.history, pf.replaced(), pf.particles());
                 }
             }
         }
