@@ -488,7 +488,10 @@ impl PositioningSession {
         let cfg = config.to_core()?;
         let bundle = MapBundle::decode(&map_bundle)?;
         let (gait, cal) = lodestone_core::phone::step_model_of(bundle.provenance.step_model);
-        let maps = Arc::new(PhoneMaps::new(bundle.plan, bundle.wifi, bundle.magnetic, bundle.walkable));
+        let maps = Arc::new(
+            PhoneMaps::new(bundle.plan, bundle.wifi, bundle.magnetic, bundle.walkable)
+                .with_scan_correlation(bundle.provenance.wifi_scan_correlation),
+        );
         let loc = ordered(PhoneLocalizer::new(Arc::clone(&maps), cfg, gait, cal));
         let state = State {
             loc,

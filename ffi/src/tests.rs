@@ -363,6 +363,8 @@ fn a_map_built_on_the_device_opens_a_session() {
     let bytes = b.build().unwrap();
     let bundle = lodestone_core::bundle::MapBundle::decode(&bytes).unwrap();
     assert!(!bundle.wifi.fields.is_empty() && bundle.provenance.step_model.is_some());
+    // The scan correlation measured on the survey travels with the bundle.
+    assert!(bundle.provenance.wifi_scan_correlation.is_some_and(|r| (0.0..1.0).contains(&r)));
     let s = PositioningSession::new(bytes, small()).unwrap();
     s.set_position(0, 20.0, 11.5, 1.0).unwrap();
     s.flush();

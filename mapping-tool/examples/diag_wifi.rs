@@ -4,6 +4,9 @@
 //! per-walk and a per-scan offset), the error of the single-scan maximum-likelihood position
 //! on a 2 m grid, and for a range of scan exponents the mean log density of the true position
 //! under the tempered one-scan posterior: the exponent that maximises it is the calibrated one.
+//! Then the same single-scan error for k-NN on the raw survey fingerprints (site1/F1: 7.2 m
+//! mean at k = 3 or 5 against the map's 6.4 m), and the scan correlation ρ
+//! (`field::wifi::scan_correlation`'s estimate) held out and in sample.
 //!
 //!     cargo run --release -p lodestone-mapping --example diag_wifi -- ../shared/data/ilc/site1/F1
 //!
@@ -13,6 +16,17 @@
 use lodestone_core::event::SensorEvent;
 use lodestone_core::geometry::Vec2;
 use lodestone_mapping::eval::waypoints_of;
+/// The position at `t` on the straight legs between the taps (`None` outside them).
+fn truth_at(wps: &[lodestone_core::event::Waypoint], t: i64) -> Option<Vec2> {
+    let k = wps.partition_point(|w| w.t_ns <= t);
+    if k == 0 || k == wps.len() {
+        return None;
+    }
+    let (a, b) = (&wps[k - 1], &wps[k]);
+    let u = (t - a.t_ns) as f64 / (b.t_ns - a.t_ns) as f64;
+    Some(Vec2::new(a.x_m + u * (b.x_m - a.x_m), a.y_m + u * (b.y_m - a.y_m)))
+}
+
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let dir = std::path::PathBuf::from(&args[1]);
@@ -27,15 +41,7 @@ fn main() -> anyhow::Result<()> {
     let (mut all, mut walk_means, mut after_walk, mut after_scan) = (vec![], vec![], vec![], vec![]);
     for ev in &v {
         let wps = waypoints_of(ev);
-        let truth = |t: i64| -> Option<Vec2> {
-            let k = wps.partition_point(|w| w.t_ns <= t);
-            if k == 0 || k == wps.len() {
-                return None;
-            }
-            let (a, b) = (&wps[k - 1], &wps[k]);
-            let u = (t - a.t_ns) as f64 / (b.t_ns - a.t_ns) as f64;
-            Some(Vec2::new(a.x_m + u * (b.x_m - a.x_m), a.y_m + u * (b.y_m - a.y_m)))
-        };
+        let truth = |t: i64| truth_at(&wps, t);
         let mut prev = None;
         let mut wr = vec![];
         let mut scans: Vec<Vec<f64>> = vec![];
@@ -106,13 +112,7 @@ fn main() -> anyhow::Result<()> {
             if let SensorEvent::Wifi(sc) = e {
                 let since = prev.unwrap_or(sc.t_ns - 5_000_000_000);
                 prev = Some(sc.t_ns);
-                let k = wps.partition_point(|w| w.t_ns <= sc.t_ns);
-                if k == 0 || k == wps.len() {
-                    continue;
-                }
-                let (a, bb) = (&wps[k - 1], &wps[k]);
-                let u = (sc.t_ns - a.t_ns) as f64 / (bb.t_ns - a.t_ns) as f64;
-                let tp = Vec2::new(a.x_m + u * (bb.x_m - a.x_m), a.y_m + u * (bb.y_m - a.y_m));
+                let Some(tp) = truth_at(&wps, sc.t_ns) else { continue };
                 let mut rd: Vec<(usize, f64)> = sc
                     .entries
                     .iter()
@@ -203,6 +203,108 @@ fn main() -> anyhow::Result<()> {
             (merr[j] / n).sqrt()
         );
     }
+    // k-NN on the raw survey fingerprints (fresh readings of each scan at the scan's
+    // interpolated truth), against the map's maximum likelihood above.
+    let prints = |walks: &[Vec<SensorEvent>]| {
+        let mut out: Vec<(Vec2, std::collections::HashMap<u64, f64>)> = vec![];
+        for ev in walks {
+            let wps = waypoints_of(ev);
+            let mut prev = None;
+            for e in ev {
+                let SensorEvent::Wifi(sc) = e else { continue };
+                let since = prev.unwrap_or(sc.t_ns - 5_000_000_000);
+                prev = Some(sc.t_ns);
+                let Some(tp) = truth_at(&wps, sc.t_ns) else { continue };
+                let m: std::collections::HashMap<u64, f64> = sc
+                    .entries
+                    .iter()
+                    .filter(|en| en.last_seen_ns > since)
+                    .map(|en| (en.bssid.0, en.rssi_dbm as f64))
+                    .collect();
+                if !m.is_empty() {
+                    out.push((tp, m));
+                }
+            }
+        }
+        out
+    };
+    let (train, val) = (prints(&s), prints(&v));
+    let floor_dbm = -100.0;
+    for kk in [1usize, 3, 5, 10] {
+        let mut ke = vec![];
+        for (tp, m) in &val {
+            let mut d: Vec<(f64, Vec2)> = train
+                .iter()
+                .map(|(p, t)| {
+                    let mut s2 = 0.0;
+                    for (b, z) in m {
+                        let o = t.get(b).copied().unwrap_or(floor_dbm);
+                        s2 += (z - o) * (z - o);
+                    }
+                    for (b, o) in t {
+                        if !m.contains_key(b) {
+                            s2 += (o - floor_dbm) * (o - floor_dbm);
+                        }
+                    }
+                    (s2, *p)
+                })
+                .collect();
+            d.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let n = kk.min(d.len());
+            let (sx, sy) = d[..n].iter().fold((0.0, 0.0), |a, x| (a.0 + x.1.x, a.1 + x.1.y));
+            ke.push(((sx / n as f64 - tp.x).powi(2) + (sy / n as f64 - tp.y).powi(2)).sqrt());
+        }
+        ke.sort_by(f64::total_cmp);
+        println!(
+            "kNN k={kk}: n {} mean {:.2} median {:.2} p90 {:.2}",
+            ke.len(),
+            ke.iter().sum::<f64>() / ke.len() as f64,
+            ke[ke.len() / 2],
+            ke[ke.len() * 9 / 10]
+        );
+    }
+    // Equicorrelation of one scan's standardised residuals (moment estimate), held out and
+    // in sample.
+    let rho_of = |map: &lodestone_core::field::wifi::WifiMap, walks: &[Vec<SensorEvent>]| {
+        let (mut cross, mut pairs, mut sq, mut n_all) = (0.0, 0.0, 0.0, 0.0);
+        for ev in walks {
+            let wps = waypoints_of(ev);
+            let truth = |t: i64| truth_at(&wps, t);
+            let mut prev = None;
+            for e in ev {
+                let SensorEvent::Wifi(sc) = e else { continue };
+                let since = prev.unwrap_or(sc.t_ns - 5_000_000_000);
+                prev = Some(sc.t_ns);
+                let u: Vec<f64> = sc
+                    .entries
+                    .iter()
+                    .filter(|en| en.last_seen_ns > since)
+                    .filter_map(|en| {
+                        let k = map.index_of(en.bssid)?;
+                        let p = truth(en.last_seen_ns)?;
+                        let pr = map.fields[k].predict(p);
+                        (pr.p_detect >= 0.3)
+                            .then(|| (en.rssi_dbm as f64 - pr.mean_dbm) / (pr.var_db2 + extra).sqrt())
+                    })
+                    .collect();
+                let n = u.len() as f64;
+                let (s1, s2) = (u.iter().sum::<f64>(), u.iter().map(|x| x * x).sum::<f64>());
+                cross += s1 * s1 - s2;
+                pairs += n * (n - 1.0);
+                sq += s2;
+                n_all += n;
+            }
+        }
+        (cross / pairs / (sq / n_all), sq / n_all)
+    };
+    let (rho_out, var_out) = rho_of(&wifi, &v);
+    let all_refs: Vec<&[SensorEvent]> = s.iter().chain(&v).map(|v| v.as_slice()).collect();
+    let (wifi_all, _, _, _) = lodestone_mapping::map::build_all(&all_refs, &floor.plan, &Default::default())?;
+    let (rho_in, var_in) = rho_of(&wifi_all, &v);
+    let (rho_in_s, var_in_s) = rho_of(&wifi_all, &s);
+    println!(
+        "scan correlation rho: held out {rho_out:.3} (u var {var_out:.2}), in sample {rho_in:.3} ({var_in:.2}), in sample on the map's other walks {rho_in_s:.3} ({var_in_s:.2})"
+    );
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
     println!(
         "readings {} rms {:.2} | walk means {:?} | rms after walk offset {:.2} after scan offset {:.2}",

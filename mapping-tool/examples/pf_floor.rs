@@ -51,7 +51,7 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "offpath" => cfg.off_path_penalty = f,
         "nu" => cfg.wifi_nu = f,
         "extra" => cfg.wifi_extra_var_db2 = f,
-        "rho" => cfg.wifi_correlation = f,
+        "rho" => cfg.wifi_correlation = Some(f),
         "nondet" => cfg.use_nondetections = f != 0.0,
         "decl" => cfg.declination_gain = f,
         "mag" => cfg.magnitude_temper = f,
@@ -107,9 +107,13 @@ fn office(args: &[String]) -> anyhow::Result<()> {
             }
             let model = lodestone_mapping::eval::calibrate(std::iter::once(survey.events.as_slice()));
             let build = lodestone_mapping::map::MapBuildOptions { threads: 2, ..Default::default() };
-            let (wifi, magnetic, walkable, _) =
+            let (wifi, magnetic, walkable, report) =
                 lodestone_mapping::map::build_all(&[survey.events.as_slice()], &plan, &build).expect("maps");
-            let maps = Arc::new(PhoneMaps::new(plan.clone(), wifi, magnetic, Some(walkable)));
+            println!("seed {seed}: scan correlation {:?}", report.wifi_scan_correlation);
+            let maps = Arc::new(
+                PhoneMaps::new(plan.clone(), wifi, magnetic, Some(walkable))
+                    .with_scan_correlation(report.wifi_scan_correlation),
+            );
             (seed, test.events, model, maps)
         })
         .collect();
@@ -245,8 +249,9 @@ fn main() -> anyhow::Result<()> {
     let per: Vec<_> = lodestone_mapping::import::par_map(&sv, threads, |e| survey_pairs(e));
     let model = select_step_model(&per).unwrap_or(StepModel::DEFAULT);
     let refs: Vec<&[SensorEvent]> = sv.iter().map(|v| v.as_slice()).collect();
-    let (wifi, magnetic, walkable, _) =
+    let (wifi, magnetic, walkable, report) =
         lodestone_mapping::map::build_all(&refs, &floor.plan, &Default::default())?;
+    println!("scan correlation measured on the surveys: {:?}", report.wifi_scan_correlation);
     // `WALK_R=r` (diagnostic): the walkable grid rebuilt with radius r (m) instead of 2.
     let walkable = match std::env::var("WALK_R").ok().and_then(|v| v.parse::<f64>().ok()) {
         Some(r) => {
@@ -258,7 +263,10 @@ fn main() -> anyhow::Result<()> {
         }
         None => walkable,
     };
-    let maps = Arc::new(PhoneMaps::new(floor.plan.clone(), wifi, magnetic, Some(walkable)));
+    let maps = Arc::new(
+        PhoneMaps::new(floor.plan.clone(), wifi, magnetic, Some(walkable))
+            .with_scan_correlation(report.wifi_scan_correlation),
+    );
     if std::env::var("MAGBIAS").is_ok() {
         mag_bias_report(&maps, &tv);
         return Ok(());

@@ -49,6 +49,9 @@ pub struct BuildReport {
     pub wifi_observations: usize,
     pub wifi_scans: usize,
     pub mag_samples: u64,
+    /// Equicorrelation of one scan's RSSI residuals against the map
+    /// (`lodestone_core::field::wifi::scan_correlation`); `None` with too few scans.
+    pub wifi_scan_correlation: Option<f64>,
     pub seconds: f64,
 }
 
@@ -100,6 +103,11 @@ pub fn build_all(
     });
     let failed = fields.iter().filter(|f| f.is_err()).count();
     let wifi_map = WifiMap::new(fields.into_iter().flatten().collect());
+    let wifi_scan_correlation = lodestone_core::field::wifi::scan_correlation(
+        &wifi_map,
+        &wifi,
+        lodestone_core::phone::PhoneConfig::default().wifi_extra_var_db2,
+    );
     pb.set_message("magnetic map");
     let readings = positioned_readings(&usable);
     let magnetic = build_magnetic_map(&readings, &bounds, &opts.magnetic).ok();
@@ -116,6 +124,7 @@ pub fn build_all(
         wifi_observations: wifi.observations.values().map(|v| v.len()).sum(),
         wifi_scans: wifi.scans.len(),
         mag_samples: readings.len() as u64,
+        wifi_scan_correlation,
         seconds: t0.elapsed().as_secs_f64(),
     };
     Ok((wifi_map, magnetic, walkable, report))
@@ -352,6 +361,7 @@ pub fn build_bundle(
                 .map_or(0, |d| d.as_secs()),
             tool: format!("lodestone {}", lodestone_core::VERSION),
             step_model,
+            wifi_scan_correlation: report.wifi_scan_correlation,
         },
     };
     Ok((bundle, report))
@@ -360,7 +370,8 @@ pub fn build_bundle(
 pub fn print_build(r: &BuildReport, out: &Path, bytes: u64) {
     println!(
         "map: {} surveys ({} unusable), legs odometry/linear {}/{}; Wi-Fi {} BSSIDs seen, {} kept ({} failed), \
-         {} observations, {} scans; magnetometer {} samples; {:.1} s -> {} ({:.2} MB)",
+         {} observations, {} scans (residual correlation within a scan {}); magnetometer {} samples; \
+         {:.1} s -> {} ({:.2} MB)",
         r.surveys,
         r.surveys_unusable,
         r.legs_odometry,
@@ -370,6 +381,7 @@ pub fn print_build(r: &BuildReport, out: &Path, bytes: u64) {
         r.bssids_failed,
         r.wifi_observations,
         r.wifi_scans,
+        r.wifi_scan_correlation.map_or("-".to_string(), |c| format!("{c:.3}")),
         r.mag_samples,
         r.seconds,
         out.display(),
@@ -597,12 +609,10 @@ pub fn locate(bundle_path: &Path, log_path: &Path, out: &Path, opts: &LocateOpti
     // The same step model the phone SDK builds from a bundle.
     let (gait, calibration) = lodestone_core::phone::step_model_of(bundle.provenance.step_model);
     let model = crate::eval::StepModel { cadence_weight: gait.cadence_weight, calibration };
-    let maps = std::sync::Arc::new(lodestone_core::phone::PhoneMaps::new(
-        bundle.plan,
-        bundle.wifi,
-        bundle.magnetic,
-        bundle.walkable,
-    ));
+    let maps = std::sync::Arc::new(
+        lodestone_core::phone::PhoneMaps::new(bundle.plan, bundle.wifi, bundle.magnetic, bundle.walkable)
+            .with_scan_correlation(bundle.provenance.wifi_scan_correlation),
+    );
     let cpu = cpu_time::ThreadTime::now();
     let (estimates, stats) = crate::eval::run_pf(&log.events, start.as_ref(), &maps, &model, opts.config);
     let cpu_s = cpu.elapsed().as_secs_f64();

@@ -11,7 +11,7 @@
 //! 20  length    u64      payload bytes once inflated (≤ MAX_PAYLOAD)
 //! 28  crc32     u32      CRC-32 (IEEE) of the stored payload
 //! 32  payload   sections: tag [u8; 4], length u32, body
-//!     "PROV" JSON  {surveys, created_unix_s, tool}
+//!     "PROV" JSON  {surveys, created_unix_s, tool, step_model, wifi_scan_correlation}
 //!     "PLAN" JSON  {floor_id, outline, areas, lines} (the plan's own serde form)
 //!     "WIFI" u32 count, then per BSSID: bssid u64, mean f64, σf² f64, ℓ f64, σn² f64,
 //!            observations u32, p_detect_outside f64, mean spec, nx·ny u8 RSSI levels,
@@ -83,6 +83,9 @@ pub struct Provenance {
     /// stride scale, heading offset of the floor against magnetic north), for localizers that
     /// have no survey of their own.
     pub step_model: Option<StepModelRecord>,
+    /// The equicorrelation of one scan's RSSI residuals measured on the surveys
+    /// (`field::wifi::scan_correlation`): the localizer's scan weight.
+    pub wifi_scan_correlation: Option<f64>,
 }
 
 /// A fitted step model as stored in a bundle.

@@ -78,6 +78,7 @@ pub(crate) fn sample_bundle() -> MapBundle {
                 stride_scale: 1.02,
                 heading_offset_rad: 0.05,
             }),
+            wifi_scan_correlation: Some(0.18),
         },
     }
 }

@@ -288,7 +288,11 @@ fn detection_probability_recovers_a_known_edge() {
         for j in 0..4 {
             let p = [0.5 * i as f64, 2.0 + 2.0 * j as f64];
             let heard = p[0] < 20.0;
-            survey.scans.push(ScanRecord { p, detected: if heard { alloc::vec![b] } else { alloc::vec![] } });
+            survey.scans.push(ScanRecord {
+                p,
+                detected: if heard { alloc::vec![b] } else { alloc::vec![] },
+                readings: alloc::vec![],
+            });
             if heard {
                 survey.observations.entry(b).or_default().push((p, -60.0 - 0.5 * p[0]));
             }
@@ -333,4 +337,51 @@ fn survey_positions_follow_the_true_path() {
     println!("odometry-anchored {odo:.2} m ({used} legs, {fell_back} linear), linear {lin:.2} m");
     assert!(used > fell_back);
     assert!(odo < 1.2 && odo < lin, "odometry {odo:.2} m vs linear {lin:.2} m");
+}
+
+/// The scan correlation against known answers: scans whose readings share a per-scan offset of
+/// variance σc² on top of independent noise of variance σe² have residuals correlated by
+/// σc²/(σc² + σe²) (here 0 and 0.5), measured in sample against the map fitted to them.
+#[test]
+fn scan_correlation_recovers_a_shared_offset() {
+    use super::wifi::{ScanRecord, WifiMapConfig, WifiSurvey, build_map, scan_correlation};
+    use crate::event::MacAddress;
+    use crate::filter::particle::{FilterRng, normal};
+    use crate::geometry::{Aabb, Vec2};
+    use rand::SeedableRng;
+    let aps: Vec<(MacAddress, [f64; 2])> = (0..8)
+        .map(|k| (MacAddress(0x0200_0000_0100 + k), [5.0 * k as f64, if k % 2 == 0 { 0.0 } else { 20.0 }]))
+        .collect();
+    let measure = |shared_db: f64, own_db: f64, seed: u64| {
+        let mut rng = FilterRng::seed_from_u64(seed);
+        let mut survey = WifiSurvey::default();
+        for i in 0..300 {
+            let p = [(i as f64 * 0.37) % 40.0, (i as f64 * 0.61) % 20.0];
+            let offset = shared_db * normal(&mut rng);
+            let mut scan = ScanRecord { p, detected: alloc::vec![], readings: alloc::vec![] };
+            for &(b, a) in &aps {
+                let d = libm::sqrt((p[0] - a[0]).powi(2) + (p[1] - a[1]).powi(2)).max(1.0);
+                let z = -40.0 - 20.0 * libm::log10(d) + offset + own_db * normal(&mut rng);
+                scan.detected.push(b);
+                scan.readings.push((b, p, z));
+                survey.observations.entry(b).or_default().push((p, z));
+            }
+            scan.detected.sort();
+            survey.scans.push(scan);
+        }
+        let floor = Aabb { min: Vec2::new(0.0, 0.0), max: Vec2::new(40.0, 20.0) };
+        let (map, failed) = build_map(&survey, &floor, &WifiMapConfig::default());
+        assert_eq!((map.fields.len(), failed), (aps.len(), 0));
+        scan_correlation(&map, &survey, 4.0).expect("300 scans of 8 readings")
+    };
+    for seed in [1, 2] {
+        let independent = measure(0.0, 4.0, seed);
+        assert!(independent < 0.08, "independent readings: rho {independent}");
+        let shared = measure(2.83, 2.83, seed);
+        assert!((0.35..0.65).contains(&shared), "half the variance shared: rho {shared}");
+    }
+    // Too few scans: no estimate.
+    let mut few = WifiSurvey::default();
+    few.scans.push(ScanRecord { p: [1.0, 1.0], detected: alloc::vec![], readings: alloc::vec![] });
+    assert_eq!(scan_correlation(&super::wifi::WifiMap::new(alloc::vec![]), &few, 4.0), None);
 }

@@ -91,6 +91,8 @@ pub struct WifiSurvey {
 pub struct ScanRecord {
     pub p: [f64; 2],
     pub detected: Vec<Bssid>,
+    /// The fresh readings: BSSID, position at `last_seen`, RSSI (dBm).
+    pub readings: Vec<(Bssid, [f64; 2], f64)>,
 }
 
 impl WifiSurvey {
@@ -102,7 +104,7 @@ impl WifiSurvey {
         let mut seen: BTreeSet<(Bssid, TimeNs)> = BTreeSet::new();
         let mut prev_t: Option<TimeNs> = None;
         for scan in scans {
-            let mut detected = Vec::new();
+            let (mut detected, mut readings) = (Vec::new(), Vec::new());
             for e in &scan.entries {
                 let valid = e.rssi_dbm.is_finite()
                     && (-150.0..=20.0).contains(&e.rssi_dbm)
@@ -114,13 +116,18 @@ impl WifiSurvey {
                 }
                 // Fresh: seen since the previous scan (the first scan: within 5 s).
                 let since = prev_t.unwrap_or(scan.t_ns.saturating_sub(5_000_000_000));
-                if e.last_seen_ns > since {
+                let fresh = e.last_seen_ns > since;
+                if fresh {
                     detected.push(e.bssid);
+                }
+                let at = track.position_at(e.last_seen_ns);
+                if let (true, Some(p)) = (fresh, at) {
+                    readings.push((e.bssid, [p.x, p.y], e.rssi_dbm as f64));
                 }
                 if !seen.insert((e.bssid, e.last_seen_ns)) {
                     continue;
                 }
-                match track.position_at(e.last_seen_ns) {
+                match at {
                     Some(p) => {
                         self.observations.entry(e.bssid).or_default().push(([p.x, p.y], e.rssi_dbm as f64))
                     }
@@ -131,7 +138,7 @@ impl WifiSurvey {
             if let Some(p) = track.position_at(scan.t_ns) {
                 detected.sort();
                 detected.dedup();
-                self.scans.push(ScanRecord { p: [p.x, p.y], detected });
+                self.scans.push(ScanRecord { p: [p.x, p.y], detected, readings });
             }
         }
     }
@@ -457,4 +464,46 @@ pub fn build_map(survey: &WifiSurvey, floor: &Aabb, cfg: &WifiMapConfig) -> (Wif
         }
     }
     (WifiMap::new(fields), failed)
+}
+
+/// The equicorrelation ρ of one scan's RSSI residuals, measured on the surveys: for each
+/// positioned scan, the residuals of its fresh readings of mapped BSSIDs (detection
+/// probability ≥ 0.3) against `map` at their own positions, standardised by the map's
+/// variance plus `extra_var_db2`; then the moment estimate
+/// ρ = Σ_scans Σ_{i≠j} uᵢuⱼ / Σ_scans n(n−1), divided by the mean u². What the localizer's
+/// scan weighting n/(1 + (n−1)ρ) needs (`PhoneConfig::wifi_correlation`): a scan whose
+/// readings share an offset (the body's shadow, the phone's gain, a position error of the
+/// survey) is worth fewer independent readings. In sample (the map was fitted to these
+/// readings): on site1/F1 0.17–0.19 in sample against 0.19 on held-out surveys (example
+/// `diag_wifi`). `None` with fewer than 20 scans of two readings or more, or no spread.
+pub fn scan_correlation(map: &WifiMap, survey: &WifiSurvey, extra_var_db2: f64) -> Option<f64> {
+    let (mut cross, mut pairs, mut sq, mut n_all, mut scans) = (0.0, 0.0, 0.0, 0.0, 0usize);
+    let mut u = Vec::new();
+    for s in &survey.scans {
+        u.clear();
+        for &(b, p, z) in &s.readings {
+            let Some(f) = map.field(b) else { continue };
+            let pr = f.predict(Vec2::new(p[0], p[1]));
+            let var = pr.var_db2 + extra_var_db2;
+            if pr.p_detect >= 0.3 && var > 0.0 && z.is_finite() {
+                u.push((z - pr.mean_dbm) / libm::sqrt(var));
+            }
+        }
+        if u.len() < 2 {
+            continue;
+        }
+        let n = u.len() as f64;
+        let s1: f64 = u.iter().sum();
+        let s2: f64 = u.iter().map(|x| x * x).sum();
+        cross += s1 * s1 - s2;
+        pairs += n * (n - 1.0);
+        sq += s2;
+        n_all += n;
+        scans += 1;
+    }
+    if scans < 20 || sq <= 0.0 {
+        return None;
+    }
+    let rho = cross / pairs / (sq / n_all);
+    rho.is_finite().then(|| rho.clamp(0.0, 0.9))
 }

@@ -82,8 +82,9 @@ pub struct PhoneConfig {
     pub wifi_extra_var_db2: f64,
     /// Correlation ρ between the RSSI residuals of one scan's readings: a scan of n readings
     /// is weighted as n/(1 + (n−1)ρ) independent ones (its log-likelihood times
-    /// 1/(1 + (n−1)ρ)).
-    pub wifi_correlation: f64,
+    /// 1/(1 + (n−1)ρ)). `None` (the default): the value the maps measured on their surveys
+    /// ([`PhoneMaps::scan_correlation`]), else [`DEFAULT_WIFI_CORRELATION`].
+    pub wifi_correlation: Option<f64>,
     pub use_nondetections: bool,
     /// Lattice on which a scan's likelihood is evaluated (m), and whether particles take it
     /// interpolated from the four nodes around them (else from their cell's centre).
@@ -151,7 +152,7 @@ impl Default for PhoneConfig {
             off_path_penalty: 0.6,
             wifi_nu: 4.0,
             wifi_extra_var_db2: 4.0,
-            wifi_correlation: 0.13,
+            wifi_correlation: None,
             use_nondetections: false,
             wifi_cell_m: 2.0,
             wifi_bilinear: false,
@@ -175,6 +176,10 @@ impl Default for PhoneConfig {
     }
 }
 
+/// The scan correlation ρ for maps that did not measure one (chosen by cross-validation
+/// over the site1/F1 surveys before ρ was measured; those surveys measure 0.17–0.19).
+pub const DEFAULT_WIFI_CORRELATION: f64 = 0.13;
+
 /// One hypothesis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Particle {
@@ -195,6 +200,9 @@ pub struct PhoneMaps {
     /// Length-weighted share of the walls per direction, modulo 180°, in
     /// [`WALL_DIRECTION_BINS`] bins from 0.
     pub wall_directions: Vec<f64>,
+    /// The equicorrelation of one scan's RSSI residuals measured on the surveys
+    /// ([`crate::field::wifi::scan_correlation`]), if known: the localizer's scan weight.
+    pub scan_correlation: Option<f64>,
 }
 
 impl PhoneMaps {
@@ -206,7 +214,14 @@ impl PhoneMaps {
     ) -> PhoneMaps {
         let clearance = Clearance::new(&plan);
         let wall_directions = wall_directions(&plan);
-        PhoneMaps { plan, wifi, magnetic, walkable, clearance, wall_directions }
+        PhoneMaps { plan, wifi, magnetic, walkable, clearance, wall_directions, scan_correlation: None }
+    }
+
+    /// The same maps with the scan correlation their surveys measured (ignored unless
+    /// finite and in [0, 1)).
+    pub fn with_scan_correlation(mut self, rho: Option<f64>) -> PhoneMaps {
+        self.scan_correlation = rho.filter(|r| (0.0..1.0).contains(r));
+        self
     }
 
     /// Maps learned from survey walks with the default settings, in one thread (the mapping
@@ -226,7 +241,8 @@ impl PhoneMaps {
         let mag =
             magnetic::build_magnetic_map(&magnetic::positioned_readings(&refs), &b, &Default::default()).ok();
         let walk = walkable::WalkableGrid::from_tracks(&refs, &b, 1.0, 2.0);
-        Some(PhoneMaps::new(plan, wifi_map, mag, Some(walk)))
+        let rho = wifi::scan_correlation(&wifi_map, &w, PhoneConfig::default().wifi_extra_var_db2);
+        Some(PhoneMaps::new(plan, wifi_map, mag, Some(walk)).with_scan_correlation(rho))
     }
 
     /// The wall tests of a move, skipped when the move is shorter than the sum of its two
@@ -836,6 +852,12 @@ impl PhoneLocalizer {
         self.extract(t_ns);
     }
 
+    /// The scan correlation in use: the configured one, else the maps' measured one, else
+    /// [`DEFAULT_WIFI_CORRELATION`].
+    pub fn scan_correlation(&self) -> f64 {
+        self.cfg.wifi_correlation.or(self.maps.scan_correlation).unwrap_or(DEFAULT_WIFI_CORRELATION)
+    }
+
     fn start_filter(&mut self, particles: Vec<Particle>) {
         match &mut self.pf {
             Some(pf) => pf.reset(particles),
@@ -1150,7 +1172,7 @@ impl PhoneLocalizer {
                 cells.spread(&vals, &mut ll);
             }
         }
-        let temper = scan_temper(readings.len() + missing.len(), cfg.wifi_correlation);
+        let temper = scan_temper(readings.len() + missing.len(), self.scan_correlation());
         let Some(pf) = &mut self.pf else { return None };
         let mut j = 0;
         // Mean likelihood (before normalising) for the augmented-MCL averages.
@@ -1218,12 +1240,13 @@ impl PhoneLocalizer {
             };
         }
         let cfg = self.cfg;
+        let rho = self.scan_correlation();
         let rng = &mut self.init_rng;
         // Candidates: ten per particle over the floor; within a search disc (at most 15 m or
         // so) two per particle are already dense against the metres over which the Wi-Fi
         // likelihood changes.
         let m = if near.is_some() { (n * 2).clamp(300, 2000) } else { (n * 10).clamp(2000, 50_000) };
-        let temper = scan_temper(readings.len(), cfg.wifi_correlation);
+        let temper = scan_temper(readings.len(), rho);
         // The likelihood on the lattice of the Wi-Fi update (the centres of its cells):
         // candidates in one cell share its value, so a draw costs one evaluation per occupied
         // cell, not one per candidate (in a 15 m search disc most candidates share a cell; in

@@ -438,3 +438,21 @@ fn history_follows_the_lineage_through_resampling() {
     follow_lineage(&mut history, pf.ancestors(), &mut spare);
     assert_eq!(history[1].pos, alloc::vec![Vec2::new(9.0, 9.0); 3]);
 }
+
+/// The scan weight's correlation: measured on the office's simulated survey (whose readings
+/// share no offset, so it is small), a configured value overrides it, and maps without one
+/// fall back to the constant.
+#[test]
+fn scan_correlation_comes_from_the_maps_unless_configured() {
+    let measured = maps(1);
+    let rho = measured.scan_correlation.expect("a six-minute survey has enough scans");
+    assert!((0.0..0.1).contains(&rho), "office survey: rho {rho}");
+    assert_eq!(localizer(&measured, PhoneConfig::default()).scan_correlation(), rho);
+    let set = PhoneConfig { wifi_correlation: Some(0.3), ..PhoneConfig::default() };
+    assert_eq!(localizer(&measured, set).scan_correlation(), 0.3);
+    let bare = Arc::new(PhoneMaps::clone(&measured).with_scan_correlation(None));
+    assert_eq!(localizer(&bare, PhoneConfig::default()).scan_correlation(), DEFAULT_WIFI_CORRELATION);
+    // Out-of-range values are not taken.
+    let bad = PhoneMaps::clone(&measured).with_scan_correlation(Some(f64::NAN));
+    assert_eq!(bad.scan_correlation, None);
+}
