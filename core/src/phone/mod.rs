@@ -18,8 +18,9 @@
 //!   spatially correlated errors, so they are not independent. With an equal correlation ρ
 //!   between the residuals of n readings, they carry the information of n/(1 + (n−1)ρ)
 //!   independent ones, so the scan's summed log-likelihood is scaled by 1/(1 + (n−1)ρ)
-//!   (`PhoneConfig::wifi_correlation`): a scan of 14 readings keeps much of its weight, one of
-//!   180 (a mall) is not 13 times as certain.
+//!   (ρ measured on the surveys when the maps are built, `PhoneMaps::scan_correlation`, or
+//!   set by `PhoneConfig::wifi_correlation`): a scan of 14 readings keeps much of its weight,
+//!   one of 180 (a mall) is not 13 times as certain.
 //! - **Magnetic**: per particle the declination at its position corrects the odometry heading
 //!   (scaled by `declination_gain`), and the field magnitude over the step is scored against the
 //!   map (orientation-free fingerprint).
