@@ -488,10 +488,7 @@ impl PositioningSession {
         let cfg = config.to_core()?;
         let bundle = MapBundle::decode(&map_bundle)?;
         let (gait, cal) = lodestone_core::phone::step_model_of(bundle.provenance.step_model);
-        let maps = Arc::new(
-            PhoneMaps::new(bundle.plan, bundle.wifi, bundle.magnetic, bundle.walkable)
-                .with_scan_correlation(bundle.provenance.wifi_scan_correlation),
-        );
+        let maps = Arc::new(PhoneMaps::from_bundle(bundle));
         let loc = ordered(PhoneLocalizer::new(Arc::clone(&maps), cfg, gait, cal));
         let state = State {
             loc,

@@ -81,7 +81,7 @@ pub fn office_bundle() -> Result<Vec<u8>, LodestoneError> {
     let plan = office_plan();
     let survey = simulate(&plan, &SimConfig { seconds: 240.0, seed: 3, ..SimConfig::default() })
         .map_err(|e| LodestoneError::Internal { reason: e.to_string() })?;
-    let (wifi, magnetic, walkable, _) =
+    let (wifi, magnetic, walkable, report) =
         lodestone_mapping::map::build_all(&[survey.events.as_slice()], &plan, &Default::default())
             .map_err(|e| LodestoneError::Internal { reason: e.to_string() })?;
     let bundle = lodestone_core::bundle::MapBundle {
@@ -89,7 +89,10 @@ pub fn office_bundle() -> Result<Vec<u8>, LodestoneError> {
         wifi,
         magnetic,
         walkable: Some(walkable),
-        provenance: Default::default(),
+        provenance: lodestone_core::bundle::Provenance {
+            wifi_scan_correlation: report.wifi_scan_correlation,
+            ..Default::default()
+        },
     };
     Ok(bundle.encode())
 }

@@ -331,7 +331,8 @@ fn a_batched_replay_equals_locate_bit_for_bit() {
     let got = heard.0.lock().unwrap().clone();
 
     let b = lodestone_core::bundle::MapBundle::decode(bundle).unwrap();
-    let maps = Arc::new(lodestone_core::phone::PhoneMaps::new(b.plan, b.wifi, b.magnetic, b.walkable));
+    assert!(b.provenance.wifi_scan_correlation.is_some(), "the bundle carries its surveys' scan correlation");
+    let maps = Arc::new(lodestone_core::phone::PhoneMaps::from_bundle(b));
     let model = lodestone_mapping::eval::StepModel::DEFAULT;
     let pcfg = lodestone_core::phone::PhoneConfig {
         particles: cfg.particles as usize,

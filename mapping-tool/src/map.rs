@@ -609,10 +609,7 @@ pub fn locate(bundle_path: &Path, log_path: &Path, out: &Path, opts: &LocateOpti
     // The same step model the phone SDK builds from a bundle.
     let (gait, calibration) = lodestone_core::phone::step_model_of(bundle.provenance.step_model);
     let model = crate::eval::StepModel { cadence_weight: gait.cadence_weight, calibration };
-    let maps = std::sync::Arc::new(
-        lodestone_core::phone::PhoneMaps::new(bundle.plan, bundle.wifi, bundle.magnetic, bundle.walkable)
-            .with_scan_correlation(bundle.provenance.wifi_scan_correlation),
-    );
+    let maps = std::sync::Arc::new(lodestone_core::phone::PhoneMaps::from_bundle(bundle));
     let cpu = cpu_time::ThreadTime::now();
     let (estimates, stats) = crate::eval::run_pf(&log.events, start.as_ref(), &maps, &model, opts.config);
     let cpu_s = cpu.elapsed().as_secs_f64();

@@ -225,6 +225,12 @@ impl PhoneMaps {
         self
     }
 
+    /// The maps of a decoded bundle, with the scan correlation its surveys measured.
+    pub fn from_bundle(b: crate::bundle::MapBundle) -> PhoneMaps {
+        PhoneMaps::new(b.plan, b.wifi, b.magnetic, b.walkable)
+            .with_scan_correlation(b.provenance.wifi_scan_correlation)
+    }
+
     /// Maps learned from survey walks with the default settings, in one thread (the mapping
     /// tool builds the same in parallel): Wi-Fi fields, the magnetic map and the walkable
     /// grid. `None` when no survey has two waypoints.
