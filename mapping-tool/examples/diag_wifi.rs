@@ -14,6 +14,8 @@
 //! out, Gaussian), MINR / TOPK (drop weak readings / keep the K strongest), LOCAL (only cells
 //! within this many metres of the truth: the posterior as a tracking filter sees it).
 use lodestone_core::event::SensorEvent;
+use lodestone_core::field::survey::Positioning;
+use lodestone_core::field::wifi::{WifiSurvey, scan_correlation};
 use lodestone_core::geometry::Vec2;
 use lodestone_mapping::eval::waypoints_of;
 /// The position at `t` on the straight legs between the taps (`None` outside them).
@@ -263,47 +265,23 @@ fn main() -> anyhow::Result<()> {
             ke[ke.len() * 9 / 10]
         );
     }
-    // Equicorrelation of one scan's standardised residuals (moment estimate), held out and
-    // in sample.
-    let rho_of = |map: &lodestone_core::field::wifi::WifiMap, walks: &[Vec<SensorEvent>]| {
-        let (mut cross, mut pairs, mut sq, mut n_all) = (0.0, 0.0, 0.0, 0.0);
-        for ev in walks {
-            let wps = waypoints_of(ev);
-            let truth = |t: i64| truth_at(&wps, t);
-            let mut prev = None;
-            for e in ev {
-                let SensorEvent::Wifi(sc) = e else { continue };
-                let since = prev.unwrap_or(sc.t_ns - 5_000_000_000);
-                prev = Some(sc.t_ns);
-                let u: Vec<f64> = sc
-                    .entries
-                    .iter()
-                    .filter(|en| en.last_seen_ns > since)
-                    .filter_map(|en| {
-                        let k = map.index_of(en.bssid)?;
-                        let p = truth(en.last_seen_ns)?;
-                        let pr = map.fields[k].predict(p);
-                        (pr.p_detect >= 0.3)
-                            .then(|| (en.rssi_dbm as f64 - pr.mean_dbm) / (pr.var_db2 + extra).sqrt())
-                    })
-                    .collect();
-                let n = u.len() as f64;
-                let (s1, s2) = (u.iter().sum::<f64>(), u.iter().map(|x| x * x).sum::<f64>());
-                cross += s1 * s1 - s2;
-                pairs += n * (n - 1.0);
-                sq += s2;
-                n_all += n;
-            }
-        }
-        (cross / pairs / (sq / n_all), sq / n_all)
+    // The scan correlation, by the estimate the map builder stores
+    // (`field::wifi::scan_correlation`, on the surveys positioned as the builder positions
+    // them): against the held-out map, and in sample against a map of every survey.
+    let survey_of = |walks: &[Vec<SensorEvent>]| {
+        let refs: Vec<&[SensorEvent]> = walks.iter().map(|w| w.as_slice()).collect();
+        let tracks = lodestone_mapping::map::position_surveys(&refs, Positioning::Odometry, threads);
+        WifiSurvey::from_logs(&refs, &tracks)
     };
-    let (rho_out, var_out) = rho_of(&wifi, &v);
-    let all_refs: Vec<&[SensorEvent]> = s.iter().chain(&v).map(|v| v.as_slice()).collect();
+    let (held_out, rest) = (survey_of(&v), survey_of(&s));
+    let all_refs: Vec<&[SensorEvent]> = s.iter().chain(&v).map(|w| w.as_slice()).collect();
     let (wifi_all, _, _, _) = lodestone_mapping::map::build_all(&all_refs, &floor.plan, &Default::default())?;
-    let (rho_in, var_in) = rho_of(&wifi_all, &v);
-    let (rho_in_s, var_in_s) = rho_of(&wifi_all, &s);
+    let f = |r: Option<f64>| r.map_or("-".to_string(), |r| format!("{r:.3}"));
     println!(
-        "scan correlation rho: held out {rho_out:.3} (u var {var_out:.2}), in sample {rho_in:.3} ({var_in:.2}), in sample on the map's other walks {rho_in_s:.3} ({var_in_s:.2})"
+        "scan correlation rho: held out {}, in sample {} (the same walks), {} (the map's other walks)",
+        f(scan_correlation(&wifi, &held_out, extra)),
+        f(scan_correlation(&wifi_all, &held_out, extra)),
+        f(scan_correlation(&wifi_all, &rest, extra))
     );
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
     println!(

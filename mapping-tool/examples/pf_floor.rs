@@ -107,13 +107,10 @@ fn office(args: &[String]) -> anyhow::Result<()> {
             }
             let model = lodestone_mapping::eval::calibrate(std::iter::once(survey.events.as_slice()));
             let build = lodestone_mapping::map::MapBuildOptions { threads: 2, ..Default::default() };
-            let (wifi, magnetic, walkable, report) =
-                lodestone_mapping::map::build_all(&[survey.events.as_slice()], &plan, &build).expect("maps");
+            let (maps, report) =
+                lodestone_mapping::map::phone_maps(&[survey.events.as_slice()], &plan, &build).expect("maps");
             println!("seed {seed}: scan correlation {:?}", report.wifi_scan_correlation);
-            let maps = Arc::new(
-                PhoneMaps::new(plan.clone(), wifi, magnetic, Some(walkable))
-                    .with_scan_correlation(report.wifi_scan_correlation),
-            );
+            let maps = Arc::new(maps);
             (seed, test.events, model, maps)
         })
         .collect();

@@ -69,12 +69,7 @@ pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
     // The full pipeline: maps from the survey, the particle filter on the test walk (with
     // and without Wi-Fi).
     let build = crate::map::MapBuildOptions { threads: 2, ..Default::default() };
-    let (wifi, magnetic, walkable, report) =
-        crate::map::build_all(&[survey.events.as_slice()], &plan, &build)?;
-    let maps = std::sync::Arc::new(
-        lodestone_core::phone::PhoneMaps::new(plan.clone(), wifi, magnetic, Some(walkable))
-            .with_scan_correlation(report.wifi_scan_correlation),
-    );
+    let maps = std::sync::Arc::new(crate::map::phone_maps(&[survey.events.as_slice()], &plan, &build)?.0);
     let pf_cfg = lodestone_core::phone::PhoneConfig { seed, ..Default::default() };
     let (pf, _) = crate::eval::run_pf(&test.events, Some(first), &maps, &model, pf_cfg);
     let off = lodestone_core::phone::PhoneConfig { wifi: lodestone_core::phone::WifiUse::Off, ..pf_cfg };

@@ -486,11 +486,7 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
                 crate::import::par_map(&events, opts.threads, |e| survey_pairs(e));
             let refs: Vec<&[SensorEvent]> = events.iter().map(|e| e.as_slice()).collect();
             let build = crate::map::MapBuildOptions { threads: opts.threads, ..Default::default() };
-            let (wifi, magnetic, walkable, report) = crate::map::build_all(&refs, &floor.plan, &build)?;
-            maps = Some(std::sync::Arc::new(
-                lodestone_core::phone::PhoneMaps::new(floor.plan.clone(), wifi, magnetic, Some(walkable))
-                    .with_scan_correlation(report.wifi_scan_correlation),
-            ));
+            maps = Some(std::sync::Arc::new(crate::map::phone_maps(&refs, &floor.plan, &build)?.0));
             Some(select_step_model(&per_survey).unwrap_or(StepModel::DEFAULT))
         }
         Method::Pdr => {

@@ -130,6 +130,19 @@ pub fn build_all(
     Ok((wifi_map, magnetic, walkable, report))
 }
 
+/// [`build_all`]'s maps as the localizer takes them, with the scan correlation the surveys
+/// measured.
+pub fn phone_maps(
+    surveys: &[&[SensorEvent]],
+    plan: &FloorPlan,
+    opts: &MapBuildOptions,
+) -> Result<(lodestone_core::phone::PhoneMaps, BuildReport)> {
+    let (wifi, magnetic, walkable, report) = build_all(surveys, plan, opts)?;
+    let maps = lodestone_core::phone::PhoneMaps::new(plan.clone(), wifi, magnetic, Some(walkable))
+        .with_scan_correlation(report.wifi_scan_correlation);
+    Ok((maps, report))
+}
+
 /// `map eval` results. The first six fields are the contract; the rest are extensions.
 #[derive(Debug, Clone, Serialize)]
 pub struct MapEval {
