@@ -5,7 +5,7 @@
 # mean (and p90) of the 15 runs' mean errors. Settings are pf_floor's NAME=VALUE pairs and
 # environment diagnostics pass through, e.g.
 #
-#   bash scripts/cv-surveys.sh                      # the defaults (site1/F1: 3.212 m, p90 6.94)
+#   bash scripts/cv-surveys.sh                      # the defaults (site1/F1: 3.207 m, p90 6.90)
 #   bash scripts/cv-surveys.sh mag=0.2              # one setting changed
 #   WALK_R=3 bash scripts/cv-surveys.sh             # a pf_floor diagnostic
 #   FLOOR=path/to/floor bash scripts/cv-surveys.sh  (default ../shared/data/ilc/site1/F1)

@@ -70,6 +70,7 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "dir_t" => cfg.direction_temper = f,
         "straight_tol" => cfg.straight_tolerance_rad = f,
         "straight_n" => cfg.straight_window = f as usize,
+        "steps" => cfg.steps_per_update = f as usize,
         "tilt" => cfg.tilt_noise = f,
         _ => panic!("unknown setting {k}"),
     }

@@ -182,7 +182,7 @@ fn eval_floor_pf_runs_with_a_regression_margin() {
     }
     assert_eq!(json["method"], "pf");
     assert_eq!(r.traces, 22);
-    // Measured 2.64 m mean, 4.84 m p90 (seeds 1, 2: 2.63 / 2.44 m mean, 4.58 / 4.31 m p90) —
+    // Measured 2.76 m mean, 4.93 m p90 (seeds 1, 2: 2.72 / 2.72 m mean, 4.70 / 4.77 m p90) —
     // the goal of 2.0 m is not reached; this bound catches regressions (the peers on
     // this split: 3.51 / 6.96 m and 3.67 / 7.60 m).
     let (mean, p90) = (r.summary.mean_m.unwrap(), r.summary.p90_m.unwrap());

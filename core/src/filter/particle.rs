@@ -188,11 +188,16 @@ impl<S: Clone> ParticleFilter<S> {
 
     /// Moves every particle; the closure returns a log-weight increment (−∞ kills).
     pub fn predict(&mut self, mut motion: impl FnMut(&mut S, &mut FilterRng) -> f64) {
-        for (p, w) in self.particles.iter_mut().zip(self.log_w.iter_mut()) {
+        self.predict_indexed(|_, p, r| motion(p, r));
+    }
+
+    /// [`predict`](Self::predict) with each particle's index.
+    pub fn predict_indexed(&mut self, mut motion: impl FnMut(usize, &mut S, &mut FilterRng) -> f64) {
+        for (i, (p, w)) in self.particles.iter_mut().zip(self.log_w.iter_mut()).enumerate() {
             if *w == f64::NEG_INFINITY {
                 continue;
             }
-            *w += motion(p, &mut self.rng);
+            *w += motion(i, p, &mut self.rng);
         }
     }
 

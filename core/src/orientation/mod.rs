@@ -488,9 +488,10 @@ impl OrientationFilter {
         y: &SVector<f64, M>,
         r: &SMatrix<f64, M, M>,
     ) {
-        let s = h * self.p * h.transpose() + r;
+        let ph = self.p * h.transpose();
+        let s = h * ph + r;
         let Some(s_inv) = s.try_inverse() else { return };
-        let k = self.p * h.transpose() * s_inv;
+        let k = ph * s_inv;
         let dx = k * y;
         if dx.iter().any(|v| !v.is_finite()) {
             return;
@@ -500,9 +501,9 @@ impl OrientationFilter {
         // A disturbed field can drag the yaw; the bias must not follow it beyond what a
         // phone gyro can have.
         self.bias = (self.bias + Vector3::new(dx[3], dx[4], dx[5])).map(|b| b.clamp(-MAX_BIAS, MAX_BIAS));
-        // Joseph form keeps P symmetric positive semi-definite.
-        let ikh = Matrix6::identity() - k * h;
-        self.p = ikh * self.p * ikh.transpose() + k * r * k.transpose();
+        // P − K S Kᵀ = P − K (P Hᵀ)ᵀ with the optimal gain (equal to the Joseph form
+        // (I − KH) P (I − KH)ᵀ + K R Kᵀ, at a quarter of its products), kept symmetric.
+        self.p -= k * ph.transpose();
         self.p = (self.p + self.p.transpose()) * 0.5;
     }
 }

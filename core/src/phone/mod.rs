@@ -133,7 +133,21 @@ pub struct PhoneConfig {
     /// tried first, gave 3.47 m, and the gain came from the tilt axes alone). The simulated
     /// office, whose gyro has no such errors, does not gain from it.
     pub tilt_noise: f64,
+    /// Steps gathered into one motion update of the cloud (1 to [`MAX_STEPS_PER_UPDATE`]):
+    /// the gathered steps move each particle once, by their summed displacement turned by
+    /// its heading error and scaled by its stride, with the per-step noises scaled so that
+    /// their variance over the steps is unchanged; each step's field magnitude, path prior,
+    /// wall-direction weight and Wi-Fi history point are still taken at that step's own
+    /// point, and only the wall test is one segment. Between updates the estimate is carried
+    /// by the gathered steps (a carried estimate that would cross a hard wall moves the cloud
+    /// at once). 1 is the thesis's update per step; 2, the default, was chosen by
+    /// cross-validation over the surveys (CV 3.207 against 3.212 m per step, 3.33 m at 4)
+    /// for a fifth fewer instructions.
+    pub steps_per_update: usize,
 }
+
+/// Most steps [`PhoneConfig::steps_per_update`] can gather.
+pub const MAX_STEPS_PER_UPDATE: usize = 4;
 
 impl Default for PhoneConfig {
     fn default() -> Self {
@@ -173,6 +187,7 @@ impl Default for PhoneConfig {
             straight_tolerance_rad: 0.26,
             straight_window: 4,
             tilt_noise: 0.08,
+            steps_per_update: 2,
         }
     }
 }
@@ -447,10 +462,12 @@ impl Clearance {
         Clearance { origin: b.min, nx, size: (nx as f64, ny as f64), d, near_start, near }
     }
 
-    /// Moves up to this long (m) are tested against their start cell's wall list.
-    const NEAR_M: f64 = 1.5;
+    /// Moves up to this long (m) are tested against their start cell's wall list: two
+    /// gathered steps ([`PhoneConfig::steps_per_update`]) with the noise (1.5 m sent a share
+    /// of them to the wall index: 51.3 against 50.6 M instructions on a site1/F1 walk).
+    const NEAR_M: f64 = 2.0;
     /// Beyond this many list entries (16 MB) the lists are not built (moves use the wall
-    /// index); site1/F1's 1 008 walls need 137 000 over 169 000 cells.
+    /// index); site1/F1's 1 008 walls need 189 000 over 169 000 cells (137 000 within 1.5 m).
     const MAX_NEAR: usize = 1 << 22;
 
     /// Per cell, the walls within `NEAR_M` of any point of it: a wall is listed when its
@@ -592,8 +609,33 @@ pub struct PhoneLocalizer {
     mag_sum: f64,
     mag_n: u32,
     last: Option<PositionEstimate>,
+    /// Steps not yet applied to the cloud ([`PhoneConfig::steps_per_update`]).
+    pending: PendingSteps,
+    /// The cloud's last estimate and its mean heading bias and stride scale: where the
+    /// gathered steps are added to for the estimate between motion updates.
+    base: Option<(PositionEstimate, f64, f64)>,
     stats: PhoneStats,
     init_rng: FilterRng,
+}
+
+/// One gathered step: its time, the stretch's displacement up to it (after the survey
+/// calibration, before each particle's heading bias and stride scale), the mean magnetometer
+/// magnitude over it, and the variance of its white translational noise.
+#[derive(Debug, Clone, Copy, Default)]
+struct PendingStep {
+    t: TimeNs,
+    cum: Vec2,
+    mag: Option<f64>,
+    noise_var: f64,
+    /// The step's heading when it is straight (the wall-direction prior's), else `None`.
+    straight: Option<f64>,
+}
+
+/// The steps gathered since the cloud last moved.
+#[derive(Debug, Clone, Default)]
+struct PendingSteps {
+    steps: [PendingStep; MAX_STEPS_PER_UPDATE],
+    n: usize,
 }
 
 /// The Wi-Fi lattice's cell (m): the setting when it is usable, else 1 m.
@@ -811,6 +853,8 @@ impl PhoneLocalizer {
             mag_sum: 0.0,
             mag_n: 0,
             last: None,
+            pending: PendingSteps::default(),
+            base: None,
             stats: PhoneStats::default(),
             init_rng: FilterRng::seed_from_u64(cfg.seed ^ 0x005E_ED0F_1A17),
         }
@@ -870,6 +914,8 @@ impl PhoneLocalizer {
             Some(pf) => pf.reset(particles),
             None => self.pf = Some(ParticleFilter::new(particles, ParticleConfig::default(), self.cfg.seed)),
         }
+        // Steps gathered for the old cloud are not the new one's.
+        self.pending.n = 0;
     }
 
     fn record(&mut self, t: TimeNs) {
@@ -913,8 +959,7 @@ impl PhoneLocalizer {
         if let Some(step) = self.odo.push(ev) {
             self.stats.steps += step.steps as u64;
             if self.pf.is_some() {
-                self.motion(step.t_ns, step.length_m, step.heading_world_rad);
-                return self.extract(step.t_ns);
+                return self.step(step.t_ns, step.length_m, step.heading_world_rad);
             }
         }
         if let SensorEvent::Wifi(scan) = ev {
@@ -927,24 +972,21 @@ impl PhoneLocalizer {
     /// survey calibration) — what each gait step does; public for external step sources.
     pub fn apply_step(&mut self, t: TimeNs, length: f64, heading: f64) {
         if self.pf.is_some() {
-            self.motion(t, length, heading);
-            self.extract(t);
+            self.step(t, length, heading);
         }
     }
 
-    fn motion(&mut self, t: TimeNs, length: f64, heading: f64) {
+    /// Gathers one step; moves the cloud when `steps_per_update` are gathered, else carries
+    /// the estimate along by the gathered steps.
+    fn step(&mut self, t: TimeNs, length: f64, heading: f64) -> Option<PositionEstimate> {
         let cfg = self.cfg;
-        let maps = Arc::clone(&self.maps);
+        let length = length * self.cal.scale;
+        let heading = heading + self.cal.heading_offset_rad;
+        let per_update = cfg.steps_per_update.clamp(1, MAX_STEPS_PER_UPDATE);
         let dt = self.last_step_t.map_or(0.5, |l| (t.saturating_sub(l) as f64 * 1e-9).clamp(0.0, 5.0));
         self.last_step_t = Some(t);
         let mag = (self.mag_n > 0).then(|| self.mag_sum / self.mag_n as f64);
         (self.mag_sum, self.mag_n) = (0.0, 0);
-        let length = length * self.cal.scale;
-        let heading = heading + self.cal.heading_offset_rad;
-        let soft_log = libm::log(cfg.soft_wall_penalty.clamp(1e-6, 1.0));
-        let off_log = libm::log(cfg.off_path_penalty.clamp(1e-6, 1.0));
-        let Some(pf) = &mut self.pf else { return };
-        let standing = cfg.standing_noise_m * libm::sqrt(dt);
         // Heuristic drift elimination, generalised: on a straight stretch, headings parallel
         // to the plan's walls are likelier.
         let straight = self.recent_headings.len() >= cfg.straight_window
@@ -956,55 +998,147 @@ impl PhoneLocalizer {
         while self.recent_headings.len() > cfg.straight_window {
             self.recent_headings.pop_front();
         }
-        let directions = (straight && cfg.direction_weight > 0.0).then_some(&self.direction_prior);
-        let magnitude = match (&maps.magnetic, mag) {
-            (Some(m), Some(z)) if cfg.magnitude_temper > 0.0 => Some((m, z)),
-            _ => None,
+        let noise = cfg.xy_noise_m + cfg.standing_noise_m * libm::sqrt(dt);
+        let pend = &mut self.pending;
+        let before = if pend.n == 0 { Vec2::default() } else { pend.steps[pend.n - 1].cum };
+        let (sh, ch) = crate::math::sincos(heading);
+        pend.steps[pend.n] = PendingStep {
+            t,
+            cum: before + Vec2::new(length * ch, length * sh),
+            mag,
+            noise_var: noise * noise,
+            straight: straight.then_some(heading),
         };
-        pf.predict(|q, r| {
+        pend.n += 1;
+        if pend.n >= per_update {
+            return self.move_cloud();
+        }
+        self.carried_estimate(t)
+    }
+
+    /// The last estimate carried along by the gathered steps (the cloud's mean heading bias
+    /// and stride scale applied to them); where that would cross a hard wall, the cloud
+    /// moves now instead (the filter, not a straight line, decides what a wall does).
+    fn carried_estimate(&mut self, t: TimeNs) -> Option<PositionEstimate> {
+        let Some((base, bias, scale)) = self.base else { return self.move_cloud() };
+        let n = self.pending.n;
+        let d = if n == 0 { Vec2::default() } else { self.pending.steps[n - 1].cum };
+        let (s, c) = crate::math::sincos(bias);
+        let e = PositionEstimate {
+            t_ns: self.last.map_or(t, |l| l.t_ns.max(t)),
+            x_m: base.x_m + scale * (c * d.x - s * d.y),
+            y_m: base.y_m + scale * (s * d.x + c * d.y),
+            heading_world_rad: self
+                .odo
+                .heading_world_rad()
+                .map(|h| crate::math::wrap_angle(h + self.cal.heading_offset_rad + bias)),
+            ..base
+        };
+        if self.maps.check_move(Vec2::new(base.x_m, base.y_m), Vec2::new(e.x_m, e.y_m)).0 {
+            return self.move_cloud();
+        }
+        self.last = Some(e);
+        Some(e)
+    }
+
+    /// Moves every particle by the gathered steps (the thesis's three noises plus slow
+    /// random walks of heading bias and stride scale, scaled to the number of steps), kills
+    /// the moves through hard walls and weights by soft walls, the path prior, the
+    /// wall-direction prior and the field magnitude at each step's point.
+    /// Returns the moved cloud's estimate (`None` without steps).
+    fn move_cloud(&mut self) -> Option<PositionEstimate> {
+        let k = self.pending.n;
+        if k == 0 {
+            return None;
+        }
+        self.pending.n = 0;
+        let steps = self.pending.steps;
+        let cfg = self.cfg;
+        let maps = Arc::clone(&self.maps);
+        let soft_log = libm::log(cfg.soft_wall_penalty.clamp(1e-6, 1.0));
+        let off_log = libm::log(cfg.off_path_penalty.clamp(1e-6, 1.0));
+        let pf = self.pf.as_mut()?;
+        let steps = &steps[..k];
+        let d = steps[k - 1].cum;
+        // Independent per-step noises over k steps: the walks' and the white noise's
+        // variances add up (×k), the heading and length errors of a displacement k times
+        // as long average out (÷k).
+        let kf = k as f64;
+        let sk = libm::sqrt(kf);
+        let (bias_sd, scale_sd) = (cfg.bias_walk_rad * sk, cfg.scale_walk * sk);
+        let (heading_sd, length_sd) = (cfg.heading_noise_rad / sk, cfg.length_noise / sk);
+        let noise = libm::sqrt(steps.iter().map(|s| s.noise_var).sum::<f64>());
+        let directions = (cfg.direction_weight > 0.0).then_some(&self.direction_prior);
+        let magnitude = maps.magnetic.as_ref().filter(|_| cfg.magnitude_temper > 0.0);
+        // The particles' points at the steps before the last (Wi-Fi readings heard there are
+        // scored there); a particle that does not move keeps its place.
+        let mut inner: Vec<Vec<Vec2>> =
+            (1..k).map(|_| pf.particles().iter().map(|q| q.p).collect()).collect();
+        pf.predict_indexed(|i, q, r| {
             let ((g0, g1), (g2, g3), (g4, g5)) = (normal_pair(r), normal_pair(r), normal_pair(r));
-            q.heading_bias += cfg.bias_walk_rad * g0;
-            q.scale = (q.scale + cfg.scale_walk * g1).clamp(0.5, 1.6);
-            let mut h = heading + q.heading_bias + cfg.heading_noise_rad * g2;
+            q.heading_bias += bias_sd * g0;
+            q.scale = (q.scale + scale_sd * g1).clamp(0.5, 1.6);
+            let mut turn = q.heading_bias + heading_sd * g2;
             if cfg.declination_gain != 0.0
                 && let Some(m) = &maps.magnetic
             {
-                let (d, sd) = m.predict(q.p).declination();
+                let (dec, sd) = m.predict(q.p).declination();
                 if sd < 0.3 {
                     // The map's declination is the field's angle east of north; the odometry
                     // assumed magnetic north is +y, so a field turned east by d turned the
                     // heading measured from it west by d.
-                    h -= cfg.declination_gain * d;
+                    turn -= cfg.declination_gain * dec;
                 }
             }
-            let l = length * q.scale * (1.0 + cfg.length_noise * g3);
-            let noise = cfg.xy_noise_m + standing;
-            let (sh, ch) = crate::math::sincos(h);
-            let to = q.p + Vec2::new(l * ch + noise * g4, l * sh + noise * g5);
+            let f = q.scale * (1.0 + length_sd * g3);
+            let (s, c) = crate::math::sincos(turn);
+            let (fc, fs) = (f * c, f * s);
+            let white = Vec2::new(noise * g4, noise * g5);
+            let to = q.p + Vec2::new(fc * d.x - fs * d.y, fs * d.x + fc * d.y) + white;
             let (hard, soft) = maps.check_move(q.p, to);
             if hard {
                 return f64::NEG_INFINITY;
             }
-            q.p = to;
-            let off = match &maps.walkable {
-                Some(w) if off_log < 0.0 && !w.walked(to) => off_log,
-                _ => 0.0,
-            };
-            let along = directions.map_or(0.0, |d| d.log_weight(h));
-            // The field magnitude over the step, scored at the particle's new position (in
-            // the same pass: one visit of each particle per step).
-            let field = match magnitude {
-                Some((m, z)) => {
-                    let (mean, var) = m.magnitude(to);
-                    let l = -0.5 * cfg.magnitude_temper * (z - mean) * (z - mean) / var.max(1.0);
-                    if l.is_nan() { f64::NEG_INFINITY } else { l }
+            let mut ll = soft as f64 * soft_log;
+            for (j, st) in steps.iter().enumerate() {
+                let at = if j + 1 == k {
+                    to
+                } else {
+                    let (u, w) = (st.cum, white * ((j + 1) as f64 / kf));
+                    let at = q.p + Vec2::new(fc * u.x - fs * u.y + w.x, fs * u.x + fc * u.y + w.y);
+                    inner[j][i] = at;
+                    at
+                };
+                if off_log < 0.0
+                    && let Some(w) = &maps.walkable
+                    && !w.walked(at)
+                {
+                    ll += off_log;
                 }
-                None => 0.0,
-            };
-            soft as f64 * soft_log + off + along + field
+                // The field magnitude over the step, scored at the particle's point after it
+                // (in the same pass: one visit of each particle per motion update).
+                if let (Some(m), Some(z)) = (magnitude, st.mag) {
+                    let (mean, var) = m.magnitude(at);
+                    let l = -0.5 * cfg.magnitude_temper * (z - mean) * (z - mean) / var.max(1.0);
+                    ll += if l.is_nan() { f64::NEG_INFINITY } else { l };
+                }
+                if let (Some(dp), Some(h)) = (directions, st.straight) {
+                    ll += dp.log_weight(h + turn);
+                }
+            }
+            q.p = to;
+            ll
         });
+        // History entries at the inner steps' times (before the resampling below, which
+        // reorders them with the rest), never before the last entry.
+        for (st, pos) in steps.iter().zip(inner) {
+            let t = self.history.back().map_or(st.t, |h| h.t.max(st.t));
+            self.history.push_back(HistoryEntry { t, pos, cells: None });
+        }
+        let t = steps[k - 1].t;
         self.settle(t);
         self.record(t);
+        self.extract(t)
     }
 
     /// After a weight change: recover from total death, normalise, resample.
@@ -1013,7 +1147,8 @@ impl PhoneLocalizer {
         if pf.normalise().is_none() {
             // Every hypothesis died: start again around the last good estimate.
             self.stats.recoveries += 1;
-            let (c, s) = match self.last {
+            // (The cloud's own last estimate, not one carried by steps since.)
+            let (c, s) = match self.base.map(|b| b.0).or(self.last) {
                 Some(e) => (Vec2::new(e.x_m, e.y_m), e.accuracy_m.max(2.0)),
                 None => (pf.particles()[0].p, 3.0),
             };
@@ -1226,7 +1361,9 @@ impl PhoneLocalizer {
             }
         }
         self.record(t);
-        self.extract(t)
+        let e = self.extract(t)?;
+        // Steps gathered before the scan are still to come: the estimate carries them.
+        if self.pending.n > 0 { self.carried_estimate(t) } else { Some(e) }
     }
 
     /// Draws `n` particles over the floor (or within `near`'s radius of its centre) in
@@ -1340,7 +1477,8 @@ impl PhoneLocalizer {
         let o = pf.particles().first().map_or(Vec2::default(), |q| q.p);
         let (mut lo, mut hi) =
             (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
-        let (mut total, mut sum_d, mut sum_d2, mut sum_bias) = (0.0, Vec2::default(), 0.0, 0.0);
+        let (mut total, mut sum_d, mut sum_d2, mut sum_bias, mut sum_scale) =
+            (0.0, Vec2::default(), 0.0, 0.0, 0.0);
         // Comparisons rather than f64::min/max (which carry NaN rules the bounds do not
         // need: a NaN coordinate leaves them unchanged either way).
         let (mn, mx) =
@@ -1353,6 +1491,7 @@ impl PhoneLocalizer {
             sum_d = sum_d + d * w;
             sum_d2 += w * (d.x * d.x + d.y * d.y);
             sum_bias += w * q.heading_bias;
+            sum_scale += w * q.scale;
         }
         if total.is_nan() || total <= 0.0 {
             return None;
@@ -1465,6 +1604,7 @@ impl PhoneLocalizer {
             confidence: (sw / total).clamp(0.0, 1.0),
         };
         self.last = Some(e);
+        self.base = Some((e, sum_bias / total, sum_scale / total));
         Some(e)
     }
 }

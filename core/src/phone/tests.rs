@@ -129,7 +129,7 @@ fn bad_input_is_counted_and_survived() {
     // Every particle pushed into a wall: the filter starts again around its last estimate.
     let before = loc.estimate().unwrap();
     for _ in 0..3 {
-        loc.motion(3_000_000_000, 40.0, 0.0);
+        loc.apply_step(3_000_000_000, 40.0, 0.0);
     }
     assert!(loc.stats().recoveries >= 1, "{:?}", loc.stats());
     let after = loc.estimate().unwrap();
@@ -455,4 +455,47 @@ fn scan_correlation_comes_from_the_maps_unless_configured() {
     // Out-of-range values are not taken.
     let bad = PhoneMaps::clone(&measured).with_scan_correlation(Some(f64::NAN));
     assert_eq!(bad.scan_correlation, None);
+}
+
+/// Steps gathered two at a time: the first leaves the particles where they are and carries
+/// the estimate, the second moves every particle by both; over a long straight walk the
+/// cloud spreads as much as with one update per step (the noises are scaled to the count:
+/// measured within 2 %, against sampling errors of about 3 %).
+#[test]
+fn gathered_steps_move_the_cloud_once_and_the_estimate_every_step() {
+    let plan = square_plan(200.0, 0.0);
+    let maps = Arc::new(PhoneMaps::new(plan, crate::field::wifi::WifiMap::new(alloc::vec![]), None, None));
+    let walk = |steps_per_update: usize, n: i64| {
+        let cfg =
+            PhoneConfig { steps_per_update, bias_init_rad: 0.0, scale_init: 0.0, ..PhoneConfig::default() };
+        let mut loc = localizer(&maps, cfg);
+        loc.set_position(0, Vec2::new(20.0, 100.0), 0.5);
+        for k in 1..=n {
+            loc.apply_step(k * 500_000_000, 0.7, 0.0);
+        }
+        loc
+    };
+    let mean_x =
+        |l: &PhoneLocalizer| l.particles().iter().map(|q| q.p.x).sum::<f64>() / l.particles().len() as f64;
+    let start = walk(2, 0);
+    let one = walk(2, 1);
+    assert_eq!(one.particles(), start.particles(), "one gathered step moves no particle");
+    let e = one.estimate().unwrap();
+    assert!((e.x_m - 20.7).abs() < 0.2 && (e.y_m - 100.0).abs() < 0.2, "carried estimate {e:?}");
+    let two = walk(2, 2);
+    assert!((mean_x(&two) - 21.4).abs() < 0.2, "moved by both steps: {}", mean_x(&two));
+    assert!((two.estimate().unwrap().x_m - 21.4).abs() < 0.2);
+    // The spread across and along a 28 m walk, per step and two steps at a time.
+    let spread = |l: &PhoneLocalizer| {
+        let n = l.particles().len() as f64;
+        let (mx, my) = (mean_x(l), l.particles().iter().map(|q| q.p.y).sum::<f64>() / n);
+        let sd = |f: &dyn Fn(&Particle) -> f64, m: f64| {
+            libm::sqrt(l.particles().iter().map(|q| (f(q) - m) * (f(q) - m)).sum::<f64>() / n)
+        };
+        (sd(&|q| q.p.x, mx), sd(&|q| q.p.y, my))
+    };
+    let (single, paired) = (spread(&walk(1, 40)), spread(&walk(2, 40)));
+    for (a, b) in [(single.0, paired.0), (single.1, paired.1)] {
+        assert!((b / a - 1.0).abs() < 0.1, "spread per step {single:?}, two at a time {paired:?}");
+    }
 }
