@@ -26,16 +26,19 @@ fn benches(c: &mut Criterion) {
             |e| if let SensorEvent::Wifi(s) = e { (s.entries.len() > 8).then(|| s.clone()) } else { None },
         )
         .unwrap();
-    let fresh = || {
+    // A localizer that moves its cloud every `steps_per_update` steps.
+    let fresh_with = |steps_per_update: usize| {
         let mut loc = PhoneLocalizer::new(
             Arc::clone(&maps),
-            PhoneConfig::default(),
+            PhoneConfig { steps_per_update, ..PhoneConfig::default() },
             GaitConfig::default(),
             Calibration::IDENTITY,
         );
         loc.set_position(0, Vec2::new(20.0, 11.5), 1.0);
         loc
     };
+    let fresh = || fresh_with(PhoneConfig::default().steps_per_update);
+    let per_step = || fresh_with(1);
     // The wall test of one 0.7 m move anywhere in the office: the localizer's (clearance
     // shortcuts, then the start cell's wall list) against the plan's index walk.
     let moves: Vec<(Vec2, Vec2)> = (0..4096u64)
@@ -61,10 +64,12 @@ fn benches(c: &mut Criterion) {
     g.finish();
     let mut g = c.benchmark_group("phone_pf_1000");
     g.throughput(Throughput::Elements(1));
+    // One update per step (`steps_per_update` 1), and one update of two gathered steps (the
+    // default): the second costs what one update of the cloud costs per two steps.
     g.bench_function("motion update (one step, walls, path prior)", |b| {
         let mut t = 0;
         b.iter_batched_ref(
-            fresh,
+            per_step,
             |loc| {
                 t += 500_000_000;
                 loc.apply_step(t, 0.7, if (t / 500_000_000) % 20 < 10 { 0.0 } else { std::f64::consts::PI });
@@ -72,10 +77,24 @@ fn benches(c: &mut Criterion) {
             BatchSize::LargeInput,
         )
     });
+    g.bench_function("motion update (two gathered steps, walls, path prior)", |b| {
+        let mut t = 0;
+        b.iter_batched_ref(
+            || fresh_with(2),
+            |loc| {
+                for _ in 0..2 {
+                    t += 500_000_000;
+                    let h = if (t / 500_000_000) % 20 < 10 { 0.0 } else { std::f64::consts::PI };
+                    loc.apply_step(t, 0.7, h);
+                }
+            },
+            BatchSize::LargeInput,
+        )
+    });
     g.bench_function("motion update (straight step: wall-direction prior on)", |b| {
         // Four straight steps before the measured one make it a straight step.
         let straight = || {
-            let mut loc = fresh();
+            let mut loc = per_step();
             for k in 1..=4 {
                 loc.apply_step(k * 500_000_000, 0.7, 0.0);
             }
