@@ -638,6 +638,13 @@ struct PendingSteps {
     n: usize,
 }
 
+impl PendingSteps {
+    /// The gathered steps' summed displacement (zero without steps).
+    fn displacement(&self) -> Vec2 {
+        self.n.checked_sub(1).map_or(Vec2::default(), |i| self.steps[i].cum)
+    }
+}
+
 /// The Wi-Fi lattice's cell (m): the setting when it is usable, else 1 m.
 fn lattice_cell(cell_m: f64) -> f64 {
     if cell_m.is_finite() && cell_m >= 0.1 { cell_m } else { 1.0 }
@@ -1000,7 +1007,7 @@ impl PhoneLocalizer {
         }
         let noise = cfg.xy_noise_m + cfg.standing_noise_m * libm::sqrt(dt);
         let pend = &mut self.pending;
-        let before = if pend.n == 0 { Vec2::default() } else { pend.steps[pend.n - 1].cum };
+        let before = pend.displacement();
         let (sh, ch) = crate::math::sincos(heading);
         pend.steps[pend.n] = PendingStep {
             t,
@@ -1021,17 +1028,13 @@ impl PhoneLocalizer {
     /// moves now instead (the filter, not a straight line, decides what a wall does).
     fn carried_estimate(&mut self, t: TimeNs) -> Option<PositionEstimate> {
         let Some((base, bias, scale)) = self.base else { return self.move_cloud() };
-        let n = self.pending.n;
-        let d = if n == 0 { Vec2::default() } else { self.pending.steps[n - 1].cum };
+        let d = self.pending.displacement();
         let (s, c) = crate::math::sincos(bias);
         let e = PositionEstimate {
             t_ns: self.last.map_or(t, |l| l.t_ns.max(t)),
             x_m: base.x_m + scale * (c * d.x - s * d.y),
             y_m: base.y_m + scale * (s * d.x + c * d.y),
-            heading_world_rad: self
-                .odo
-                .heading_world_rad()
-                .map(|h| crate::math::wrap_angle(h + self.cal.heading_offset_rad + bias)),
+            heading_world_rad: self.walking_heading(bias),
             ..base
         };
         if self.maps.check_move(Vec2::new(base.x_m, base.y_m), Vec2::new(e.x_m, e.y_m)).0 {
@@ -1039,6 +1042,11 @@ impl PhoneLocalizer {
         }
         self.last = Some(e);
         Some(e)
+    }
+
+    /// The walking heading: the odometry's, calibrated and turned by a heading bias.
+    fn walking_heading(&self, bias: f64) -> Option<f64> {
+        self.odo.heading_world_rad().map(|h| crate::math::wrap_angle(h + self.cal.heading_offset_rad + bias))
     }
 
     /// Moves every particle by the gathered steps (the thesis's three noises plus slow
@@ -1590,10 +1598,7 @@ impl PhoneLocalizer {
         // exact arithmetic).
         let m = mean - o;
         let var = (sum_d2 - 2.0 * (m.x * sum_d.x + m.y * sum_d.y) + (m.x * m.x + m.y * m.y) * total).max(0.0);
-        let heading = self
-            .odo
-            .heading_world_rad()
-            .map(|h| crate::math::wrap_angle(h + self.cal.heading_offset_rad + sum_bias / total));
+        let heading = self.walking_heading(sum_bias / total);
         let e = PositionEstimate {
             t_ns: t,
             x_m: mean.x,
