@@ -72,7 +72,8 @@ fn benches(c: &mut Criterion) {
             per_step,
             |loc| {
                 t += 500_000_000;
-                loc.apply_step(t, 0.7, if (t / 500_000_000) % 20 < 10 { 0.0 } else { std::f64::consts::PI });
+                loc.apply_step(t, 0.7, if (t / 500_000_000) % 20 < 10 { 0.0 } else { std::f64::consts::PI })
+                    .expect("finite step");
             },
             BatchSize::LargeInput,
         )
@@ -85,7 +86,7 @@ fn benches(c: &mut Criterion) {
                 for _ in 0..2 {
                     t += 500_000_000;
                     let h = if (t / 500_000_000) % 20 < 10 { 0.0 } else { std::f64::consts::PI };
-                    loc.apply_step(t, 0.7, h);
+                    loc.apply_step(t, 0.7, h).expect("finite step");
                 }
             },
             BatchSize::LargeInput,
@@ -96,11 +97,15 @@ fn benches(c: &mut Criterion) {
         let straight = || {
             let mut loc = per_step();
             for k in 1..=4 {
-                loc.apply_step(k * 500_000_000, 0.7, 0.0);
+                loc.apply_step(k * 500_000_000, 0.7, 0.0).expect("finite step");
             }
             loc
         };
-        b.iter_batched_ref(straight, |loc| loc.apply_step(5 * 500_000_000, 0.7, 0.0), BatchSize::LargeInput)
+        b.iter_batched_ref(
+            straight,
+            |loc| loc.apply_step(5 * 500_000_000, 0.7, 0.0).expect("finite step"),
+            BatchSize::LargeInput,
+        )
     });
     let mut scan = scan.clone();
     g.bench_function(format!("wifi update ({} entries)", scan.entries.len()), |b| {

@@ -32,7 +32,7 @@
 //!   likelihood), with augmented-MCL injection for recovery; all particles dying re-initialises
 //!   around the last good estimate and is counted.
 
-use crate::event::{Bssid, PositionEstimate, SensorEvent, TimeNs, WifiScan};
+use crate::event::{Bssid, EventError, PositionEstimate, SensorEvent, TimeNs, WifiScan};
 use crate::field::magnetic::MagneticMap;
 use crate::field::wifi::WifiMap;
 use crate::filter::particle::{FilterRng, ParticleConfig, ParticleFilter, gauss, normal, normal_pair};
@@ -977,10 +977,19 @@ impl PhoneLocalizer {
 
     /// Moves the cloud by one step of `length` (m) towards `heading` (rad, world, before the
     /// survey calibration) — what each gait step does; public for external step sources.
-    pub fn apply_step(&mut self, t: TimeNs, length: f64, heading: f64) {
+    /// A NaN or infinite length or heading, or a negative length, is refused (nothing
+    /// changes); a step before the filter has started is ignored.
+    pub fn apply_step(&mut self, t: TimeNs, length: f64, heading: f64) -> Result<(), EventError> {
+        if !length.is_finite() || !heading.is_finite() {
+            return Err(EventError::NonFinite);
+        }
+        if length < 0.0 {
+            return Err(EventError::OutOfRange);
+        }
         if self.pf.is_some() {
             self.step(t, length, heading);
         }
+        Ok(())
     }
 
     /// Gathers one step; moves the cloud when `steps_per_update` are gathered, else carries

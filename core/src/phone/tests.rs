@@ -126,10 +126,22 @@ fn bad_input_is_counted_and_survived() {
     assert_eq!(survey.dropped_entries, 1);
     let s = loc.stats();
     assert_eq!((s.unknown_bssids, s.scans_uninformative, s.scans_used, s.scans_bad_time), (1, 2, 0, 1));
+    // A step with a NaN or infinite length or heading, or a negative length, is refused and
+    // changes nothing.
+    let (cloud, est) = (loc.particles().to_vec(), loc.estimate());
+    for (len, h, why) in [
+        (f64::NAN, 0.0, EventError::NonFinite),
+        (0.7, f64::INFINITY, EventError::NonFinite),
+        (-0.7, 0.0, EventError::OutOfRange),
+    ] {
+        assert_eq!(loc.apply_step(2_000_000_000, len, h), Err(why));
+    }
+    assert_eq!(loc.particles(), cloud.as_slice());
+    assert_eq!(loc.estimate(), est);
     // Every particle pushed into a wall: the filter starts again around its last estimate.
     let before = loc.estimate().unwrap();
     for _ in 0..3 {
-        loc.apply_step(3_000_000_000, 40.0, 0.0);
+        loc.apply_step(3_000_000_000, 40.0, 0.0).unwrap();
     }
     assert!(loc.stats().recoveries >= 1, "{:?}", loc.stats());
     let after = loc.estimate().unwrap();
@@ -159,7 +171,7 @@ fn direction_prior_learns_a_heading_offset_on_straight_walks() {
         let mut loc = localizer(&maps, cfg);
         loc.set_position(0, Vec2::new(20.0, 100.0), 0.5);
         for k in 1..=60 {
-            loc.apply_step(k * 500_000_000, 0.7, 0.2);
+            loc.apply_step(k * 500_000_000, 0.7, 0.2).unwrap();
         }
         loc.particles().iter().map(|q| q.heading_bias).sum::<f64>() / loc.particles().len() as f64
     };
@@ -471,7 +483,7 @@ fn gathered_steps_move_the_cloud_once_and_the_estimate_every_step() {
         let mut loc = localizer(&maps, cfg);
         loc.set_position(0, Vec2::new(20.0, 100.0), 0.5);
         for k in 1..=n {
-            loc.apply_step(k * 500_000_000, 0.7, 0.0);
+            loc.apply_step(k * 500_000_000, 0.7, 0.0).unwrap();
         }
         loc
     };
