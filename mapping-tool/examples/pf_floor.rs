@@ -11,7 +11,10 @@
 //! upper bound on what learning the heading could gain, never a result), `SHIFT_S=x` scores
 //! x seconds after each tap (a timing diagnostic), `REPEAT=k` reports the least CPU of k runs,
 //! `ALONG=1` prints each tap's error along and across the leg that ends there (of the odometry
-//! with `PDR=1`). With `validate` only: `BLE=1` appends the BLE beacon readings since the
+//! with `PDR=1`), `CLOUD=1` prints at each tap the estimate's error, the (unweighted) cloud
+//! mean's, the distance within which the cloud's nearest tenth lies and the cloud's share within
+//! 3 m of the truth (does a large error lie in the cloud or in the estimate drawn from it?).
+//! With `validate` only: `BLE=1` appends the BLE beacon readings since the
 //! previous Wi-Fi scan to each scan, keyed by the beacon's MAC (maps and walks; `BLE_MIN=x`
 //! keeps readings of at least x dBm), `WIFI_MIN=x` leaves Wi-Fi readings under x dBm out of
 //! the validation walks, `WALK_R=r` rebuilds the walkable grid with radius r m (2 by
@@ -310,6 +313,32 @@ fn main() -> anyhow::Result<()> {
                     .map(|w| lodestone_core::event::Waypoint { t_ns: w.t_ns + shift_ns, ..*w })
                     .collect();
                 let (pts, _) = lodestone_core::eval::score_at_waypoints(&shifted, &est);
+                if std::env::var("CLOUD").is_ok() {
+                    // Diagnostic: at each tap, the estimate's error, the unweighted cloud
+                    // mean's, the distance from the truth within which the nearest tenth of
+                    // the cloud lies, and the share of the cloud within 3 m of the truth.
+                    let snaps: Vec<i64> = wps[1..].iter().map(|w| w.t_ns).collect();
+                    let (_, _, clouds) =
+                        lodestone_mapping::eval::run_pf_with_clouds(ev, start, &maps, &model, cfg, &snaps);
+                    for (w, c) in wps[1..].iter().zip(&clouds) {
+                        let Some(p) = pts.iter().find(|p| p.t_ns == w.t_ns) else { continue };
+                        let mut d: Vec<f64> = c.iter().map(|q| (q.x - w.x_m).hypot(q.y - w.y_m)).collect();
+                        if d.is_empty() {
+                            continue;
+                        }
+                        d.sort_by(f64::total_cmp);
+                        let n = c.len() as f64;
+                        let (mx, my) =
+                            (c.iter().map(|q| q.x).sum::<f64>() / n, c.iter().map(|q| q.y).sum::<f64>() / n);
+                        println!(
+                            "CLOUD est {:.3} mean {:.3} near10 {:.3} within3 {:.3}",
+                            p.error_m,
+                            (mx - w.x_m).hypot(my - w.y_m),
+                            d[d.len() / 10],
+                            d.iter().filter(|x| **x <= 3.0).count() as f64 / n
+                        );
+                    }
+                }
                 if std::env::var("ALONG").is_ok() {
                     // Diagnostic: each tap's error along and across the leg that ends there
                     // (of the odometry alone with `PDR=1`).
