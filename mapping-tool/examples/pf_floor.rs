@@ -303,7 +303,14 @@ fn main() -> anyhow::Result<()> {
                         model.calibration.heading_offset_rad -= ss.atan2(cc);
                     }
                 }
-                let (est, stats) = run_pf(ev, start, &maps, &model, cfg);
+                // With `CLOUD=1`, the same run also keeps the cloud at each tap.
+                let snaps: Vec<i64> = if std::env::var("CLOUD").is_ok() {
+                    wps[1..].iter().map(|w| w.t_ns).collect()
+                } else {
+                    Vec::new()
+                };
+                let (est, stats, clouds) =
+                    lodestone_mapping::eval::run_pf_with_clouds(ev, start, &maps, &model, cfg, &snaps);
                 // `SHIFT_S=x` scores the estimate x seconds after each tap (diagnostic of the
                 // odometry's timing; never causal, never a result).
                 let shift_ns =
@@ -317,9 +324,6 @@ fn main() -> anyhow::Result<()> {
                     // Diagnostic: at each tap, the estimate's error, the unweighted cloud
                     // mean's, the distance from the truth within which the nearest tenth of
                     // the cloud lies, and the share of the cloud within 3 m of the truth.
-                    let snaps: Vec<i64> = wps[1..].iter().map(|w| w.t_ns).collect();
-                    let (_, _, clouds) =
-                        lodestone_mapping::eval::run_pf_with_clouds(ev, start, &maps, &model, cfg, &snaps);
                     for (w, c) in wps[1..].iter().zip(&clouds) {
                         let Some(p) = pts.iter().find(|p| p.t_ns == w.t_ns) else { continue };
                         let mut d: Vec<f64> = c.iter().map(|q| (q.x - w.x_m).hypot(q.y - w.y_m)).collect();
