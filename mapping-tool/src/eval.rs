@@ -590,9 +590,18 @@ pub fn run_pf_with_clouds(
     let mut started = start.is_none();
     // The order the SDK's time-ordering stage releases samples in (time, then stream), so
     // that a replay through the SDK gives these estimates bit for bit.
-    let mut ordered: Vec<&SensorEvent> = events.iter().collect();
-    ordered.sort_by_key(|e| lodestone_core::phone::ordered::sort_key(e));
-    for ev in ordered {
+    // A log in time order (as the importers and the simulator write them) needs only its runs
+    // of equal times put in stream order (a sort of the whole log took 5 % of the replay's
+    // time).
+    let mut ordered: Vec<usize> = (0..events.len()).collect();
+    if events.is_sorted_by_key(SensorEvent::t_ns) {
+        for run in ordered.chunk_by_mut(|&a, &b| events[a].t_ns() == events[b].t_ns()) {
+            run.sort_by_key(|&i| lodestone_core::phone::ordered::sort_key(&events[i]));
+        }
+    } else {
+        ordered.sort_by_key(|&i| lodestone_core::phone::ordered::sort_key(&events[i]));
+    }
+    for ev in ordered.into_iter().map(|i| &events[i]) {
         while next_snap < snapshot_ns.len() && ev.t_ns() > snapshot_ns[next_snap] {
             let ps = loc.particles();
             let stride = (ps.len() / 300).max(1);

@@ -160,6 +160,7 @@ pub struct GaitOdometry {
     orientation: OrientationFilter,
     freqs: Vec<f64>,
     vertical: SlidingDft,
+    /// Windows of the horizontal world axes (no bins).
     east: SlidingDft,
     north: SlidingDft,
     tick_ns: TimeNs,
@@ -198,8 +199,11 @@ impl GaitOdometry {
             cfg,
             orientation: OrientationFilter::new(orientation),
             vertical: dft(),
-            east: dft(),
-            north: dft(),
+            // Only the vertical bins are read; the horizontal axes need their windows alone
+            // (their bins, slid and re-anchored for nothing, were a fifth of the odometry's
+            // instructions).
+            east: SlidingDft::new(n, &[]),
+            north: SlidingDft::new(n, &[]),
             freqs,
             tick_ns: libm::round(1e9 / cfg.analysis_hz) as TimeNs,
             next_tick: None,
@@ -302,8 +306,7 @@ impl GaitOdometry {
         }
         let omega = 2.0 * PI * self.step_hz / self.cfg.analysis_hz;
         let m = libm::round(4.0 * PI / omega) as usize;
-        let v = self.vertical.direct_recent(omega, m);
-        let (he, hn) = (self.east.direct_recent(omega, m), self.north.direct_recent(omega, m));
+        let [v, he, hn] = SlidingDft::direct_recent_each([&self.vertical, &self.east, &self.north], omega, m);
         let along = he.scale(libm::cos(heading_world_rad)).plus(hn.scale(libm::sin(heading_world_rad)));
         let rel = along.times(v.conj());
         (v.norm() > 0.0).then(|| (rel.arg(), along.norm() / v.norm()))
@@ -437,7 +440,7 @@ impl GaitOdometry {
         let share = if total > 0.0 { near / total } else { 0.0 };
         let half = omega / 2.0;
         let side = {
-            let (e, nn) = (self.east.direct(half), self.north.direct(half));
+            let [e, nn] = SlidingDft::direct_recent_each([&self.east, &self.north], half, self.east.len());
             2.0 * libm::sqrt(e.re * e.re + e.im * e.im + nn.re * nn.re + nn.im * nn.im) / n
         };
         let in_band = f > self.cfg.band_hz.0 && f < self.cfg.band_hz.1;
@@ -536,8 +539,7 @@ impl GaitOdometry {
         // Over the last stride (two steps) only: fresh after a turn or a re-grip, and the
         // sideways sway at half the step frequency cancels over a whole stride.
         let m = (libm::round(4.0 * PI / omega) as usize).clamp(1, filled.max(1));
-        let v = self.vertical.direct_recent(omega, m);
-        let (he, hn) = (self.east.direct_recent(omega, m), self.north.direct_recent(omega, m));
+        let [v, he, hn] = SlidingDft::direct_recent_each([&self.vertical, &self.east, &self.north], omega, m);
         // Major axis of the ellipse traced by (Re, Im) of (he, hn): principal eigenvector of
         // M = a·aᵀ + b·bᵀ with a = (he.re, hn.re), b = (he.im, hn.im).
         let (mxx, myy, mxy) =

@@ -169,6 +169,33 @@ impl SlidingDft {
         acc
     }
 
+    /// [`direct_recent`](Self::direct_recent) of several transforms at once, with one phasor
+    /// recursion for all of them (the same values, bit for bit). Transforms whose windows are
+    /// not aligned with the first one's (other length, head or fill) are computed on their own.
+    pub fn direct_recent_each<const K: usize>(dfts: [&SlidingDft; K], omega: f64, m: usize) -> [Complex; K] {
+        let Some(first) = dfts.first() else { return [Complex::default(); K] };
+        let aligned = dfts.iter().all(|d| d.n == first.n && d.head == first.head);
+        if !aligned {
+            return dfts.map(|d| d.direct_recent(omega, m));
+        }
+        let n = first.n;
+        let m = m.clamp(1, n);
+        let start = (first.head + n - m) % n;
+        let mut acc = [Complex::default(); K];
+        let step = Complex::from_polar(1.0, -omega);
+        let mut w = Complex::new(1.0, 0.0);
+        // The ring's last m samples, oldest first, as one or two index ranges.
+        let (older, newer) =
+            if start + m <= n { (start..start + m, 0..0) } else { (start..n, 0..start + m - n) };
+        for i in older.chain(newer) {
+            for (a, d) in acc.iter_mut().zip(dfts.iter()) {
+                *a = a.plus(w.scale(d.buf[i]));
+            }
+            w = w.times(step);
+        }
+        acc
+    }
+
     /// The window's samples, oldest first.
     pub fn window(&self) -> impl Iterator<Item = f64> + '_ {
         (0..self.n).map(move |m| self.buf[(self.head + m) % self.n])
@@ -187,6 +214,34 @@ mod tests {
         9.81 + 2.0 * libm::cos(2.0 * PI * 1.9 * t)
             + 0.7 * libm::sin(2.0 * PI * 0.95 * t + 0.3)
             + 0.1 * libm::sin(i as f64 * 1.7)
+    }
+
+    #[test]
+    fn direct_recent_each_equals_direct_recent_bit_for_bit() {
+        let mut a = SlidingDft::with_hz(100, 50.0, &[1.0, 2.0]);
+        let mut b = SlidingDft::with_hz(100, 50.0, &[1.0, 2.0]);
+        let mut c = SlidingDft::with_hz(100, 50.0, &[1.0, 2.0]);
+        let mut other = SlidingDft::with_hz(100, 50.0, &[1.0]);
+        for i in 0..257 {
+            a.push(signal(i));
+            b.push(signal(i + 7) - 9.0);
+            c.push(-signal(i + 3));
+            // Pushed one sample less: its window is not aligned with the others'.
+            if i > 0 {
+                other.push(signal(i));
+            }
+            for m in [1, 2, 37, 99, 100, 250] {
+                for omega in [0.0, 0.24, 1.3] {
+                    let got = SlidingDft::direct_recent_each([&a, &b, &c], omega, m);
+                    assert_eq!(
+                        got,
+                        [a.direct_recent(omega, m), b.direct_recent(omega, m), c.direct_recent(omega, m)]
+                    );
+                    let mixed = SlidingDft::direct_recent_each([&a, &other], omega, m);
+                    assert_eq!(mixed, [a.direct_recent(omega, m), other.direct_recent(omega, m)]);
+                }
+            }
+        }
     }
 
     #[test]

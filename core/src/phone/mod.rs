@@ -33,6 +33,7 @@
 //!   around the last good estimate and is counted.
 
 use crate::event::{Bssid, EventError, PositionEstimate, SensorEvent, TimeNs, WifiScan};
+use crate::field::grid::Quant;
 use crate::field::magnetic::MagneticMap;
 use crate::field::wifi::WifiMap;
 use crate::filter::particle::{FilterRng, ParticleConfig, ParticleFilter, gauss, normal, normal_pair};
@@ -213,6 +214,8 @@ pub struct PhoneMaps {
     /// Where the surveys walked (a soft motion prior), if known.
     pub walkable: Option<crate::field::walkable::WalkableGrid>,
     clearance: Clearance,
+    /// The magnetic map's magnitude as the motion pass reads it (from `magnetic`).
+    magnitude: Option<MagnitudeLevels>,
     /// Length-weighted share of the walls per direction, modulo 180°, in
     /// [`WALL_DIRECTION_BINS`] bins from 0.
     pub wall_directions: Vec<f64>,
@@ -230,7 +233,17 @@ impl PhoneMaps {
     ) -> PhoneMaps {
         let clearance = Clearance::new(&plan);
         let wall_directions = wall_directions(&plan);
-        PhoneMaps { plan, wifi, magnetic, walkable, clearance, wall_directions, scan_correlation: None }
+        let magnitude = magnetic.as_ref().and_then(MagnitudeLevels::of);
+        PhoneMaps {
+            plan,
+            wifi,
+            magnetic,
+            walkable,
+            clearance,
+            magnitude,
+            wall_directions,
+            scan_correlation: None,
+        }
     }
 
     /// The same maps with the scan correlation their surveys measured (ignored unless
@@ -286,6 +299,48 @@ impl PhoneMaps {
             return r;
         }
         self.plan.check_move(p, q)
+    }
+}
+
+/// The magnetic magnitude's mean and deviation levels side by side, one pair per node (as
+/// f32, exact for the u16 and u8 levels): the motion pass's look-up at every step of every
+/// particle reads one array and converts nothing, and gives
+/// [`MagneticMap::magnitude`]'s values bit for bit.
+#[derive(Debug, Clone)]
+struct MagnitudeLevels {
+    spec: crate::field::grid::GridSpec,
+    levels: Vec<[f32; 2]>,
+    /// Value = offset + step · level, of the mean and of the deviation.
+    mean: (f32, f32),
+    std: (f32, f32),
+    noise_var: f64,
+}
+
+impl MagnitudeLevels {
+    /// `None` when the mean and deviation grids do not share one spec (then the map's own
+    /// look-up serves).
+    fn of(m: &MagneticMap) -> Option<MagnitudeLevels> {
+        let c = &m.components[3];
+        let ok = c.mean.spec == c.std.spec && c.mean.is_consistent() && c.std.is_consistent();
+        ok.then(|| MagnitudeLevels {
+            spec: c.mean.spec,
+            levels: c.mean.data.iter().zip(&c.std.data).map(|(a, b)| [a.level(), b.level()]).collect(),
+            mean: (c.mean.offset, c.mean.step),
+            std: (c.std.offset, c.std.step),
+            noise_var: c.hyper.noise_var,
+        })
+    }
+
+    /// The field magnitude (µT) and the variance of one reading of it (µT²) at `p`.
+    #[inline]
+    fn at(&self, p: Vec2) -> (f64, f64) {
+        let (idx, w) = self.spec.bilinear(p);
+        let v = &self.levels;
+        let (a, b, c, d) = (v[idx[0]], v[idx[1]], v[idx[2]], v[idx[3]]);
+        let lm = w[0] * a[0] + w[1] * b[0] + w[2] * c[0] + w[3] * d[0];
+        let ls = w[0] * a[1] + w[1] * b[1] + w[2] * c[1] + w[3] * d[1];
+        let s = (self.std.0 + self.std.1 * ls) as f64;
+        ((self.mean.0 + self.mean.1 * lm) as f64, s * s + self.noise_var)
     }
 }
 
@@ -364,6 +419,21 @@ impl DirectionPrior {
         };
         let bin = core::f64::consts::PI / n as f64;
         let total: f64 = walls.iter().sum();
+        // The wrapped kernel depends on the bins' difference i − j alone: one value per
+        // difference (2n − 1 of them) instead of one per pair of bins (n²: the 180² · 3
+        // exponentials made a new localizer cost 7 % of the test walks' filter time).
+        let kernel: Vec<f64> = (0..2 * n - 1)
+            .map(|e| {
+                let d = (e as f64 - (n - 1) as f64) * bin;
+                // Wrapped over ±1 period of 180°.
+                (-1..=1)
+                    .map(|m| {
+                        let x = d + m as f64 * core::f64::consts::PI;
+                        libm::exp(-0.5 * x * x / (sigma * sigma))
+                    })
+                    .sum()
+            })
+            .collect();
         let table = (0..n)
             .map(|i| {
                 // Density relative to uniform: Σ_j share_j · kernel(i − j) / (1/π).
@@ -373,14 +443,7 @@ impl DirectionPrior {
                         .enumerate()
                         .filter(|(_, w)| **w > 0.0)
                         .map(|(j, w)| {
-                            let d = (i as f64 - j as f64) * bin;
-                            // Wrapped over ±1 period of 180°.
-                            let k: f64 = (-1..=1)
-                                .map(|m| {
-                                    let x = d + m as f64 * core::f64::consts::PI;
-                                    libm::exp(-0.5 * x * x / (sigma * sigma))
-                                })
-                                .sum();
+                            let k = kernel[i + n - 1 - j];
                             w / total * k / (sigma * libm::sqrt(2.0 * core::f64::consts::PI))
                         })
                         .sum::<f64>()
@@ -1087,6 +1150,7 @@ impl PhoneLocalizer {
         let noise = libm::sqrt(steps.iter().map(|s| s.noise_var).sum::<f64>());
         let directions = (cfg.direction_weight > 0.0).then_some(&self.direction_prior);
         let magnitude = maps.magnetic.as_ref().filter(|_| cfg.magnitude_temper > 0.0);
+        let levels = maps.magnitude.as_ref();
         // The particles' points at the steps before the last (Wi-Fi readings heard there are
         // scored there); a particle that does not move keeps its place.
         let mut inner: Vec<Vec<Vec2>> =
@@ -1135,7 +1199,10 @@ impl PhoneLocalizer {
                 // The field magnitude over the step, scored at the particle's point after it
                 // (in the same pass: one visit of each particle per motion update).
                 if let (Some(m), Some(z)) = (magnitude, st.mag) {
-                    let (mean, var) = m.magnitude(at);
+                    let (mean, var) = match levels {
+                        Some(l) => l.at(at),
+                        None => m.magnitude(at),
+                    };
                     let l = -0.5 * cfg.magnitude_temper * (z - mean) * (z - mean) / var.max(1.0);
                     ll += if l.is_nan() { f64::NEG_INFINITY } else { l };
                 }
@@ -1344,7 +1411,10 @@ impl PhoneLocalizer {
         // Per reading (a geometric mean), so that scans with many and with few readings are
         // comparable: the augmented-MCL averages watch how well the cloud explains a reading.
         let per = 1.0 / (readings.len() + missing.len()) as f64;
-        let mean_lik: f64 = prior.iter().zip(&ll).map(|(w, l)| w * libm::exp(l * per)).sum();
+        // (A reading's log-likelihood is at most a density's logarithm: ≤ 0 for the map's
+        // variances of several dB², where the branch-free exponential serves.)
+        let exp = |x: f64| if x <= 0.0 { crate::math::exp_nonpositive(x) } else { libm::exp(x) };
+        let mean_lik: f64 = prior.iter().zip(&ll).map(|(w, l)| w * exp(l * per)).sum();
         pf.observe_likelihood(mean_lik);
         let share = pf.injection_share();
         let t = scan.t_ns;

@@ -264,6 +264,26 @@ fn accuracy_radius_is_the_clouds_rms_distance_from_the_estimate() {
 /// (hard hit; soft walls touched) on random moves in the office — short and long ones,
 /// starting anywhere in the bounds, many of them across walls.
 #[test]
+fn motion_pass_magnitude_is_the_maps_bit_for_bit() {
+    use rand::SeedableRng;
+    let maps = maps(1);
+    let (Some(m), Some(levels)) = (maps.magnetic.as_ref(), maps.magnitude.as_ref()) else {
+        panic!("the office's maps have a magnetic map")
+    };
+    let b = maps.plan.bounds();
+    let mut rng = FilterRng::seed_from_u64(9);
+    // Inside the plan, on its edges and beyond them (the grid's clamped border).
+    for _ in 0..20_000 {
+        let p = Vec2::new(
+            rng.random_range(b.min.x - 3.0..b.max.x + 3.0),
+            rng.random_range(b.min.y - 3.0..b.max.y + 3.0),
+        );
+        let (got, want) = (levels.at(p), m.magnitude(p));
+        assert_eq!((got.0.to_bits(), got.1.to_bits()), (want.0.to_bits(), want.1.to_bits()), "{p:?}");
+    }
+}
+
+#[test]
 fn fast_wall_test_agrees_with_the_plans() {
     use rand::SeedableRng;
     let maps = maps(1);
