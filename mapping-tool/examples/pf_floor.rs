@@ -19,7 +19,9 @@
 //! keeps readings of at least x dBm), `WIFI_MIN=x` leaves Wi-Fi readings under x dBm out of
 //! the validation walks, `WALK_R=r` rebuilds the walkable grid with radius r m (2 by
 //! default), `MAGBIAS=1` prints each validation walk's magnetometer magnitude against the
-//! map along its tapped track (a per-phone offset shows as the walk's mean) and stops.
+//! map along its tapped track (a per-phone offset shows as the walk's mean) and stops,
+//! `COVER=1` prints the share of each scored walk's tapped track (every 0.5 m) outside the
+//! walkable grid of the maps' surveys and stops.
 //!
 //!     cargo run --release -p lodestone-mapping --example pf_floor -- office N [NAME=VALUE… [-- …]]
 //!
@@ -270,6 +272,39 @@ fn main() -> anyhow::Result<()> {
     );
     if std::env::var("MAGBIAS").is_ok() {
         mag_bias_report(&maps, &tv);
+        return Ok(());
+    }
+    if std::env::var("COVER").is_ok() {
+        // The share of each scored walk (points every 0.5 m on the straight legs between its
+        // taps) outside the walkable grid of the maps' surveys: how often the path prior
+        // penalises the truth.
+        let walk = maps.walkable.as_ref().expect("walkable grid");
+        let (mut all_off, mut all_n) = (0usize, 0usize);
+        for ev in &tv {
+            let wps = waypoints_of(ev);
+            let (mut off, mut n) = (0usize, 0usize);
+            for w in wps.windows(2) {
+                let (a, b) = (
+                    lodestone_core::geometry::Vec2::new(w[0].x_m, w[0].y_m),
+                    lodestone_core::geometry::Vec2::new(w[1].x_m, w[1].y_m),
+                );
+                let k = (a.distance(b) / 0.5).ceil().max(1.0) as usize;
+                for i in 0..k {
+                    let p = a + (b - a) * (i as f64 / k as f64);
+                    n += 1;
+                    off += usize::from(!walk.walked(p));
+                }
+            }
+            println!(
+                "{:.0} % of a walk's {n} points off the walked cells",
+                100.0 * off as f64 / n.max(1) as f64
+            );
+            (all_off, all_n) = (all_off + off, all_n + n);
+        }
+        println!(
+            "all walks: {:.1} % of {all_n} points off the walked cells",
+            100.0 * all_off as f64 / all_n.max(1) as f64
+        );
         return Ok(());
     }
     // Each remaining argument group separated by "--" is one setting; "base" alone is the default.

@@ -170,8 +170,8 @@ impl SlidingDft {
     }
 
     /// [`direct_recent`](Self::direct_recent) of several transforms at once, with one phasor
-    /// recursion for all of them (the same values, bit for bit). Transforms whose windows are
-    /// not aligned with the first one's (other length, head or fill) are computed on their own.
+    /// recursion for all of them (the same values, bit for bit). Transforms whose rings are not
+    /// aligned with the first one's (another length or head) are computed on their own.
     pub fn direct_recent_each<const K: usize>(dfts: [&SlidingDft; K], omega: f64, m: usize) -> [Complex; K] {
         let Some(first) = dfts.first() else { return [Complex::default(); K] };
         let aligned = dfts.iter().all(|d| d.n == first.n && d.head == first.head);
