@@ -260,9 +260,8 @@ fn accuracy_radius_is_the_clouds_rms_distance_from_the_estimate() {
     assert!((e.accuracy_m - direct).abs() < 1e-9, "{} vs {direct}", e.accuracy_m);
 }
 
-/// The clearance shortcuts and the per-cell wall lists give the plan's own wall test's answer
-/// (hard hit; soft walls touched) on random moves in the office — short and long ones,
-/// starting anywhere in the bounds, many of them across walls.
+/// The motion pass's interleaved magnitude levels give the magnetic map's own look-up, bit
+/// for bit, inside the grid and beyond its clamped border.
 #[test]
 fn motion_pass_magnitude_is_the_maps_bit_for_bit() {
     use rand::SeedableRng;
@@ -283,6 +282,9 @@ fn motion_pass_magnitude_is_the_maps_bit_for_bit() {
     }
 }
 
+/// The clearance shortcuts and the per-cell wall lists give the plan's own wall test's answer
+/// (hard hit; soft walls touched) on random moves in the office — short and long ones,
+/// starting anywhere in the bounds, many of them across walls.
 #[test]
 fn fast_wall_test_agrees_with_the_plans() {
     use rand::SeedableRng;
