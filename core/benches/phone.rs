@@ -1,11 +1,13 @@
 //! Particle-filter costs at 1000 particles on the office maps: one motion update (odometry
 //! step with walls, path prior and noise), one Wi-Fi update (a real simulated scan), and the
 //! global start's draw of the cloud from one scan; the wall test of one move; the weights'
-//! normalisation and its exponential; the motion pass's normals and sine/cosine.
+//! normalisation and its exponential; the motion pass's normals and sine/cosine; opening a
+//! map bundle.
 //!
 //!     cargo bench -p lodestone-core --bench phone
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use lodestone_core::bundle::{MapBundle, Provenance};
 use lodestone_core::event::SensorEvent;
 use lodestone_core::gait::GaitConfig;
 use lodestone_core::gait::calibration::Calibration;
@@ -61,6 +63,22 @@ fn benches(c: &mut Criterion) {
             })
         });
     }
+    g.finish();
+    // Opening a map: the bundle decoded (the Wi-Fi fields' fine grids interpolated from
+    // their coarse planes) and the localizer's derived grids built (wall clearance and
+    // lists, magnitude levels) — what an app waits for before its first estimate.
+    let bundle = MapBundle {
+        plan: maps.plan.clone(),
+        wifi: maps.wifi.clone(),
+        magnetic: maps.magnetic.clone(),
+        walkable: maps.walkable.clone(),
+        provenance: Provenance::default(),
+    }
+    .encode();
+    let mut g = c.benchmark_group("phone_maps");
+    g.bench_function(format!("open the office bundle ({} KB)", bundle.len() / 1024), |b| {
+        b.iter(|| PhoneMaps::from_bundle(MapBundle::decode(std::hint::black_box(&bundle)).expect("decodes")))
+    });
     g.finish();
     let mut g = c.benchmark_group("phone_pf_1000");
     g.throughput(Throughput::Elements(1));

@@ -62,17 +62,47 @@ impl GridSpec {
     /// are small numbers, and f32 keeps them to well under a millimetre.
     #[inline]
     fn weights(&self, gx: f64, gy: f64) -> ([usize; 4], [f32; 4]) {
-        let fx = (gx as f32 - 0.5).clamp(0.0, (self.nx - 1) as f32);
-        let fy = (gy as f32 - 0.5).clamp(0.0, (self.ny - 1) as f32);
-        let (x0, y0) = (fx as u32, fy as u32);
-        let (x1, y1) = ((x0 + 1).min(self.nx - 1), (y0 + 1).min(self.ny - 1));
-        let (tx, ty) = (fx - x0 as f32, fy - y0 as f32);
+        self.weights_of(Self::axis(gx, self.nx), Self::axis(gy, self.ny))
+    }
+
+    /// One axis of [`weights`](Self::weights): the two cells around grid coordinate `g` on
+    /// an axis of `n` cells, and the share of the second.
+    #[inline]
+    fn axis(g: f64, n: u32) -> (u32, u32, f32) {
+        let f = (g as f32 - 0.5).clamp(0.0, (n - 1) as f32);
+        let i0 = f as u32;
+        (i0, (i0 + 1).min(n - 1), f - i0 as f32)
+    }
+
+    #[inline]
+    fn weights_of(
+        &self,
+        (x0, x1, tx): (u32, u32, f32),
+        (y0, y1, ty): (u32, u32, f32),
+    ) -> ([usize; 4], [f32; 4]) {
         let nx = self.nx as usize;
         let (r0, r1) = (y0 as usize * nx, y1 as usize * nx);
         (
             [r0 + x0 as usize, r0 + x1 as usize, r1 + x0 as usize, r1 + x1 as usize],
             [(1.0 - tx) * (1.0 - ty), tx * (1.0 - ty), (1.0 - tx) * ty, tx * ty],
         )
+    }
+
+    /// [`bilinear`](Self::bilinear) at the centres of every cell of `other`, row by row (in
+    /// `other`'s cell order), to the same bits: the axes' parts are found once per column
+    /// and once per row.
+    pub fn bilinear_at_centres(&self, other: &GridSpec, mut f: impl FnMut([usize; 4], [f32; 4])) {
+        let inv = 1.0 / self.cell_m;
+        let cols: Vec<(u32, u32, f32)> = (0..other.nx)
+            .map(|ix| Self::axis((other.center(ix, 0)[0] - self.origin[0]) * inv, self.nx))
+            .collect();
+        for iy in 0..other.ny {
+            let row = Self::axis((other.center(0, iy)[1] - self.origin[1]) * inv, self.ny);
+            for &col in &cols {
+                let (idx, w) = self.weights_of(col, row);
+                f(idx, w);
+            }
+        }
     }
 }
 
@@ -174,6 +204,29 @@ impl<T: Quant> QuantGrid<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bilinear_at_centres_is_bilinear_at_each_centre_bit_for_bit() {
+        // A coarse grid and finer grids over and beyond it, aligned and not (the Wi-Fi
+        // fields' fine cells are interpolated from their coarse planes this way).
+        let coarse = GridSpec { origin: [3.3, -7.1], cell_m: 4.0, nx: 6, ny: 5 };
+        for fine in [
+            GridSpec { origin: [3.3, -7.1], cell_m: 2.0, nx: 12, ny: 10 },
+            GridSpec { origin: [-1.7, -9.05], cell_m: 1.3, nx: 23, ny: 19 },
+            GridSpec { origin: [10.0, 0.0], cell_m: 0.7, nx: 1, ny: 3 },
+        ] {
+            let mut got = Vec::new();
+            coarse.bilinear_at_centres(&fine, |idx, w| got.push((idx, w.map(f32::to_bits))));
+            let want: Vec<_> = (0..fine.cells() as u32)
+                .map(|i| {
+                    let c = fine.center(i % fine.nx, i / fine.nx);
+                    let (idx, w) = coarse.bilinear(Vec2::new(c[0], c[1]));
+                    (idx, w.map(f32::to_bits))
+                })
+                .collect();
+            assert_eq!(got, want, "{fine:?}");
+        }
+    }
 
     #[test]
     fn bilinear_reproduces_a_plane_and_clamps() {

@@ -244,18 +244,16 @@ impl WifiField {
         coarse: CoarseGrids,
     ) -> WifiField {
         let FieldHead { bssid, hyper, mean_dbm, observations, p_detect_outside } = head;
-        let interp = |plane: &[u8], p: Vec2| -> u8 {
-            let (idx, w) = coarse.spec.bilinear(p);
+        let interp = |plane: &[u8], idx: [usize; 4], w: [f32; 4]| -> u8 {
             let v: f32 = (0..4).map(|k| w[k] * plane[idx[k]] as f32).sum();
             libm::roundf(v).clamp(0.0, 255.0) as u8
         };
-        let cells = (0..fine.cells())
-            .map(|i| {
-                let c = fine.center(i as u32 % fine.nx, i as u32 / fine.nx);
-                let p = Vec2::new(c[0], c[1]);
-                [mean_levels[i], interp(&coarse.std, p), interp(&coarse.detect, p)]
-            })
-            .collect();
+        let mut cells = Vec::with_capacity(fine.cells());
+        // The coarse grids' bilinear weights at each fine cell's centre.
+        coarse.spec.bilinear_at_centres(&fine, |idx, w| {
+            let i = cells.len();
+            cells.push([mean_levels[i], interp(&coarse.std, idx, w), interp(&coarse.detect, idx, w)]);
+        });
         WifiField {
             bssid,
             hyper,

@@ -468,9 +468,9 @@ impl DirectionPrior {
     }
 }
 
-/// The distance from each 0.5 m cell's centre to the nearest wall (any kind); a point's
-/// clearance is bounded below by its cell's distance minus its own distance from the centre
-/// (triangle inequality; 0 outside the plan's bounds).
+/// The distance from each 0.5 m cell's centre to the nearest wall (any kind), capped at
+/// [`Clearance::CAP_M`]; a point's clearance is bounded below by its cell's distance minus
+/// its own distance from the centre (triangle inequality; 0 outside the plan's bounds).
 ///
 /// Each cell also lists the walls within [`Clearance::NEAR_M`] of its square (compressed
 /// rows), so the exact test of a move no longer than that visits only those walls, without
@@ -490,6 +490,9 @@ struct Clearance {
 
 impl Clearance {
     const CELL_M: f64 = 0.5;
+    /// The clearance's cap (m): beyond two gathered steps with their noise (moves up to
+    /// twice as long still pass on their two end points' clearances).
+    const CAP_M: f64 = 3.0;
     /// Grids beyond this many cells are not built (every move is then tested).
     const MAX_CELLS: usize = 4_000_000;
 
@@ -511,16 +514,17 @@ impl Clearance {
                 near: Vec::new(),
             };
         }
-        let d = (0..nx * ny)
-            .map(|i| {
-                let c = Vec2::new(
-                    b.min.x + ((i % nx) as f64 + 0.5) * cell,
-                    b.min.y + ((i / nx) as f64 + 0.5) * cell,
-                );
-                // Rounded down a millimetre so that the f32 never exceeds the distance.
-                plan.distance_to_nearest_wall(c).map_or(0.0, |d| (d - 1e-3).max(0.0) as f32)
-            })
-            .collect();
+        // Each wall lowers the cells within the cap of it (a cell farther from every wall
+        // keeps the cap, a lower bound of its distance): a walk over the walls' surroundings
+        // instead of a nearest-wall query per cell.
+        let mut dist = alloc::vec![Self::CAP_M; nx * ny];
+        Self::visit_near(plan, b.min, cell, (nx, ny), Self::CAP_M, &mut |c, _, d| {
+            if d < dist[c] {
+                dist[c] = d;
+            }
+        });
+        // Rounded down a millimetre so that the f32 never exceeds the distance.
+        let d = dist.iter().map(|&d| (d - 1e-3).max(0.0) as f32).collect();
         let (near_start, near) = Self::near_lists(plan, b.min, cell, nx, ny);
         Clearance { origin: b.min, nx, size: (nx as f64, ny as f64), d, near_start, near }
     }
@@ -538,27 +542,8 @@ impl Clearance {
     /// the cell is within the half-diagonal of the centre). Two passes: count, then fill.
     fn near_lists(plan: &FloorPlan, origin: Vec2, cell: f64, nx: usize, ny: usize) -> (Vec<u32>, Vec<u32>) {
         let reach = Self::NEAR_M + 0.5 * core::f64::consts::SQRT_2 * cell + 1e-9;
-        let span = |lo: f64, hi: f64, o: f64, n: usize| {
-            let f = |v: f64| ((v - o) / cell).clamp(0.0, n as f64 - 1.0) as usize;
-            (f(lo - reach), f(hi + reach))
-        };
         let visit = |f: &mut dyn FnMut(usize, u32)| {
-            for (i, w) in plan.walls().iter().enumerate() {
-                let s = &w.segment;
-                let (x0, x1) = span(s.a.x.min(s.b.x), s.a.x.max(s.b.x), origin.x, nx);
-                let (y0, y1) = span(s.a.y.min(s.b.y), s.a.y.max(s.b.y), origin.y, ny);
-                for iy in y0..=y1 {
-                    for ix in x0..=x1 {
-                        let c = Vec2::new(
-                            origin.x + (ix as f64 + 0.5) * cell,
-                            origin.y + (iy as f64 + 0.5) * cell,
-                        );
-                        if s.distance_to(c) <= reach {
-                            f(iy * nx + ix, i as u32);
-                        }
-                    }
-                }
-            }
+            Self::visit_near(plan, origin, cell, (nx, ny), reach, &mut |c, i, _| f(c, i));
         };
         let mut start = alloc::vec![0u32; nx * ny + 1];
         let mut total = 0usize;
@@ -579,6 +564,37 @@ impl Clearance {
             fill[c] += 1;
         });
         (start, near)
+    }
+
+    /// Calls `f(cell, wall, distance)` for every cell of the grid (`n` columns and rows of
+    /// `cell` m from `origin`) whose centre lies within `reach` of a wall, wall by wall.
+    fn visit_near(
+        plan: &FloorPlan,
+        origin: Vec2,
+        cell: f64,
+        n: (usize, usize),
+        reach: f64,
+        f: &mut dyn FnMut(usize, u32, f64),
+    ) {
+        let span = |lo: f64, hi: f64, o: f64, n: usize| {
+            let g = |v: f64| ((v - o) / cell).clamp(0.0, n as f64 - 1.0) as usize;
+            (g(lo - reach), g(hi + reach))
+        };
+        for (i, w) in plan.walls().iter().enumerate() {
+            let s = &w.segment;
+            let (x0, x1) = span(s.a.x.min(s.b.x), s.a.x.max(s.b.x), origin.x, n.0);
+            let (y0, y1) = span(s.a.y.min(s.b.y), s.a.y.max(s.b.y), origin.y, n.1);
+            for iy in y0..=y1 {
+                for ix in x0..=x1 {
+                    let c =
+                        Vec2::new(origin.x + (ix as f64 + 0.5) * cell, origin.y + (iy as f64 + 0.5) * cell);
+                    let d = s.distance_to(c);
+                    if d <= reach {
+                        f(iy * n.0 + ix, i as u32, d);
+                    }
+                }
+            }
+        }
     }
 
     /// The exact wall test of `p → q` against `p`'s cell's list — whether it touches a hard

@@ -282,6 +282,32 @@ fn motion_pass_magnitude_is_the_maps_bit_for_bit() {
     }
 }
 
+/// The clearance is a lower bound of the distance to the nearest wall everywhere, and at a
+/// cell's centre the distance itself (capped, less the millimetre of rounding room): the
+/// walk over the walls' surroundings misses no wall that a nearest-wall query would find.
+#[test]
+fn clearance_is_the_capped_distance_to_the_nearest_wall() {
+    use rand::SeedableRng;
+    let maps = maps(1);
+    let (c, plan) = (&maps.clearance, &maps.plan);
+    let b = plan.bounds();
+    let mut rng = FilterRng::seed_from_u64(11);
+    let mut capped = 0;
+    for _ in 0..20_000 {
+        let p = Vec2::new(rng.random_range(b.min.x..b.max.x), rng.random_range(b.min.y..b.max.y));
+        let d = plan.distance_to_nearest_wall(p).expect("the office has walls");
+        assert!(c.at(p) <= d, "clearance {} above the distance {d} at {p:?}", c.at(p));
+        let cell_m = Clearance::CELL_M;
+        let (ix, iy) = (((p.x - c.origin.x) / cell_m) as usize, ((p.y - c.origin.y) / cell_m) as usize);
+        let centre =
+            Vec2::new(c.origin.x + (ix as f64 + 0.5) * cell_m, c.origin.y + (iy as f64 + 0.5) * cell_m);
+        let want = plan.distance_to_nearest_wall(centre).expect("walls").min(Clearance::CAP_M) - 1e-3;
+        assert!((c.at(centre) - want.max(0.0)).abs() < 1e-5, "{} against {want} at {centre:?}", c.at(centre));
+        capped += usize::from(want >= Clearance::CAP_M - 2e-3);
+    }
+    assert!(capped > 0, "some of the office lies beyond the cap from every wall");
+}
+
 /// The clearance shortcuts and the per-cell wall lists give the plan's own wall test's answer
 /// (hard hit; soft walls touched) on random moves in the office — short and long ones,
 /// starting anywhere in the bounds, many of them across walls.
