@@ -74,8 +74,20 @@ impl GridSpec {
         (i0, (i0 + 1).min(n - 1), f - i0 as f32)
     }
 
+    /// One axis (0: x, 1: y) of [`bilinear_inside`](Self::bilinear_inside) at coordinate
+    /// `v`: its part of the weights, or `None` when `v` lies off the grid on that axis (a
+    /// point is inside when it is inside on both).
     #[inline]
-    fn weights_of(
+    pub fn axis_inside(&self, v: f64, axis: usize) -> Option<(u32, u32, f32)> {
+        let inv = 1.0 / self.cell_m;
+        let n = if axis == 0 { self.nx } else { self.ny };
+        let g = (v - self.origin[axis]) * inv;
+        (g >= 0.0 && g <= n as f64).then(|| Self::axis(g, n))
+    }
+
+    /// The four cells and weights from the two axes' parts.
+    #[inline]
+    pub fn weights_of(
         &self,
         (x0, x1, tx): (u32, u32, f32),
         (y0, y1, ty): (u32, u32, f32),

@@ -266,6 +266,14 @@ impl WifiField {
     }
 }
 
+/// Scratch space of [`WifiField::predict_lattice`]: each lattice coordinate's part of the
+/// grid look-up (`None` off the grid).
+#[derive(Debug, Clone, Default)]
+pub struct LatticeAxes {
+    x: Vec<Option<(u32, u32, f32)>>,
+    y: Vec<Option<(u32, u32, f32)>>,
+}
+
 /// What a field predicts at one position.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WifiPrediction {
@@ -279,13 +287,54 @@ impl WifiField {
     /// Prediction at `p`; outside the field's grids, the prior (GP mean, prior variance).
     #[inline]
     pub fn predict(&self, p: Vec2) -> WifiPrediction {
-        let Some((idx, w)) = self.grid.spec.bilinear_inside(p) else {
-            return WifiPrediction {
-                mean_dbm: self.mean_dbm,
-                var_db2: self.hyper.signal_var + self.hyper.noise_var,
-                p_detect: self.p_detect_outside,
-            };
-        };
+        match self.grid.spec.bilinear_inside(p) {
+            Some((idx, w)) => self.predict_with(idx, w),
+            None => self.prior(),
+        }
+    }
+
+    /// [`predict`](Self::predict) at the points `(xs[i], ys[j])` of a lattice for each
+    /// `(i, j)` of `at`, in that order, to the same bits: the grid's axes' parts of each
+    /// look-up are found once per coordinate instead of once per point (what a scan pays
+    /// for every reading at every cell of the cloud). `axes` is scratch space.
+    pub fn predict_lattice(
+        &self,
+        xs: &[f64],
+        ys: &[f64],
+        at: &[(u32, u32)],
+        axes: &mut LatticeAxes,
+        mut f: impl FnMut(WifiPrediction),
+    ) {
+        let spec = &self.grid.spec;
+        let (ax, ay) = (&mut axes.x, &mut axes.y);
+        ax.clear();
+        ax.extend(xs.iter().map(|&x| spec.axis_inside(x, 0)));
+        ay.clear();
+        ay.extend(ys.iter().map(|&y| spec.axis_inside(y, 1)));
+        for &(i, j) in at {
+            f(match (ax[i as usize], ay[j as usize]) {
+                (Some(a), Some(b)) => {
+                    let (idx, w) = spec.weights_of(a, b);
+                    self.predict_with(idx, w)
+                }
+                _ => self.prior(),
+            })
+        }
+    }
+
+    /// Outside the grid: the prior (GP mean, prior variance, detection outside).
+    #[inline]
+    fn prior(&self) -> WifiPrediction {
+        WifiPrediction {
+            mean_dbm: self.mean_dbm,
+            var_db2: self.hyper.signal_var + self.hyper.noise_var,
+            p_detect: self.p_detect_outside,
+        }
+    }
+
+    /// The interpolated prediction from four cells and their weights.
+    #[inline]
+    fn predict_with(&self, idx: [usize; 4], w: [f32; 4]) -> WifiPrediction {
         let c = &self.grid.cells;
         let mut acc = [0.0f32; 3];
         for k in 0..4 {

@@ -873,6 +873,32 @@ impl Cells {
     }
 }
 
+/// Points as a lattice: their distinct x and y coordinates (sorted) and each point's pair of
+/// indices into them — how a scan's cell centres (columns and rows of the Wi-Fi lattice) are
+/// handed to [`WifiField::predict_lattice`](crate::field::wifi::WifiField::predict_lattice).
+#[derive(Debug, Default)]
+struct Lattice {
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    at: Vec<(u32, u32)>,
+}
+
+impl Lattice {
+    fn of(&mut self, points: &[Vec2]) {
+        let axis = |v: &mut Vec<f64>, get: fn(&Vec2) -> f64| {
+            v.clear();
+            v.extend(points.iter().map(get));
+            v.sort_by(f64::total_cmp);
+            v.dedup_by(|a, b| a.total_cmp(b).is_eq());
+        };
+        axis(&mut self.xs, |p| p.x);
+        axis(&mut self.ys, |p| p.y);
+        let index = |v: &[f64], c: f64| v.binary_search_by(|a| a.total_cmp(&c)).unwrap_or(0) as u32;
+        self.at.clear();
+        self.at.extend(points.iter().map(|p| (index(&self.xs, p.x), index(&self.ys, p.y))));
+    }
+}
+
 /// The particles' positions at one time, and their cells once a Wi-Fi reading needed them.
 #[derive(Debug)]
 struct HistoryEntry {
@@ -1383,6 +1409,8 @@ impl PhoneLocalizer {
         order.sort_by_key(|&r| hist[r]);
         let mut at = 0;
         let mut per_cell: Vec<f64> = Vec::new();
+        let mut sums: Vec<ReadingsLoglik> = Vec::new();
+        let (mut lattice, mut axes) = (Lattice::default(), crate::field::wifi::LatticeAxes::default());
         while at < order.len() {
             let h = hist[order[at]];
             let end = at + order[at..].iter().take_while(|&&r| hist[r] == h).count();
@@ -1391,15 +1419,22 @@ impl PhoneLocalizer {
                 None => current_cells.as_ref(),
             };
             let Some(cells) = cells else { break };
+            // Reading by reading, each over all the cells (one field's grid at a time, its
+            // look-up's parts found once per lattice column and row).
+            lattice.of(&cells.centres);
+            sums.clear();
+            sums.resize(cells.centres.len(), ReadingsLoglik::default());
+            for &r in &order[at..end] {
+                let (f, z) = (&maps.wifi.fields[readings[r].0], readings[r].1);
+                let mut acc = sums.iter_mut();
+                f.predict_lattice(&lattice.xs, &lattice.ys, &lattice.at, &mut axes, |pr| {
+                    if let Some(a) = acc.next() {
+                        a.add(pr, z, &cfg);
+                    }
+                });
+            }
             per_cell.clear();
-            let group: Vec<(&crate::field::wifi::WifiField, f64)> =
-                order[at..end].iter().map(|&r| (&maps.wifi.fields[readings[r].0], readings[r].1)).collect();
-            per_cell.extend(
-                cells
-                    .centres
-                    .iter()
-                    .map(|c| readings_loglik(group.iter().map(|(f, z)| (f.predict(*c), *z)), &cfg)),
-            );
+            per_cell.extend(sums.iter().map(|a| a.total(&cfg)));
             cells.spread(&per_cell, &mut ll);
             at = end;
         }
@@ -1750,32 +1785,64 @@ fn readings_loglik(
     readings: impl Iterator<Item = (crate::field::wifi::WifiPrediction, f64)>,
     cfg: &PhoneConfig,
 ) -> f64 {
+    let mut acc = ReadingsLoglik::default();
+    for (pr, z) in readings {
+        acc.add(pr, z, cfg);
+    }
+    acc.total(cfg)
+}
+
+/// [`readings_loglik`] one reading at a time, so that a scan can visit its readings in the
+/// outer loop and the places in the inner one (one field's grid at a time) and still sum
+/// each place's readings in the same order, to the same bits.
+#[derive(Debug, Clone, Copy)]
+struct ReadingsLoglik {
+    /// The running products of the detection and tail factors, and how many each holds.
+    det: f64,
+    tail: f64,
+    n: u32,
+    /// The logarithms of the products completed so far.
+    sum: f64,
+}
+
+impl Default for ReadingsLoglik {
+    fn default() -> Self {
+        ReadingsLoglik { det: 1.0, tail: 1.0, n: 0, sum: 0.0 }
+    }
+}
+
+impl ReadingsLoglik {
     const CHUNK: u32 = 8;
     const LO: f64 = 1e-30;
     const HI: f64 = 1e30;
-    let half_nu1 = 0.5 * (cfg.wifi_nu + 1.0);
-    let (mut det, mut tail, mut n, mut sum) = (1.0, 1.0, 0u32, 0.0);
-    for (pr, z) in readings {
+
+    #[inline]
+    fn add(&mut self, pr: crate::field::wifi::WifiPrediction, z: f64, cfg: &PhoneConfig) {
         let var = pr.var_db2 + cfg.wifi_extra_var_db2;
         let p = pr.p_detect.clamp(0.02, 1.0);
         let r = z - pr.mean_dbm;
         let (d, t) = (p * p / var, 1.0 + r * r / (var * cfg.wifi_nu));
-        if (LO..=HI).contains(&d) && (LO..=HI).contains(&t) {
-            det *= d;
-            tail *= t;
-            n += 1;
-            if n == CHUNK {
-                sum += 0.5 * libm::log(det) - half_nu1 * libm::log(tail);
-                (det, tail, n) = (1.0, 1.0, 0);
+        if (Self::LO..=Self::HI).contains(&d) && (Self::LO..=Self::HI).contains(&t) {
+            self.det *= d;
+            self.tail *= t;
+            self.n += 1;
+            if self.n == Self::CHUNK {
+                self.sum += 0.5 * libm::log(self.det) - 0.5 * (cfg.wifi_nu + 1.0) * libm::log(self.tail);
+                (self.det, self.tail, self.n) = (1.0, 1.0, 0);
             }
         } else {
-            sum += 0.5 * libm::log(d) - half_nu1 * libm::log(t);
+            self.sum += 0.5 * libm::log(d) - 0.5 * (cfg.wifi_nu + 1.0) * libm::log(t);
         }
     }
-    if n > 0 {
-        sum += 0.5 * libm::log(det) - half_nu1 * libm::log(tail);
+
+    #[inline]
+    fn total(&self, cfg: &PhoneConfig) -> f64 {
+        if self.n > 0 {
+            self.sum + (0.5 * libm::log(self.det) - 0.5 * (cfg.wifi_nu + 1.0) * libm::log(self.tail))
+        } else {
+            self.sum
+        }
     }
-    sum
 }
 
 /// log p_detect + log t_ν(r; 0, var) (up to a constant), one reading at a time: the

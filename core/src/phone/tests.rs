@@ -282,6 +282,45 @@ fn motion_pass_magnitude_is_the_maps_bit_for_bit() {
     }
 }
 
+/// A scan's look-ups on the lattice of its cells (`WifiField::predict_lattice` over
+/// `Lattice::of` the centres) give each field's `predict` at each centre bit for bit: cells
+/// inside, across the edge of and off each field's grid, and points off the 2 m lattice.
+#[test]
+fn lattice_look_ups_are_the_fields_predictions_bit_for_bit() {
+    use rand::SeedableRng;
+    let maps = maps(1);
+    let b = maps.plan.bounds();
+    let mut rng = FilterRng::seed_from_u64(13);
+    let (mut lattice, mut axes) = (Lattice::default(), crate::field::wifi::LatticeAxes::default());
+    let (mut inside, mut outside) = (0, 0);
+    for round in 0..40 {
+        let centre = Vec2::new(
+            rng.random_range(b.min.x - 5.0..b.max.x + 5.0),
+            rng.random_range(b.min.y - 5.0..b.max.y + 5.0),
+        );
+        let pos: Vec<Vec2> = (0..300)
+            .map(|_| centre + Vec2::new(rng.random_range(-9.0..9.0), rng.random_range(-9.0..9.0)))
+            .collect();
+        let points = if round % 4 == 3 { pos } else { Cells::of(&pos, 2.0, false).centres };
+        lattice.of(&points);
+        for f in maps.wifi.fields.iter().step_by(3) {
+            let mut got = Vec::new();
+            f.predict_lattice(&lattice.xs, &lattice.ys, &lattice.at, &mut axes, |p| got.push(p));
+            assert_eq!(got.len(), points.len());
+            for (g, p) in got.iter().zip(&points) {
+                let w = f.predict(*p);
+                assert_eq!(
+                    [g.mean_dbm, g.var_db2, g.p_detect].map(f64::to_bits),
+                    [w.mean_dbm, w.var_db2, w.p_detect].map(f64::to_bits),
+                    "{p:?}"
+                );
+                if f.grid.spec.contains(*p) { inside += 1 } else { outside += 1 }
+            }
+        }
+    }
+    assert!(inside > 1000 && outside > 1000, "{inside} inside, {outside} outside");
+}
+
 /// The clearance is a lower bound of the distance to the nearest wall everywhere, and at a
 /// cell's centre the distance itself (capped, less the millimetre of rounding room): the
 /// walk over the walls' surroundings misses no wall that a nearest-wall query would find.
