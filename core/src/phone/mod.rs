@@ -676,6 +676,9 @@ pub struct PhoneLocalizer {
     history: VecDeque<HistoryEntry>,
     /// A buffer for reordering history entries.
     spare: Vec<Vec2>,
+    /// The motion pass's moves between its two passes (each live particle's end point and
+    /// heading error), kept to reuse the allocation.
+    moves: Vec<(Vec2, f64)>,
     scan_times: VecDeque<TimeNs>,
     prev_scan_t: Option<TimeNs>,
     last_step_t: Option<TimeNs>,
@@ -956,6 +959,7 @@ impl PhoneLocalizer {
             pf: None,
             history: VecDeque::new(),
             spare: Vec::new(),
+            moves: Vec::new(),
             scan_times: VecDeque::new(),
             prev_scan_t: None,
             last_step_t: None,
@@ -1197,6 +1201,12 @@ impl PhoneLocalizer {
         // scored there); a particle that does not move keeps its place.
         let mut inner: Vec<Vec<Vec2>> =
             (1..k).map(|_| pf.particles().iter().map(|q| q.p).collect()).collect();
+        // Two passes over the cloud: the noises and the moves first (arithmetic on each
+        // particle's own state and the random stream), then the maps' look-ups at the moved
+        // points (independent of the stream, so the look-ups of consecutive particles can be
+        // under way together). A particle that does not move (dead) is skipped by both.
+        let mut moves = core::mem::take(&mut self.moves);
+        moves.clear();
         pf.predict_indexed(|i, q, r| {
             let ((g0, g1), (g2, g3), (g4, g5)) = (normal_pair(r), normal_pair(r), normal_pair(r));
             q.heading_bias += bias_sd * g0;
@@ -1218,28 +1228,34 @@ impl PhoneLocalizer {
             let (fc, fs) = (f * c, f * s);
             let white = Vec2::new(noise * g4, noise * g5);
             let to = q.p + Vec2::new(fc * d.x - fs * d.y, fs * d.x + fc * d.y) + white;
+            for (j, st) in steps[..k - 1].iter().enumerate() {
+                let (u, w) = (st.cum, white * ((j + 1) as f64 / kf));
+                inner[j][i] = q.p + Vec2::new(fc * u.x - fs * u.y + w.x, fs * u.x + fc * u.y + w.y);
+            }
+            moves.push((to, turn));
+            0.0
+        });
+        let mut next = moves.iter();
+        pf.predict_indexed(|i, q, _| {
+            let Some(&(to, turn)) = next.next() else { return 0.0 };
             let (hard, soft) = maps.check_move(q.p, to);
             if hard {
+                // Killed where it stood: its inner points are its place.
+                for pos in inner.iter_mut() {
+                    pos[i] = q.p;
+                }
                 return f64::NEG_INFINITY;
             }
             let mut ll = soft as f64 * soft_log;
             for (j, st) in steps.iter().enumerate() {
-                let at = if j + 1 == k {
-                    to
-                } else {
-                    let (u, w) = (st.cum, white * ((j + 1) as f64 / kf));
-                    let at = q.p + Vec2::new(fc * u.x - fs * u.y + w.x, fs * u.x + fc * u.y + w.y);
-                    inner[j][i] = at;
-                    at
-                };
+                let at = if j + 1 == k { to } else { inner[j][i] };
                 if off_log < 0.0
                     && let Some(w) = &maps.walkable
                     && !w.walked(at)
                 {
                     ll += off_log;
                 }
-                // The field magnitude over the step, scored at the particle's point after it
-                // (in the same pass: one visit of each particle per motion update).
+                // The field magnitude over the step, scored at the particle's point after it.
                 if let (Some(m), Some(z)) = (magnitude, st.mag) {
                     let (mean, var) = match levels {
                         Some(l) => l.at(at),
@@ -1255,6 +1271,7 @@ impl PhoneLocalizer {
             q.p = to;
             ll
         });
+        self.moves = moves;
         // History entries at the inner steps' times (before the resampling below, which
         // reorders them with the rest), never before the last entry.
         for (st, pos) in steps.iter().zip(inner) {
