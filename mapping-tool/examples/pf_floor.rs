@@ -21,7 +21,8 @@
 //! default), `MAGBIAS=1` prints each validation walk's magnetometer magnitude against the
 //! map along its tapped track (a per-phone offset shows as the walk's mean) and stops,
 //! `COVER=1` prints the share of each scored walk's tapped track (every 0.5 m) outside the
-//! walkable grid of the maps' surveys and stops.
+//! walkable grid of the maps' surveys and stops. `PATHLOSS=lo,hi` builds the Wi-Fi maps with
+//! a path-loss mean, its exponent in [lo, hi] (`WifiMapConfig::path_loss_exponent`).
 //!
 //!     cargo run --release -p lodestone-mapping --example pf_floor -- office N [NAME=VALUE… [-- …]]
 //!
@@ -252,8 +253,14 @@ fn main() -> anyhow::Result<()> {
     let per: Vec<_> = lodestone_mapping::import::par_map(&sv, threads, |e| survey_pairs(e));
     let model = select_step_model(&per).unwrap_or(StepModel::DEFAULT);
     let refs: Vec<&[SensorEvent]> = sv.iter().map(|v| v.as_slice()).collect();
-    let (wifi, magnetic, walkable, report) =
-        lodestone_mapping::map::build_all(&refs, &floor.plan, &Default::default())?;
+    // `PATHLOSS=lo,hi` (diagnostic): Wi-Fi maps with a path-loss mean, exponent in [lo, hi].
+    let mut map_cfg = lodestone_mapping::map::MapBuildOptions::default();
+    if let Ok(v) = std::env::var("PATHLOSS") {
+        let n: Vec<f64> = v.split(',').filter_map(|x| x.parse().ok()).collect();
+        anyhow::ensure!(n.len() == 2 && n[0] <= n[1], "PATHLOSS=lo,hi, got {v:?}");
+        map_cfg.wifi.path_loss_exponent = Some((n[0], n[1]));
+    }
+    let (wifi, magnetic, walkable, report) = lodestone_mapping::map::build_all(&refs, &floor.plan, &map_cfg)?;
     println!("scan correlation measured on the surveys: {:?}", report.wifi_scan_correlation);
     // `WALK_R=r` (diagnostic): the walkable grid rebuilt with radius r (m) instead of 2.
     let walkable = match std::env::var("WALK_R").ok().and_then(|v| v.parse::<f64>().ok()) {

@@ -12,6 +12,7 @@ pub mod binning;
 pub mod gp;
 pub mod grid;
 pub mod magnetic;
+pub mod pathloss;
 pub mod survey;
 pub mod walkable;
 pub mod wifi;

@@ -308,6 +308,41 @@ fn detection_probability_recovers_a_known_edge() {
     assert!((f.predict(Vec2::new(10.0, 5.0)).mean_dbm - (-65.0)).abs() < 1.5);
 }
 
+/// The path-loss mean carries the signal's fall-off into the space between survey paths: an
+/// access point midway between two corridors 20 m apart, readings only on the corridors. 3 m
+/// from it the true level is 12 dB above anything the corridors heard; the field with the
+/// path-loss mean finds it within 3 dB, the constant-mean field stays near the corridors' level.
+#[test]
+fn the_path_loss_mean_predicts_between_the_paths() {
+    use super::pathloss::PathLoss;
+    use super::wifi::{ScanRecord, WifiMapConfig, WifiSurvey, build_field};
+    use crate::event::MacAddress;
+    use crate::geometry::{Aabb, Vec2};
+    let b = MacAddress(0x0200_0000_0002);
+    let truth = PathLoss { ap: [20.0, 10.0], p1m_dbm: -35.0, exponent: 2.6 };
+    let mut survey = WifiSurvey::default();
+    for i in 0..81 {
+        for (j, y) in [0.0, 20.0].into_iter().enumerate() {
+            let p = [0.5 * i as f64, y];
+            survey.scans.push(ScanRecord { p, detected: alloc::vec![b], readings: alloc::vec![] });
+            let ripple = if (i + j) % 3 == 0 { 1.0 } else { -0.5 };
+            survey.observations.entry(b).or_default().push((p, truth.at(p) + ripple));
+        }
+    }
+    let floor = Aabb { min: Vec2::new(0.0, 0.0), max: Vec2::new(40.0, 20.0) };
+    let without = WifiMapConfig::default();
+    assert!(without.path_loss_exponent.is_none(), "the default builds with a constant mean");
+    let with = WifiMapConfig { path_loss_exponent: Some((2.0, 3.5)), ..without.clone() };
+    let q = Vec2::new(20.0, 13.0);
+    let want = truth.at([q.x, q.y]);
+    let err = |cfg: &WifiMapConfig| {
+        (build_field(&survey, b, &floor, cfg).unwrap().predict(q).mean_dbm - want).abs()
+    };
+    let (e_with, e_without) = (err(&with), err(&without));
+    assert!(e_with < 3.0, "with the path-loss mean: {e_with} dB off");
+    assert!(e_without > 8.0, "constant mean: {e_without} dB off");
+}
+
 /// Survey positions against the simulator's truth: odometry anchored at both taps, and the
 /// linear fallback, which must be worse where the walk turns between taps (measured 0.76 m
 /// vs 2.30 m on this walk).

@@ -15,6 +15,7 @@ use super::FieldError;
 use super::binning::{bin_at_most, subsample};
 use super::gp::{ExactGp, FitOptions, GpBounds, MeanMode, SeHyper, fit_hyper};
 use super::grid::GridSpec;
+use super::pathloss::PathLoss;
 use super::survey::SurveyTrack;
 use crate::event::{Bssid, SensorEvent, TimeNs};
 use crate::geometry::{Aabb, Vec2};
@@ -52,6 +53,11 @@ pub struct WifiMapConfig {
     pub detection_kernel_m: f64,
     /// Weight (pseudo-scans) of the detection prior.
     pub detection_prior_weight: f64,
+    /// The GP's mean: a log-distance path loss with its exponent in this range (low, high),
+    /// fitted per access point ([`PathLoss`]); `None` (the default): a constant. Not the
+    /// default because it did not pay on site1/F1 (ARCHITECTURE, "Wi-Fi maps"); it costs
+    /// about 40 % more map-building time there (the GP's fit on the residuals).
+    pub path_loss_exponent: Option<(f64, f64)>,
 }
 
 impl Default for WifiMapConfig {
@@ -71,6 +77,7 @@ impl Default for WifiMapConfig {
             margin_m: 10.0,
             detection_kernel_m: 4.0,
             detection_prior_weight: 1.0,
+            path_loss_exponent: None,
         }
     }
 }
@@ -402,6 +409,17 @@ pub fn build_field(
         length_scale_m: clamp(8.0, cfg.bounds.length_scale_m),
         noise_var: clamp(within.max(1.0), cfg.bounds.noise_var),
     };
+    // With a path-loss mean, the GP models what that mean leaves.
+    let path_loss = cfg.path_loss_exponent.and_then(|n| PathLoss::fit(&subsample(&data, cfg.fit_bins), n));
+    let raw_mean = data.moments().0;
+    let data = match &path_loss {
+        Some((m, _)) => m.residuals(&data),
+        None => data,
+    };
+    let start = match &path_loss {
+        Some((_, left)) => SeHyper { signal_var: clamp((v * left).max(1.0), cfg.bounds.signal_var), ..start },
+        None => start,
+    };
     let opts = FitOptions { bounds: cfg.bounds, starts: vec![start], max_iterations: 60 };
     let fit = fit_hyper(&subsample(&data, cfg.fit_bins), MeanMode::Estimated, &opts)?;
     let gp = ExactGp::new(&data, fit.hyper, MeanMode::Estimated)?;
@@ -423,7 +441,14 @@ pub fn build_field(
     }
     let fine = GridSpec::covering(lo, hi, cfg.mean_cell_m);
     let coarse = GridSpec::covering(lo, hi, cfg.coarse_cell_m);
-    let mean_vals = gp.predict_mean_grid(fine.origin, fine.cell_m, fine.nx as usize, fine.ny as usize);
+    let mut mean_vals = gp.predict_mean_grid(fine.origin, fine.cell_m, fine.nx as usize, fine.ny as usize);
+    if let Some((m, _)) = &path_loss {
+        for iy in 0..fine.ny {
+            for ix in 0..fine.nx {
+                mean_vals[iy as usize * fine.nx as usize + ix as usize] += m.at(fine.center(ix, iy));
+            }
+        }
+    }
     let std_vals: Vec<f64> = gp
         .predict_grid(coarse.origin, coarse.cell_m, coarse.nx as usize, coarse.ny as usize)
         .into_iter()
@@ -438,7 +463,8 @@ pub fn build_field(
     let head = FieldHead {
         bssid,
         hyper: fit.hyper,
-        mean_dbm: gp.mean(),
+        // Outside the grids (beyond the margin): the observations' mean level.
+        mean_dbm: if path_loss.is_some() { raw_mean } else { gp.mean() },
         observations: obs.len() as u32,
         p_detect_outside: p_out,
     };
