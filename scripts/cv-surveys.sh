@@ -8,6 +8,7 @@
 #   bash scripts/cv-surveys.sh                      # the defaults (site1/F1: 3.207 m, p90 6.90)
 #   bash scripts/cv-surveys.sh mag=0.2              # one setting changed
 #   WALK_R=3 bash scripts/cv-surveys.sh             # a pf_floor diagnostic
+#   TTF=1 bash scripts/cv-surveys.sh global=1       # also the time to fix (global start)
 #   FLOOR=path/to/floor bash scripts/cv-surveys.sh  (default ../shared/data/ilc/site1/F1)
 #
 # About 2.5 minutes on 2 cores for site1/F1 (two folds at a time, maps built once per fold).
@@ -28,3 +29,10 @@ cat "$tmp"/fold* | grep " mean " | awk '
   { for (i = 1; i < NF; i++) { if ($i == "mean") m += $(i + 1); if ($i == "p90") p += $(i + 1) } n++ }
   END { if (n != 15) { print "expected 15 runs, got " n > "/dev/stderr"; exit 1 }
         printf "CV mean %.3f m, p90 %.2f m (5 folds x seeds 0-2)\n", m / n, p / n }'
+# With TTF=1 (pf_floor prints each walk's time to fix): the median over all walks and seeds,
+# a walk never fixed counting as the longest, and how many walks were never fixed.
+if [ -n "${TTF:-}" ]; then
+  cat "$tmp"/fold* | grep '^TTF ' | cut -d' ' -f2 | sed 's/^none$/inf/' | sort -g | awk '
+    { t[NR] = $1; if ($1 == "inf") never++ }
+    END { printf "CV time to fix: median %s s over %d walk runs, %d never fixed\n", t[int((NR + 1) / 2)], NR, never }'
+fi

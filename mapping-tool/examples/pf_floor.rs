@@ -22,7 +22,8 @@
 //! map along its tapped track (a per-phone offset shows as the walk's mean) and stops,
 //! `COVER=1` prints the share of each scored walk's tapped track (every 0.5 m) outside the
 //! walkable grid of the maps' surveys and stops. `PATHLOSS=lo,hi` builds the Wi-Fi maps with
-//! a path-loss mean, its exponent in [lo, hi] (`WifiMapConfig::path_loss_exponent`).
+//! a path-loss mean, its exponent in [lo, hi] (`WifiMapConfig::path_loss_exponent`). `TTF=1`
+//! prints each walk's time to fix (`none`: never within 3 m to its end).
 //!
 //!     cargo run --release -p lodestone-mapping --example pf_floor -- office N [NAME=VALUE… [-- …]]
 //!
@@ -327,7 +328,7 @@ fn main() -> anyhow::Result<()> {
         // `REPEAT=k` runs the setting k times and reports the least CPU time (timing only).
         let repeat: usize = std::env::var("REPEAT").map_or(1, |r| r.parse().unwrap_or(1)).max(1);
         let mut best_cpu = f64::INFINITY;
-        let mut results: Vec<(Vec<f64>, PhoneStats, f64)> = Vec::new();
+        let mut results: Vec<(Vec<f64>, PhoneStats, f64, Option<f64>)> = Vec::new();
         for _ in 0..repeat {
             let t0 = cpu_time::ProcessTime::now();
             results = lodestone_mapping::import::par_map(&tv, threads, |ev| {
@@ -418,9 +419,12 @@ fn main() -> anyhow::Result<()> {
                 if std::env::var("PDR").is_ok() {
                     let od = lodestone_mapping::eval::run_odometry(ev, &wps[0], &model).estimates;
                     let (pp, _) = lodestone_core::eval::score_at_waypoints(&shifted, &od);
-                    return (pp.iter().map(|p| p.error_m).collect(), stats, dur);
+                    return (pp.iter().map(|p| p.error_m).collect(), stats, dur, None);
                 }
-                (pts.iter().map(|p| p.error_m).collect(), stats, dur)
+                let t0 = ev.first().map_or(0, |e| e.t_ns());
+                let ttf =
+                    lodestone_core::eval::time_to_fix_s(&pts, lodestone_mapping::eval::FIX_THRESHOLD_M, t0);
+                (pts.iter().map(|p| p.error_m).collect(), stats, dur, ttf)
             });
             best_cpu = best_cpu.min(t0.elapsed().as_secs_f64());
         }
@@ -436,6 +440,12 @@ fn main() -> anyhow::Result<()> {
                     f(&r.0),
                     f(&pp.iter().map(|p| p.error_m).collect::<Vec<_>>())
                 );
+            }
+        }
+        if std::env::var("TTF").is_ok() {
+            // `TTF=1`: each walk's time to fix (s; `none`: never within 3 m for good).
+            for r in &results {
+                println!("TTF {}", r.3.map_or("none".to_string(), |t| format!("{t:.1}")));
             }
         }
         let mut all: Vec<f64> = results.iter().flat_map(|r| r.0.iter().copied()).collect();
