@@ -20,18 +20,12 @@ floor="${FLOOR:-../shared/data/ilc/site1/F1}"
 repeat="${REPEAT:-15}"
 [ -d "$floor" ] || { echo "no floor directory at $floor (the public dataset is not here)" >&2; exit 1; }
 (( $(nproc) >= 2 )) && command -v taskset > /dev/null || { echo "needs two cores and taskset" >&2; exit 1; }
-tmp="$(mktemp -d)"
-trap 'git worktree remove --force "$tmp/old" 2>/dev/null || true; rm -rf "$tmp"' EXIT
-git worktree add -q --detach "$tmp/old" "$rev"
-echo "building $rev and the working tree" >&2
-(cd "$tmp/old" && CARGO_TARGET_DIR="$tmp/target-old" cargo build --release -q -p lodestone-mapping --example pf_floor)
-cargo build --release -q -p lodestone-mapping --example pf_floor
-cp "$tmp/target-old/release/examples/pf_floor" "$tmp/pf-old"
-cp target/release/examples/pf_floor "$tmp/pf-new"
+source scripts/ab-build.sh
+ab_build "$rev" --example pf_floor
 run() {  # run VERSION CORE [settings...]
   local v="$1" core="$2"
   shift 2
-  REPEAT="$repeat" taskset -c "$core" "$tmp/pf-$v" "$floor" "$@" 2>/dev/null | grep -o 'cpu [0-9.]* ms/s' | head -1 | cut -d' ' -f2 > "$tmp/cpu-$v"
+  REPEAT="$repeat" taskset -c "$core" "$tmp/pf_floor-$v" "$floor" "$@" 2>/dev/null | grep -o 'cpu [0-9.]* ms/s' | head -1 | cut -d' ' -f2 > "$tmp/cpu-$v"
 }
 for i in $(seq 1 "$rounds"); do
   run old $(( i % 2 )) "$@" & run new $(( (i + 1) % 2 )) "$@" & wait

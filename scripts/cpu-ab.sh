@@ -18,14 +18,8 @@ runs="${2:-6}"
 wifi="${3:-all}"
 floor="${FLOOR:-../shared/data/ilc/site1/F1}"
 [ -d "$floor" ] || { echo "no floor directory at $floor (the public dataset is not here)" >&2; exit 1; }
-tmp="$(mktemp -d)"
-trap 'git worktree remove --force "$tmp/old" 2>/dev/null || true; rm -rf "$tmp"' EXIT
-git worktree add -q --detach "$tmp/old" "$rev"
-echo "building $rev and the working tree" >&2
-(cd "$tmp/old" && CARGO_TARGET_DIR="$tmp/target-old" cargo build --release -q -p lodestone-mapping --bin lodestone)
-cargo build --release -q -p lodestone-mapping --bin lodestone
-cp "$tmp/target-old/release/lodestone" "$tmp/lodestone-old"
-cp target/release/lodestone "$tmp/lodestone-new"
+source scripts/ab-build.sh
+ab_build "$rev" --bin lodestone
 for i in $(seq 1 "$runs"); do
   for v in old new; do
     "$tmp/lodestone-$v" eval-floor "$floor" --method pf --threads 1 --wifi "$wifi" --json "$tmp/$v-$i.json" > /dev/null
