@@ -107,7 +107,12 @@ impl PathLoss {
 
     /// `data` less this mean at each bin.
     pub fn residuals(&self, data: &GpData) -> GpData {
-        GpData { y: data.x.iter().zip(&data.y).map(|(p, y)| y - self.at(*p)).collect(), ..data.clone() }
+        GpData {
+            x: data.x.clone(),
+            y: data.x.iter().zip(&data.y).map(|(p, y)| y - self.at(*p)).collect(),
+            counts: data.counts.clone(),
+            within_ss: data.within_ss,
+        }
     }
 }
 

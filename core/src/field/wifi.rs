@@ -397,7 +397,7 @@ pub fn build_field(
     if data.len() < 2 {
         return Err(FieldError::NoData);
     }
-    let (_, v) = data.moments();
+    let (raw_mean, v) = data.moments();
     let within = if data.observations() > data.len() as f64 {
         data.within_ss / (data.observations() - data.len() as f64)
     } else {
@@ -411,14 +411,12 @@ pub fn build_field(
     };
     // With a path-loss mean, the GP models what that mean leaves.
     let path_loss = cfg.path_loss_exponent.and_then(|n| PathLoss::fit(&subsample(&data, cfg.fit_bins), n));
-    let raw_mean = data.moments().0;
-    let data = match &path_loss {
-        Some((m, _)) => m.residuals(&data),
-        None => data,
-    };
-    let start = match &path_loss {
-        Some((_, left)) => SeHyper { signal_var: clamp((v * left).max(1.0), cfg.bounds.signal_var), ..start },
-        None => start,
+    let (data, start) = match &path_loss {
+        Some((m, left)) => (
+            m.residuals(&data),
+            SeHyper { signal_var: clamp((v * left).max(1.0), cfg.bounds.signal_var), ..start },
+        ),
+        None => (data, start),
     };
     let opts = FitOptions { bounds: cfg.bounds, starts: vec![start], max_iterations: 60 };
     let fit = fit_hyper(&subsample(&data, cfg.fit_bins), MeanMode::Estimated, &opts)?;
