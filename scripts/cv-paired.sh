@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Paired cross-validation of two localizer settings over a floor's survey walks: the folds of
+# `scripts/cv-surveys.sh` (test walks never read), each fold's walks localized with settings A
+# and with settings B at the same seeds (0-5 unless SEEDS is set), and per walk run the
+# difference of the mean errors B - A. Walks differ far more than settings do, so the paired
+# difference resolves effects of a few centimetres that the plain CV's ±0.05 m cannot; its
+# standard error is printed with it (walk runs of one walk at different seeds are not
+# independent, so read it as a lower bound).
+#
+#   bash scripts/cv-paired.sh "" "wcell=1"                    # defaults against one change
+#   bash scripts/cv-paired.sh "wifi=throttled" "wifi=throttled steps=3"
+#   SEEDS="0 1 2" FLOOR=path/to/floor bash scripts/cv-paired.sh "" "nu=8"
+#
+# About a minute on 2 cores for site1/F1 (two folds at a time, maps built once per fold).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+a="${1?usage: cv-paired.sh \"A settings\" \"B settings\"}"
+b="${2?usage: cv-paired.sh \"A settings\" \"B settings\"}"
+floor="${FLOOR:-../shared/data/ilc/site1/F1}"
+seeds="${SEEDS:-0 1 2 3 4 5}"
+[ -d "$floor" ] || { echo "no floor directory at $floor (the public dataset is not here)" >&2; exit 1; }
+cargo build --release -q -p lodestone-mapping --example pf_floor
+bin=target/release/examples/pf_floor
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+for f in 0 1 2 3 4; do
+  args=()
+  # shellcheck disable=SC2086 # the settings are word lists
+  for s in $seeds; do args+=(seed="$s" $a -- seed="$s" $b --); done
+  unset 'args[${#args[@]}-1]'
+  FOLD=$f PER_WALK=1 "$bin" "$floor" validate "${args[@]}" > "$tmp/fold$f" &
+  if (( f % 2 == 1 )); then wait; fi
+done
+wait
+python3 - "$tmp" <<'PY'
+import glob, math, re, statistics, sys
+pairs = []  # (A's walk mean, B's walk mean) per walk run
+for name in sorted(glob.glob(sys.argv[1] + "/fold*")):
+    runs, walks = [], []
+    for line in open(name):
+        m = re.match(r"walk +\d+: pf \[([^\]]*)\]", line)
+        if m:
+            walks.append([float(x) for x in m.group(1).split()])
+        elif " mean " in line and " cpu " in line:
+            runs.append(walks)
+            walks = []
+    if len(runs) % 2:
+        sys.exit(f"{name}: an odd number of runs")
+    for ra, rb in zip(runs[::2], runs[1::2]):
+        pairs += [(sum(x) / len(x), sum(y) / len(y)) for x, y in zip(ra, rb) if x and y]
+if len(pairs) < 2:
+    sys.exit("fewer than two walk runs scored")
+d = [y - x for x, y in pairs]
+se = statistics.stdev(d) / math.sqrt(len(d))
+print(f"{len(d)} walk runs: A {statistics.mean(x for x, _ in pairs):.3f} m, "
+      f"B {statistics.mean(y for _, y in pairs):.3f} m (means of walk means); "
+      f"B - A {statistics.mean(d):+.3f} m, standard error {se:.3f}; "
+      f"B better on {sum(v < 0 for v in d)}, worse on {sum(v > 0 for v in d)}")
+PY
