@@ -96,15 +96,23 @@ pub fn score_at_waypoints(
     (scored, unscored)
 }
 
-/// Time to fix: the first scored time after which every error stays below `threshold_m`,
-/// in seconds since `t0_ns`. `None` if the last point is still above the threshold.
-pub fn time_to_fix_s(points: &[ScoredPoint], threshold_m: f64, t0_ns: TimeNs) -> Option<f64> {
+/// The points from the fix on: the longest tail of `points` whose every error is below
+/// `threshold_m`. `None` if the last point is still above the threshold (or there are none).
+pub fn after_fix(points: &[ScoredPoint], threshold_m: f64) -> Option<&[ScoredPoint]> {
     // NaN errors count as bad.
     let last_bad = points.iter().rposition(|p| p.error_m.is_nan() || p.error_m >= threshold_m);
-    let first_good = match last_bad {
-        None => points.first()?,
-        Some(i) => points.get(i + 1)?,
+    let tail = match last_bad {
+        None => points,
+        Some(i) => &points[i + 1..],
     };
+    (!tail.is_empty()).then_some(tail)
+}
+
+/// Time to fix: the first scored time after which every error stays below `threshold_m`
+/// ([`after_fix`]), in seconds since `t0_ns`. `None` if the last point is still above the
+/// threshold.
+pub fn time_to_fix_s(points: &[ScoredPoint], threshold_m: f64, t0_ns: TimeNs) -> Option<f64> {
+    let first_good = after_fix(points, threshold_m)?.first()?;
     Some((first_good.t_ns - t0_ns) as f64 * 1e-9)
 }
 
@@ -186,5 +194,11 @@ mod tests {
         assert_eq!(time_to_fix_s(&pts[..3], 3.0, 0), None);
         assert_eq!(time_to_fix_s(&pts[1..2], 3.0, 0), Some(2.0));
         assert_eq!(time_to_fix_s(&[], 3.0, 0), None);
+        let errors = |p: Option<&[ScoredPoint]>| p.map(|p| p.iter().map(|q| q.error_m).collect::<Vec<_>>());
+        assert_eq!(errors(after_fix(&pts, 3.0)), Some(vec![1.0, 2.0]));
+        assert_eq!(errors(after_fix(&pts[1..2], 3.0)), Some(vec![1.0]));
+        assert_eq!(errors(after_fix(&pts[..3], 3.0)), None);
+        let nan = [pt(1, 1.0), pt(2, f64::NAN)];
+        assert_eq!(errors(after_fix(&nan, 3.0)), None);
     }
 }

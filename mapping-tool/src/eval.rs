@@ -1,7 +1,7 @@
 //! `lodestone eval` and `lodestone eval-floor` (DESIGN.md, "Evaluation protocol").
 
 use anyhow::{Context, Result, bail};
-use lodestone_core::eval::{ErrorStats, ScoredPoint, score_at_waypoints, time_to_fix_s};
+use lodestone_core::eval::{ErrorStats, ScoredPoint, after_fix, score_at_waypoints, time_to_fix_s};
 use lodestone_core::event::{PositionEstimate, SensorEvent, TimeNs, TruthPose, Waypoint};
 use lodestone_core::gait::calibration::{Calibration, DisplacementPair, fit_similarity};
 use lodestone_core::gait::{GaitConfig, GaitOdometry, StepEvent};
@@ -166,6 +166,9 @@ pub struct TraceEval {
     pub summary: Summary,
     pub unscored: usize,
     pub time_to_fix_s: Option<f64>,
+    /// The errors at the waypoints from the fix on (all below 3 m by the fix's definition;
+    /// empty when the walk never fixes).
+    pub errors_after_fix_m: Vec<f64>,
     pub cpu_s: f64,
     pub errors_m: Vec<f64>,
     #[serde(skip)]
@@ -224,6 +227,9 @@ pub struct FloorEval {
     /// error stays below 3 m; `null` when fewer than half the walks reach a fix.
     pub time_to_fix_s: Option<f64>,
     pub fix_failures: usize,
+    /// Mean error at the waypoints from each walk's fix on, over the walks that fix (every
+    /// such error is below 3 m by the fix's definition: read it with `fix_failures`).
+    pub mean_after_fix_m: Option<f64>,
     /// CPU seconds spent localizing (import and map building excluded).
     pub cpu_s: f64,
     /// Calibration fitted on the survey walks (method pdr).
@@ -537,6 +543,11 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
         summary: s,
         time_to_fix_s: median_time_to_fix(&ttf),
         fix_failures: ttf.iter().filter(|t| t.is_none()).count(),
+        mean_after_fix_m: {
+            let after: Vec<f64> =
+                per_trace.iter().flat_map(|t| t.errors_after_fix_m.iter().copied()).collect();
+            Summary::of(&after).mean_m
+        },
         cpu_s: per_trace.iter().map(|t| t.cpu_s).sum(),
         calibration: model.map(|m| CalibrationReport {
             cadence_weight: m.cadence_weight,
@@ -679,6 +690,8 @@ fn evaluate_trace(
         summary: Summary::of(&errors_m),
         unscored,
         time_to_fix_s: time_to_fix_s(&points, FIX_THRESHOLD_M, t0),
+        errors_after_fix_m: after_fix(&points, FIX_THRESHOLD_M)
+            .map_or(Vec::new(), |p| p.iter().map(|q| q.error_m).collect()),
         cpu_s,
         errors_m,
         os_heading_diff_rad,
@@ -721,6 +734,16 @@ pub fn print_floor_eval(r: &FloorEval) {
         fmt_m(r.summary.p75_m),
         r.cpu_s
     );
+    if r.start == Start::Unknown {
+        println!(
+            "time to fix (error below 3 m from then on): median {} s, {} of {} walks never fixed; \
+             mean error from the fix on {} m (walks that fix)",
+            r.time_to_fix_s.map_or("-".into(), |t| format!("{t:.1}")),
+            r.fix_failures,
+            r.traces,
+            fmt_m(r.mean_after_fix_m)
+        );
+    }
     for s in &r.skipped_traces {
         println!("skipped {}: {}", s.trace, s.error);
     }
