@@ -16,13 +16,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 a="${1?usage: cv-paired.sh \"A settings\" \"B settings\"}"
 b="${2?usage: cv-paired.sh \"A settings\" \"B settings\"}"
-floor="${FLOOR:-../shared/data/ilc/site1/F1}"
 seeds="${SEEDS:-0 1 2 3 4 5}"
-[ -d "$floor" ] || { echo "no floor directory at $floor (the public dataset is not here)" >&2; exit 1; }
-cargo build --release -q -p lodestone-mapping --example pf_floor
-bin=target/release/examples/pf_floor
-tmp="$(mktemp -d)"
-trap 'rm -rf "$tmp"' EXIT
+source scripts/cv-common.sh
 for f in 0 1 2 3 4; do
   args=()
   # shellcheck disable=SC2086 # the settings are word lists

@@ -14,12 +14,7 @@
 # About 2.5 minutes on 2 cores for site1/F1 (two folds at a time, maps built once per fold).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-floor="${FLOOR:-../shared/data/ilc/site1/F1}"
-[ -d "$floor" ] || { echo "no floor directory at $floor (the public dataset is not here)" >&2; exit 1; }
-cargo build --release -q -p lodestone-mapping --example pf_floor
-bin=target/release/examples/pf_floor
-tmp="$(mktemp -d)"
-trap 'rm -rf "$tmp"' EXIT
+source scripts/cv-common.sh
 for f in 0 1 2 3 4; do
   FOLD=$f "$bin" "$floor" validate seed=0 "$@" -- seed=1 "$@" -- seed=2 "$@" > "$tmp/fold$f" &
   if (( f % 2 == 1 )); then wait; fi
