@@ -429,9 +429,13 @@ fn main() -> anyhow::Result<()> {
                     let (pp, _) = lodestone_core::eval::score_at_waypoints(&shifted, &od);
                     return (pp.iter().map(|p| p.error_m).collect(), stats, dur, None);
                 }
-                let t0 = ev.first().map_or(0, |e| e.t_ns());
-                let ttf =
-                    lodestone_core::eval::time_to_fix_s(&pts, lodestone_mapping::eval::FIX_THRESHOLD_M, t0);
+                // (The walk's first event, as eval-floor counts it; not the CPU timer `t0`.)
+                let walk_t0 = ev.first().map_or(0, |e| e.t_ns());
+                let ttf = lodestone_core::eval::time_to_fix_s(
+                    &pts,
+                    lodestone_mapping::eval::FIX_THRESHOLD_M,
+                    walk_t0,
+                );
                 (pts.iter().map(|p| p.error_m).collect(), stats, dur, ttf)
             });
             best_cpu = best_cpu.min(t0.elapsed().as_secs_f64());
