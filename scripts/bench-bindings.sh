@@ -10,11 +10,12 @@ KLIB="$TOOLS/node_modules/kotlin-compiler/lib"
 [ -x "$KOTLINC" ] || { echo "run scripts/test-bindings.sh once first (installs kotlinc)"; exit 1; }
 T="$(mktemp -d)"
 trap 'rm -rf "$T"' EXIT
-cargo build --release --locked -p lodestone-ffi -p uniffi-bindgen -p lodestone-mapping
+cargo build --release --locked -p lodestone-ffi -p lodestone-mapping
+cargo build --profile bindgen --locked -p uniffi-bindgen
 LIB="$PWD/target/release/liblodestone_ffi.so"
 target/release/lodestone demo --out "$T/demo" >/dev/null
 target/release/lodestone map build --floorplan "$T/demo/floorplan.geojson" --out "$T/office.lsmap" "$T/demo/survey.mcap" >/dev/null
-target/release/uniffi-bindgen generate --library "$LIB" --language kotlin --out-dir "$T/kotlin" --no-format >/dev/null
+target/bindgen/uniffi-bindgen generate --library "$LIB" --language kotlin --out-dir "$T/kotlin" --no-format >/dev/null
 CP="/usr/share/java/jna.jar:$(ls "$KLIB"/kotlinx-coroutines-core-jvm*.jar | head -1)"
 "$KOTLINC" -nowarn -d "$T/bench.jar" -cp "$CP" "$T/kotlin/dev/lodestone/lodestone_ffi.kt" \
     android-demo/sdk/src/main/kotlin/dev/lodestone/*.kt ffi/benches/kotlin/SensorBench.kt 2>&1 | grep -v "^warning" || true

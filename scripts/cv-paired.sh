@@ -10,6 +10,7 @@
 #   bash scripts/cv-paired.sh "" "wcell=1"                    # defaults against one change
 #   bash scripts/cv-paired.sh "wifi=throttled" "wifi=throttled steps=3"
 #   SEEDS="0 1 2" FLOOR=path/to/floor bash scripts/cv-paired.sh "" "nu=8"
+#   A_BIN=/path/to/old/pf_floor bash scripts/cv-paired.sh "" ""  # another build as A (map changes)
 #
 # About a minute on 2 cores for site1/F1 (two folds at a time, maps built once per fold).
 set -euo pipefail
@@ -18,19 +19,31 @@ a="${1?usage: cv-paired.sh \"A settings\" \"B settings\"}"
 b="${2?usage: cv-paired.sh \"A settings\" \"B settings\"}"
 seeds="${SEEDS:-0 1 2 3 4 5}"
 source scripts/cv-common.sh
-for f in 0 1 2 3 4; do
-  args=()
+# Runs settings X at each seed with binary BIN (one group per seed, `--` between groups).
+runs() {
+  local bin="$1" x="$2" f="$3" args=()
   # shellcheck disable=SC2086 # the settings are word lists
-  for s in $seeds; do args+=(seed="$s" $a -- seed="$s" $b --); done
+  for s in $seeds; do args+=(seed="$s" $x --); done
   unset 'args[${#args[@]}-1]'
-  FOLD=$f PER_WALK=1 "$bin" "$floor" validate "${args[@]}" > "$tmp/fold$f" &
+  FOLD=$f PER_WALK=1 "$bin" "$floor" validate "${args[@]}"
+}
+for f in 0 1 2 3 4; do
+  # A and B from one binary alternate in one file; with A_BIN, each has its own.
+  if [ -n "${A_BIN:-}" ]; then
+    { runs "$A_BIN" "$a" $f > "$tmp/fold$f.a"; runs "$bin" "$b" $f > "$tmp/fold$f.b"; } &
+  else
+    args=()
+    # shellcheck disable=SC2086 # the settings are word lists
+    for s in $seeds; do args+=(seed="$s" $a -- seed="$s" $b --); done
+    unset 'args[${#args[@]}-1]'
+    FOLD=$f PER_WALK=1 "$bin" "$floor" validate "${args[@]}" > "$tmp/fold$f" &
+  fi
   if (( f % 2 == 1 )); then wait; fi
 done
 wait
 python3 - "$tmp" <<'PY'
 import glob, math, re, statistics, sys
-pairs = []  # (A's walk mean, B's walk mean) per walk run
-for name in sorted(glob.glob(sys.argv[1] + "/fold*")):
+def read_runs(name):
     runs, walks = [], []
     for line in open(name):
         m = re.match(r"walk +\d+: pf \[([^\]]*)\]", line)
@@ -39,9 +52,20 @@ for name in sorted(glob.glob(sys.argv[1] + "/fold*")):
         elif " mean " in line and " cpu " in line:
             runs.append(walks)
             walks = []
-    if len(runs) % 2:
-        sys.exit(f"{name}: an odd number of runs")
-    for ra, rb in zip(runs[::2], runs[1::2]):
+    return runs
+pairs = []  # (A's walk mean, B's walk mean) per walk run
+for f in range(5):
+    name = f"{sys.argv[1]}/fold{f}"
+    if glob.glob(name + ".a"):
+        ras, rbs = read_runs(name + ".a"), read_runs(name + ".b")
+        if len(ras) != len(rbs):
+            sys.exit(f"{name}: A and B ran {len(ras)} and {len(rbs)} times")
+    else:
+        runs = read_runs(name)
+        if len(runs) % 2:
+            sys.exit(f"{name}: an odd number of runs")
+        ras, rbs = runs[::2], runs[1::2]
+    for ra, rb in zip(ras, rbs):
         pairs += [(sum(x) / len(x), sum(y) / len(y)) for x, y in zip(ra, rb) if x and y]
 if len(pairs) < 2:
     sys.exit("fewer than two walk runs scored")

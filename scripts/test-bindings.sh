@@ -25,7 +25,8 @@ KLIB="$TOOLS/node_modules/kotlin-compiler/lib"
 
 T="$(mktemp -d)"
 trap 'rm -rf "$T"' EXIT
-cargo build --release --locked -p lodestone-ffi -p uniffi-bindgen -p lodestone-mapping
+cargo build --release --locked -p lodestone-ffi -p lodestone-mapping
+cargo build --profile bindgen --locked -p uniffi-bindgen
 LIB="$PWD/target/release/liblodestone_ffi.so"
 
 echo "== a map of the simulated office"
@@ -37,10 +38,10 @@ target/release/lodestone locate --map "$T/office.lsmap" --log "$T/demo/test.mcap
 export LODESTONE_PARITY_LOG="$T/demo/test.mcap" LODESTONE_PARITY_ESTIMATES="$T/estimates.mcap"
 
 echo "== bindings"
-target/release/uniffi-bindgen generate --library "$LIB" --language kotlin --out-dir "$T/kotlin" --no-format >/dev/null
-target/release/uniffi-bindgen generate --library "$LIB" --language python --out-dir "$T/python" --no-format >/dev/null
+target/bindgen/uniffi-bindgen generate --library "$LIB" --language kotlin --out-dir "$T/kotlin" --no-format >/dev/null
+target/bindgen/uniffi-bindgen generate --library "$LIB" --language python --out-dir "$T/python" --no-format >/dev/null
 # Swift: generated to prove the interface translates (no Swift compiler here).
-target/release/uniffi-bindgen generate --library "$LIB" --language swift --out-dir "$T/swift" --no-format >/dev/null
+target/bindgen/uniffi-bindgen generate --library "$LIB" --language swift --out-dir "$T/swift" --no-format >/dev/null
 test -s "$T/swift/lodestone_ffi.swift"
 cp "$LIB" "$T/python/"
 

@@ -45,8 +45,8 @@ val uniffiBindings by tasks.registering(Exec::class) {
     workingDir = repoRoot
     commandLine(
         "sh", "-c",
-        "cargo build --release -p lodestone-ffi -p uniffi-bindgen && " +
-            "target/release/uniffi-bindgen generate --library target/release/liblodestone_ffi.so " +
+        "cargo build --release -p lodestone-ffi && cargo build --profile bindgen -p uniffi-bindgen && " +
+            "target/bindgen/uniffi-bindgen generate --library target/release/liblodestone_ffi.so " +
             "--language kotlin --out-dir '${bindingsOut.get().asFile.path}'",
     )
 }

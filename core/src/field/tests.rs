@@ -308,6 +308,46 @@ fn detection_probability_recovers_a_known_edge() {
     assert!((f.predict(Vec2::new(10.0, 5.0)).mean_dbm - (-65.0)).abs() < 1.5);
 }
 
+/// A field's grids start on a multiple of the mean's 2 m cell, whatever the floor's corner and
+/// the observations, so the 2 m Wi-Fi lattice's points ((k + ½)·2 m) are cell centres; there the
+/// one-cell look-up gives the four-cell interpolation's prediction bit for bit.
+#[test]
+fn wifi_grids_are_aligned_with_the_lattice() {
+    use super::wifi::{ScanRecord, WifiMapConfig, WifiSurvey, build_field};
+    use crate::event::MacAddress;
+    use crate::geometry::{Aabb, Vec2};
+    let b = MacAddress(0x0200_0000_0002);
+    let mut survey = WifiSurvey::default();
+    for i in 0..60 {
+        let p = [3.37 + 0.45 * i as f64, -4.91 + 0.2 * i as f64];
+        survey.scans.push(ScanRecord { p, detected: alloc::vec![b], readings: alloc::vec![] });
+        survey.observations.entry(b).or_default().push((p, -55.0 - 0.4 * p[0] + 0.3 * p[1]));
+    }
+    let floor = Aabb { min: Vec2::new(-7.3, -11.9), max: Vec2::new(41.0, 17.0) };
+    let f = build_field(&survey, b, &floor, &WifiMapConfig::default()).unwrap();
+    let spec = f.grid.spec;
+    for o in spec.origin {
+        assert_eq!(o.rem_euclid(2.0), 0.0, "origin {:?}", spec.origin);
+    }
+    let mut centres = 0;
+    for kx in -5..25 {
+        for ky in -8..12 {
+            let p = Vec2::new((kx as f64 + 0.5) * 2.0, (ky as f64 + 0.5) * 2.0);
+            let (Some(a), Some(c)) = (spec.axis_inside(p.x, 0), spec.axis_inside(p.y, 1)) else { continue };
+            assert_eq!((a.2, c.2), (0.0, 0.0), "{p:?} is no cell centre");
+            let (idx, w) = spec.weights_of(a, c);
+            let (got, want) = (f.predict(p), f.predict_with(idx, w));
+            assert_eq!(
+                [got.mean_dbm, got.var_db2, got.p_detect].map(f64::to_bits),
+                [want.mean_dbm, want.var_db2, want.p_detect].map(f64::to_bits),
+                "{p:?}"
+            );
+            centres += 1;
+        }
+    }
+    assert!(centres > 100, "{centres} centres on the grid");
+}
+
 /// The path-loss mean carries the signal's fall-off into the space between survey paths: an
 /// access point midway between two corridors 20 m apart, readings only on the corridors. 3 m
 /// from it the true level is 12 dB above anything the corridors heard; the field with the

@@ -279,6 +279,10 @@ impl WifiField {
 pub struct LatticeAxes {
     x: Vec<Option<(u32, u32, f32)>>,
     y: Vec<Option<(u32, u32, f32)>>,
+    /// On an aligned grid: each column's cell index and each row's first cell (`usize::MAX`
+    /// off the grid).
+    cols: Vec<usize>,
+    rows: Vec<usize>,
 }
 
 /// What a field predicts at one position.
@@ -294,9 +298,24 @@ impl WifiField {
     /// Prediction at `p`; outside the field's grids, the prior (GP mean, prior variance).
     #[inline]
     pub fn predict(&self, p: Vec2) -> WifiPrediction {
-        match self.grid.spec.bilinear_inside(p) {
-            Some((idx, w)) => self.predict_with(idx, w),
-            None => self.prior(),
+        let spec = &self.grid.spec;
+        self.predict_axes(spec.axis_inside(p.x, 0), spec.axis_inside(p.y, 1))
+    }
+
+    /// The prediction from the two axes' parts of a look-up ([`GridSpec::axis_inside`]).
+    #[inline]
+    fn predict_axes(&self, ax: Option<(u32, u32, f32)>, ay: Option<(u32, u32, f32)>) -> WifiPrediction {
+        match (ax, ay) {
+            // On a cell centre (a grid aligned with the lattice that scores the scans): weights
+            // 1, 0, 0, 0, so the interpolation is that one cell's value, to the bit.
+            (Some((x0, _, 0.0)), Some((y0, _, 0.0))) => {
+                self.predict_cell(y0 as usize * self.grid.spec.nx as usize + x0 as usize)
+            }
+            (Some(a), Some(b)) => {
+                let (idx, w) = self.grid.spec.weights_of(a, b);
+                self.predict_with(idx, w)
+            }
+            _ => self.prior(),
         }
     }
 
@@ -318,13 +337,26 @@ impl WifiField {
         ax.extend(xs.iter().map(|&x| spec.axis_inside(x, 0)));
         ay.clear();
         ay.extend(ys.iter().map(|&y| spec.axis_inside(y, 1)));
+        // A grid aligned with the lattice (every point on a cell centre or off the grid, as
+        // the maps are built): each look-up is one cell's index, column part + row part.
+        // (One call of `f`, in one loop, so that it is inlined.)
+        let centred = |a: &Option<(u32, u32, f32)>| a.is_none_or(|(_, _, t)| t == 0.0);
+        let aligned = ax.iter().all(centred) && ay.iter().all(centred);
+        let nx = spec.nx as usize;
+        let (cols, rows) = (&mut axes.cols, &mut axes.rows);
+        cols.clear();
+        rows.clear();
+        if aligned {
+            cols.extend(ax.iter().map(|a| a.map_or(usize::MAX, |(x0, _, _)| x0 as usize)));
+            rows.extend(ay.iter().map(|a| a.map_or(usize::MAX, |(y0, _, _)| y0 as usize * nx)));
+        }
         for &(i, j) in at {
-            f(match (ax[i as usize], ay[j as usize]) {
-                (Some(a), Some(b)) => {
-                    let (idx, w) = spec.weights_of(a, b);
-                    self.predict_with(idx, w)
-                }
-                _ => self.prior(),
+            let (i, j) = (i as usize, j as usize);
+            f(if aligned {
+                let (c, r) = (cols[i], rows[j]);
+                if c != usize::MAX && r != usize::MAX { self.predict_cell(r + c) } else { self.prior() }
+            } else {
+                self.predict_axes(ax[i], ay[j])
             })
         }
     }
@@ -339,9 +371,22 @@ impl WifiField {
         }
     }
 
+    /// The prediction at one cell's centre: [`predict_with`](Self::predict_with) with weights
+    /// 1, 0, 0, 0, to the same bits (1·v = v, and adding 0·w = +0 changes nothing).
+    #[inline]
+    fn predict_cell(&self, i: usize) -> WifiPrediction {
+        let v = self.grid.cells[i];
+        let s = STD_STEP_DB * v[1] as f32 as f64;
+        WifiPrediction {
+            mean_dbm: RSSI_OFFSET_DBM + RSSI_STEP_DB * v[0] as f32 as f64,
+            var_db2: s * s + self.hyper.noise_var,
+            p_detect: v[2] as f32 as f64 * (1.0 / 255.0),
+        }
+    }
+
     /// The interpolated prediction from four cells and their weights.
     #[inline]
-    fn predict_with(&self, idx: [usize; 4], w: [f32; 4]) -> WifiPrediction {
+    pub(crate) fn predict_with(&self, idx: [usize; 4], w: [f32; 4]) -> WifiPrediction {
         let c = &self.grid.cells;
         let mut acc = [0.0f32; 3];
         for k in 0..4 {
@@ -437,16 +482,43 @@ pub fn build_field(
     if !(hi.x > lo.x && hi.y > lo.y) {
         return Err(FieldError::Invalid("observations lie outside the floor"));
     }
+    // The grids' corner on a multiple of the mean's cell: the cell centres are then the
+    // points (k + ½)·cell at which the localizer's Wi-Fi lattice of the same cell scores a
+    // scan, and each of its look-ups reads one cell instead of interpolating four
+    // ([`WifiField::predict_lattice`]).
+    if cfg.mean_cell_m.is_finite() && cfg.mean_cell_m > 0.0 {
+        let snap = |v: f64| libm::floor(v / cfg.mean_cell_m) * cfg.mean_cell_m;
+        lo = Vec2::new(snap(lo.x), snap(lo.y));
+    }
     let fine = GridSpec::covering(lo, hi, cfg.mean_cell_m);
     let coarse = GridSpec::covering(lo, hi, cfg.coarse_cell_m);
-    let mut mean_vals = gp.predict_mean_grid(fine.origin, fine.cell_m, fine.nx as usize, fine.ny as usize);
+    // Each cell's mean is the mean of the prediction at its four corners: the particles
+    // that a cell's value scores are spread over it, and the survey's positions (odometry
+    // between taps) blur the map by metres. (Measured: with the prediction at the centres
+    // instead, the paired CV's walks scored about 0.02 m worse, within two standard errors;
+    // ARCHITECTURE, "Signal maps".)
+    let (cx, cy) = (fine.nx as usize + 1, fine.ny as usize + 1);
+    let h = 0.5 * fine.cell_m;
+    let corner_origin = [fine.origin[0] - h, fine.origin[1] - h];
+    let mut corners = gp.predict_mean_grid(corner_origin, fine.cell_m, cx, cy);
     if let Some((m, _)) = &path_loss {
-        for iy in 0..fine.ny {
-            for ix in 0..fine.nx {
-                mean_vals[iy as usize * fine.nx as usize + ix as usize] += m.at(fine.center(ix, iy));
+        for iy in 0..cy {
+            for ix in 0..cx {
+                let at = [
+                    corner_origin[0] + (ix as f64 + 0.5) * fine.cell_m,
+                    corner_origin[1] + (iy as f64 + 0.5) * fine.cell_m,
+                ];
+                corners[iy * cx + ix] += m.at(at);
             }
         }
     }
+    let mean_vals: Vec<f64> = (0..fine.ny as usize)
+        .flat_map(|iy| (0..fine.nx as usize).map(move |ix| (ix, iy)))
+        .map(|(ix, iy)| {
+            let (r0, r1) = (iy * cx, (iy + 1) * cx);
+            0.25 * (corners[r0 + ix] + corners[r0 + ix + 1] + corners[r1 + ix] + corners[r1 + ix + 1])
+        })
+        .collect();
     let std_vals: Vec<f64> = gp
         .predict_grid(coarse.origin, coarse.cell_m, coarse.nx as usize, coarse.ny as usize)
         .into_iter()

@@ -791,6 +791,14 @@ impl Cells {
     /// sorted map otherwise.
     fn of(pos: &[Vec2], cell: f64, bilinear: bool) -> Cells {
         let cell = lattice_cell(cell);
+        if !bilinear && let Some(out) = Self::of_centres(pos, cell) {
+            return out;
+        }
+        Self::of_any(pos, cell, bilinear)
+    }
+
+    /// [`of`](Self::of) for any cloud and either look-up.
+    fn of_any(pos: &[Vec2], cell: f64, bilinear: bool) -> Cells {
         // Lattice coordinates of a position: nodes at multiples of `cell` (bilinear), cell
         // centres otherwise.
         let shift = if bilinear { 0.0 } else { 0.5 };
@@ -857,6 +865,49 @@ impl Cells {
             }
         }
         out
+    }
+
+    /// [`of`](Self::of) without interpolation, for the usual cloud: every coordinate within
+    /// a billion cells of the origin and a bounding box of at most 65 536 cells (else
+    /// `None`). The same nodes in the same order, from 32-bit keys found with the box in one
+    /// pass (no saturating arithmetic: nothing can overflow in that range).
+    fn of_centres(pos: &[Vec2], cell: f64) -> Option<Cells> {
+        const LIMIT: f64 = 1e9;
+        let inv = 1.0 / cell;
+        // floor(g) for |g| < 1e9 (the truncation is exact there).
+        let floor = |g: f64| {
+            let t = g as i32;
+            t - (f64::from(t) > g) as i32
+        };
+        let mut keys: Vec<(i32, i32)> = Vec::with_capacity(pos.len());
+        let (mut lo, mut hi) = ((i32::MAX, i32::MAX), (i32::MIN, i32::MIN));
+        for p in pos {
+            let (gx, gy) = (p.x * inv, p.y * inv);
+            // (NaN fails too.)
+            if !(gx.abs() < LIMIT && gy.abs() < LIMIT) {
+                return None;
+            }
+            let k = (floor(gx), floor(gy));
+            lo = (lo.0.min(k.0), lo.1.min(k.1));
+            hi = (hi.0.max(k.0), hi.1.max(k.1));
+            keys.push(k);
+        }
+        if keys.is_empty() {
+            return None;
+        }
+        // (Spans below 2·10⁹: no overflow.)
+        let (w, h) = ((hi.0 - lo.0) as usize + 1, (hi.1 - lo.1) as usize + 1);
+        if w.saturating_mul(h) > 65_536 {
+            return None;
+        }
+        let mut ids = alloc::vec![u32::MAX; w * h];
+        let mut out = Cells { node: Vec::with_capacity(pos.len()), corners: Vec::new(), centres: Vec::new() };
+        for &(kx, ky) in &keys {
+            let slot = &mut ids[(ky - lo.1) as usize * w + (kx - lo.0) as usize];
+            let k = (i64::from(kx), i64::from(ky));
+            out.node.push(node_id(slot, &mut out.centres, || lattice_point(k, cell, 0.5)));
+        }
+        Some(out)
     }
 
     /// Adds each particle's interpolated share of `per_node` to `ll`.

@@ -504,6 +504,44 @@ fn cells_spread_node_values_to_particles() {
     }
 }
 
+/// The usual cloud's index (`Cells::of_centres`: 32-bit keys, one pass) gives the nodes, in
+/// the same order, and the centres of the general index (`Cells::of_any`), on clouds around
+/// the origin, far from it, on cell boundaries, and with negative coordinates; a cloud out of
+/// its range is left to the general index.
+#[test]
+fn cells_of_the_usual_cloud_match_the_general_index() {
+    let frac = |x: f64| x - x.floor();
+    for (cx, cy, spread) in [(0.0, 0.0, 30.0), (-1.0e6, 3.0e5, 80.0), (5.0, -7.0, 0.0), (-1.0e3, -2.0, 400.0)]
+    {
+        for cell in [2.0, 1.0, 0.7] {
+            let mut pos: Vec<Vec2> = (0..700)
+                .map(|i| {
+                    let (u, v) = (frac(i as f64 * 0.618_034), frac(i as f64 * 0.754_878));
+                    Vec2::new(cx + spread * (u - 0.5), cy + spread * (v - 0.5))
+                })
+                .collect();
+            // Points exactly on cell boundaries.
+            pos.extend([
+                Vec2::new(cx.floor(), cy.floor()),
+                Vec2::new(cx.floor() - cell, cy.floor() + 2.0 * cell),
+            ]);
+            let general = Cells::of_any(&pos, cell, false);
+            match Cells::of_centres(&pos, cell) {
+                Some(fast) => {
+                    assert_eq!(fast.node, general.node, "{cx} {cy} {spread} {cell}");
+                    assert_eq!(fast.centres, general.centres);
+                }
+                // Only a box too large for the dense index.
+                None => assert!(spread / cell > 200.0, "{cx} {cy} {spread} {cell}"),
+            }
+        }
+    }
+    let far = [Vec2::new(1.0, 1.0), Vec2::new(3.0e9, 0.0)];
+    assert!(Cells::of_centres(&far, 2.0).is_none());
+    assert!(Cells::of_centres(&[Vec2::new(f64::NAN, 0.0)], 2.0).is_none());
+    assert!(Cells::of_centres(&[], 2.0).is_none());
+}
+
 /// After a resampling, a history entry's position j is the past position of particle j's
 /// ancestor, so a Wi-Fi reading from before the resampling scores each particle where its
 /// own lineage was (it scored an unrelated particle's position before this was kept).
