@@ -19,24 +19,24 @@ a="${1?usage: cv-paired.sh \"A settings\" \"B settings\"}"
 b="${2?usage: cv-paired.sh \"A settings\" \"B settings\"}"
 seeds="${SEEDS:-0 1 2 3 4 5}"
 source scripts/cv-common.sh
-# Runs settings X at each seed with binary BIN (one group per seed, `--` between groups).
+# runs BIN FOLD SETTINGS...: binary BIN on fold FOLD, each of the settings at each seed in
+# turn (one group each, `--` between groups).
 runs() {
-  local bin="$1" x="$2" f="$3" args=()
-  # shellcheck disable=SC2086 # the settings are word lists
-  for s in $seeds; do args+=(seed="$s" $x --); done
+  local bin="$1" f="$2" args=() s x
+  shift 2
+  for s in $seeds; do
+    # shellcheck disable=SC2086 # the settings are word lists
+    for x in "$@"; do args+=(seed="$s" $x --); done
+  done
   unset 'args[${#args[@]}-1]'
   FOLD=$f PER_WALK=1 "$bin" "$floor" validate "${args[@]}"
 }
 for f in 0 1 2 3 4; do
   # A and B from one binary alternate in one file; with A_BIN, each has its own.
   if [ -n "${A_BIN:-}" ]; then
-    { runs "$A_BIN" "$a" $f > "$tmp/fold$f.a"; runs "$bin" "$b" $f > "$tmp/fold$f.b"; } &
+    { runs "$A_BIN" $f "$a" > "$tmp/fold$f.a"; runs "$bin" $f "$b" > "$tmp/fold$f.b"; } &
   else
-    args=()
-    # shellcheck disable=SC2086 # the settings are word lists
-    for s in $seeds; do args+=(seed="$s" $a -- seed="$s" $b --); done
-    unset 'args[${#args[@]}-1]'
-    FOLD=$f PER_WALK=1 "$bin" "$floor" validate "${args[@]}" > "$tmp/fold$f" &
+    runs "$bin" $f "$a" "$b" > "$tmp/fold$f" &
   fi
   if (( f % 2 == 1 )); then wait; fi
 done

@@ -50,14 +50,6 @@ impl GridSpec {
         self.weights((p.x - self.origin[0]) * inv, (p.y - self.origin[1]) * inv)
     }
 
-    /// [`bilinear`](Self::bilinear), or `None` when `p` is outside the grid.
-    #[inline]
-    pub fn bilinear_inside(&self, p: Vec2) -> Option<([usize; 4], [f32; 4])> {
-        let inv = 1.0 / self.cell_m;
-        let (gx, gy) = ((p.x - self.origin[0]) * inv, (p.y - self.origin[1]) * inv);
-        (gx >= 0.0 && gy >= 0.0 && gx <= self.nx as f64 && gy <= self.ny as f64).then(|| self.weights(gx, gy))
-    }
-
     /// Weights at grid coordinates (cells from the origin corner). In f32: grid coordinates
     /// are small numbers, and f32 keeps them to well under a millimetre.
     #[inline]
@@ -74,9 +66,9 @@ impl GridSpec {
         (i0, (i0 + 1).min(n - 1), f - i0 as f32)
     }
 
-    /// One axis (0: x, 1: y) of [`bilinear_inside`](Self::bilinear_inside) at coordinate
-    /// `v`: its part of the weights, or `None` when `v` lies off the grid on that axis (a
-    /// point is inside when it is inside on both).
+    /// One axis (0: x, 1: y) of [`bilinear`](Self::bilinear) at coordinate `v`: its part of
+    /// the weights, or `None` when `v` lies off the grid on that axis (a point is inside when
+    /// it is inside on both; [`weights_of`](Self::weights_of) joins the two parts).
     #[inline]
     pub fn axis_inside(&self, v: f64, axis: usize) -> Option<(u32, u32, f32)> {
         let inv = 1.0 / self.cell_m;

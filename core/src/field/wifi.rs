@@ -497,18 +497,20 @@ pub fn build_field(
     // between taps) blur the map by metres. (Measured: with the prediction at the centres
     // instead, the paired CV's walks scored about 0.02 m worse, within two standard errors;
     // ARCHITECTURE, "Signal maps".)
-    let (cx, cy) = (fine.nx as usize + 1, fine.ny as usize + 1);
+    // The corners as the centres of a grid shifted by half a cell, one more each way.
     let h = 0.5 * fine.cell_m;
-    let corner_origin = [fine.origin[0] - h, fine.origin[1] - h];
-    let mut corners = gp.predict_mean_grid(corner_origin, fine.cell_m, cx, cy);
+    let at_corners = GridSpec {
+        origin: [fine.origin[0] - h, fine.origin[1] - h],
+        nx: fine.nx + 1,
+        ny: fine.ny + 1,
+        ..fine
+    };
+    let cx = at_corners.nx as usize;
+    let mut corners = gp.predict_mean_grid(at_corners.origin, at_corners.cell_m, cx, at_corners.ny as usize);
     if let Some((m, _)) = &path_loss {
-        for iy in 0..cy {
-            for ix in 0..cx {
-                let at = [
-                    corner_origin[0] + (ix as f64 + 0.5) * fine.cell_m,
-                    corner_origin[1] + (iy as f64 + 0.5) * fine.cell_m,
-                ];
-                corners[iy * cx + ix] += m.at(at);
+        for iy in 0..at_corners.ny {
+            for ix in 0..at_corners.nx {
+                corners[iy as usize * cx + ix as usize] += m.at(at_corners.center(ix, iy));
             }
         }
     }
