@@ -30,11 +30,14 @@
 //!   stride mean cancels the yaw sway of hand and hips at the stride frequency). So the gyro
 //!   carries the heading through turns without the window's lag, and a single wrong phase
 //!   cannot flip it (the thesis's "direction flips" failure, §6.1.3). A persistent
-//!   disagreement (a re-grip) re-seeds the offset. When the phone is held in front (its +y
-//!   axis near horizontal) and the gait direction agrees with +y, the offset is pulled to +y:
-//!   the pose is a far less noisy direction cue than the DFT phase, which then only confirms
-//!   it (and resolves landscape grips, pockets and backward walking). Before any direction
-//!   has been measured, such a phone's +y is the heading.
+//!   disagreement re-seeds the offset. When the phone is held in front (its +y axis near
+//!   horizontal, or in a landscape grip its raised side edge) and the gait direction agrees
+//!   with that axis, the offset is pulled to it: the pose is a far less noisy direction cue
+//!   than the DFT phase, which then only confirms it (and resolves pockets and backward
+//!   walking). Before any direction has been measured, that axis is the heading. A re-grip
+//!   of a phone held tilted in front (a turn about the screen's normal, which leaves minus
+//!   the normal's horizontal part pointing forward) is seen in the attitude and turns the
+//!   offset at once, before the gait can measure the new grip.
 //! - **Step length** L = s·f_ref·(1 − α + α·f/f_ref): α = 1 is the walk-ratio model (step
 //!   length proportional to cadence for one person, Sekiya & Nagasaki 1998), α = 0 a constant
 //!   stride; the per-user scale `s` and α are estimated by later stages (calibration on survey
@@ -151,6 +154,26 @@ pub struct GaitStats {
     pub resets: u64,
     pub direction_reseeds: u64,
     pub ambiguous_directions: u64,
+    /// Re-grips seen in the device's attitude (a turn of the phone about its screen's normal
+    /// while held in front), each carried into the walking direction at once.
+    pub regrips: u64,
+}
+
+/// Analysis ticks a re-grip is followed after the grip last moved (3° a tick or more).
+const GRIP_SETTLE_TICKS: u32 = 8;
+
+/// How a phone held in front sits in the hand ([`GaitOdometry`]'s re-grip tracking).
+#[derive(Debug, Clone, Copy)]
+struct Grip {
+    /// The azimuth of the world's up in the screen's plane (rad): the reference, which
+    /// follows a settled grip slowly and a re-grip tick by tick.
+    azimuth: f64,
+    /// The screen's forward direction (minus its normal's horizontal part) relative to the
+    /// device twist yaw (unit vector), with `azimuth`.
+    forward: (f64, f64),
+    /// Ticks left to follow a re-grip in progress (0: settled).
+    following: u32,
+    last_azimuth: f64,
 }
 
 /// The odometry: orientation filter + sliding DFTs + step logic.
@@ -186,6 +209,8 @@ pub struct GaitOdometry {
     /// Smoothed walking direction relative to the device twist yaw (unit vector).
     relative_dir: Option<(f64, f64)>,
     disagreements: u32,
+    /// How a phone held in front sits in the hand (None out of that pose).
+    grip: Option<Grip>,
     stats: GaitStats,
 }
 
@@ -223,6 +248,7 @@ impl GaitOdometry {
             yaw_head: 0,
             relative_dir: None,
             disagreements: 0,
+            grip: None,
             stats: GaitStats::default(),
         }
     }
@@ -254,11 +280,8 @@ impl GaitOdometry {
             // Before the gait has shown a direction: a phone held in front points where the
             // person walks.
             None => {
-                let y_world = self.orientation.attitude() * Vector3::y();
-                if y_world.z.abs() >= 0.77 {
-                    return None;
-                }
-                return Some(libm::atan2(y_world.y, y_world.x));
+                let (x, y) = self.front_axis()?;
+                return Some(libm::atan2(y, x));
             }
         };
         // Walking straight, the device's yaw averaged over the last stride: the yaw sway of
@@ -533,9 +556,104 @@ impl GaitOdometry {
         })
     }
 
+    /// Where a phone held in front points (world, horizontal unit vector): its top (+y), or
+    /// in a landscape grip the side edge (±x) that is raised most — a phone held to be read
+    /// leans back toward the face, so its edge away from the walker is its highest. A phone
+    /// within 8° of flat has no raised edge and counts as upright (+y). None when that axis is
+    /// more than 50° from horizontal (the phone upright, or along the leg in a pocket).
+    fn front_axis(&self) -> Option<(f64, f64)> {
+        let q = self.orientation.attitude();
+        let y = q * Vector3::y();
+        let x = q * Vector3::x();
+        let axis = if x.z.abs() > y.z.abs() && x.z.abs() >= 0.14 { x * x.z.signum() } else { y };
+        if axis.z.abs() >= 0.77 {
+            return None;
+        }
+        let n = libm::sqrt(axis.x * axis.x + axis.y * axis.y);
+        Some((axis.x / n, axis.y / n))
+    }
+
+    /// Carries a re-grip into the walking direction at once; true while one is followed. A
+    /// phone held in front and tilted toward the face has its screen's normal leaning back
+    /// toward the walker, so minus the normal's horizontal part points forward. A re-grip
+    /// (portrait to landscape and back) turns the phone about that normal: it leaves this
+    /// direction where it was, while the device's twist yaw, and with it the walking direction
+    /// relative to the yaw, moves by about the turn. The turn shows in the azimuth of the
+    /// world's up within the screen's plane: when it moves more than 30° from its slowly
+    /// followed reference, the relative walking direction turns with the forward direction's
+    /// change relative to the yaw, tick by tick, until the grip has been still for
+    /// [`GRIP_SETTLE_TICKS`]. Without this the gait's own direction needed a stride after the
+    /// re-grip and two disagreeing measurements: four or five steps about 90° off.
+    fn follow_grip(&mut self) -> bool {
+        let q = self.orientation.attitude();
+        let up = q.inverse() * Vector3::z();
+        let in_screen = libm::sqrt(up.x * up.x + up.y * up.y);
+        // Held in front: screen up within 75° of the sky, tilted at least 15° from flat (below
+        // that the azimuth and the normal's lean are noise; the public traces' phones are held
+        // within about 6° of flat). Out of that pose the grip is forgotten, so that a tick is
+        // never compared with a grip from before the phone was laid flat or lowered (compared
+        // across such spells at an 11° limit, 38 of site1/F1's 84 survey walks showed a false
+        // re-grip; now 2 do).
+        if up.z < 0.26 || in_screen < 0.26 {
+            self.grip = None;
+            return false;
+        }
+        let azimuth = libm::atan2(up.x, up.y);
+        let normal = q * Vector3::z();
+        let n = libm::sqrt(normal.x * normal.x + normal.y * normal.y);
+        let (yc, ys) = self.twist_yaw();
+        let (fx, fy) = (-normal.x / n, -normal.y / n);
+        let forward = (yc * fx + ys * fy, yc * fy - ys * fx);
+        let Some(grip) = self.grip.as_mut() else {
+            self.grip = Some(Grip { azimuth, forward, following: 0, last_azimuth: azimuth });
+            return false;
+        };
+        let step = crate::math::wrap_angle(azimuth - grip.last_azimuth).abs();
+        grip.last_azimuth = azimuth;
+        let change = crate::math::wrap_angle(azimuth - grip.azimuth);
+        let regrip = grip.following == 0 && change.abs() > 30f64.to_radians();
+        if grip.following > 0 || regrip {
+            // Rotate by the forward direction's change: new = old · (forward / reference).
+            // The increments telescope: over a whole re-grip the walking direction turns by
+            // the change between its first and its last tick.
+            let r = grip.forward;
+            let (dc, ds) = (forward.0 * r.0 + forward.1 * r.1, forward.1 * r.0 - forward.0 * r.1);
+            if let Some((rc, rs)) = self.relative_dir {
+                self.relative_dir = Some((rc * dc - rs * ds, rs * dc + rc * ds));
+            }
+            grip.azimuth = azimuth;
+            grip.forward = forward;
+            // Followed until the grip has been still for GRIP_SETTLE_TICKS.
+            if regrip || step > 3f64.to_radians() {
+                grip.following = GRIP_SETTLE_TICKS;
+            } else {
+                grip.following -= 1;
+            }
+            if regrip {
+                self.stats.regrips += 1;
+                self.disagreements = 0;
+            }
+            true
+        } else {
+            // Settled: the reference follows slowly (about 1.3 s at 15 Hz), so that a re-grip
+            // (a quarter turn in about a second) leaves it behind instead of dragging it along.
+            let r = grip.forward;
+            let (c, s) = (r.0 * 0.95 + forward.0 * 0.05, r.1 * 0.95 + forward.1 * 0.05);
+            let norm = libm::sqrt(c * c + s * s).max(1e-12);
+            grip.azimuth += 0.05 * change;
+            grip.forward = (c / norm, s / norm);
+            false
+        }
+    }
+
     /// Measures the walking direction at the step frequency and folds it into the smoothed
     /// device-frame direction.
     fn update_direction(&mut self, omega: f64, filled: usize) {
+        // While a re-grip is followed, the stride's phasors, its mean yaw and the phone's +y
+        // mix the grips before and after: no measurement.
+        if self.follow_grip() {
+            return;
+        }
         // Over the last stride (two steps) only: fresh after a turn or a re-grip, and the
         // sideways sway at half the step frequency cancels over a whole stride.
         let m = (libm::round(4.0 * PI / omega) as usize).clamp(1, filled.max(1));
@@ -570,13 +688,10 @@ impl GaitOdometry {
         let (yc, ys) = self.mean_yaw(m);
         let relative = |x: f64, y: f64| (yc * x + ys * y, yc * y - ys * x);
         let d = relative(wx, wy);
-        // Pose prior: a phone held in front points its top (+y) where the person walks. Used
-        // when the y axis is within 50° of horizontal and the gait direction agrees with it.
-        let y_world = self.orientation.attitude() * Vector3::y();
-        let prior = (y_world.z.abs() < 0.77).then(|| {
-            let n = libm::sqrt(y_world.x * y_world.x + y_world.y * y_world.y);
-            relative(y_world.x / n, y_world.y / n)
-        });
+        // Pose prior: a phone held in front points its top (+y, or in landscape its raised side
+        // edge) where the person walks. Used when that axis is within 50° of horizontal and
+        // the gait direction agrees with it.
+        let prior = self.front_axis().map(|(x, y)| relative(x, y));
         let agree = |a: (f64, f64), b: (f64, f64)| a.0 * b.0 + a.1 * b.1 > 0.5;
         let target = match prior {
             Some(p) if agree(p, d) => p,

@@ -14,7 +14,8 @@ fn sim(seconds: f64, carry: Carry, imu_hz: f64, seed: u64) -> SimOutput {
 fn hand_walks_count_steps_and_keep_heading() {
     // 10-minute walks, phone in hand, 16 and 50 Hz, several seeds (measured with
     // `--example odometry_report`: step count −0.1…−0.6 %, median heading error 3.0–4.3°,
-    // p90 19–23°). The bounds are the odometry issue's acceptance.
+    // p90 13–18°; 19–23° before landscape re-grips were followed in the attitude). The bounds
+    // are the odometry issue's acceptance.
     for hz in [16.0, 50.0] {
         for seed in [1, 2] {
             let r = evaluate(
@@ -161,4 +162,63 @@ fn a_walk_under_way_when_the_log_starts_moves_after_the_short_window() {
     // The whole window first (the behaviour before min_window_s): no step for 2.5 s.
     let (first_full, _) = run(GaitConfig { min_window_s: cfg.window_s, ..cfg });
     assert!(first_full.is_some_and(|f| f >= cfg.window_s), "{first_full:?}");
+}
+
+#[test]
+fn landscape_regrips_turn_the_walking_direction_at_once() {
+    // The simulated hand carriage turns the phone to landscape every 40–90 s (for 8–20 s) and
+    // back. The re-grips are found in the truth: the walking direction relative to the
+    // device's twist yaw moves by more than 45° within 1.5 s. Over the steps of the 4 s from
+    // each onset, before re-grips were followed in the attitude (the gait alone had to measure
+    // the new grip): mean heading error 26.2 / 29.8°, p90 101 / 94°, 22 of 93 / 21 of 86
+    // steps over 45° (seeds 1 / 2). Followed: 11.4 / 16.3°, p90 34 / 32°, 2 / 7 steps.
+    use crate::event::TruthPose;
+    use crate::math::wrap_angle;
+    use crate::orientation::twist_yaw;
+    for seed in [1, 2] {
+        let out = sim(600.0, Carry::Hand, 50.0, seed);
+        let poses: Vec<TruthPose> = out
+            .events
+            .iter()
+            .filter_map(|e| if let SensorEvent::TruthPose(p) = e { Some(*p) } else { None })
+            .collect();
+        let relative = |p: &TruthPose| {
+            let [w, x, y, z] = p.world_from_device_wxyz.unwrap();
+            let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+            wrap_angle(p.heading_world_rad - twist_yaw(&q))
+        };
+        let mut regrips: Vec<TimeNs> = Vec::new();
+        for (i, p) in poses.iter().enumerate() {
+            let Some(q) = poses[i..].iter().find(|q| q.t_ns >= p.t_ns + 1_500_000_000) else { break };
+            if wrap_angle(relative(q) - relative(p)).abs() > 45f64.to_radians()
+                && regrips.last().is_none_or(|&t| q.t_ns > t + 5_000_000_000)
+            {
+                regrips.push(p.t_ns);
+            }
+        }
+        assert!(regrips.len() >= 6, "seed {seed}: {} re-grips in the truth", regrips.len());
+        let mut odo = GaitOdometry::new(GaitConfig::default(), OrientationConfig::default());
+        let mut errs = Vec::new();
+        for e in &out.events {
+            let Some(s) = odo.push(e) else { continue };
+            if regrips.iter().any(|&t| s.t_ns >= t && s.t_ns < t + 4_000_000_000) {
+                let k = poses.partition_point(|p| p.t_ns <= s.t_ns).saturating_sub(1);
+                errs.push(wrap_angle(s.heading_world_rad - poses[k].heading_world_rad).abs().to_degrees());
+            }
+        }
+        errs.sort_by(f64::total_cmp);
+        assert!(errs.len() > 30, "seed {seed}: {} steps after re-grips", errs.len());
+        let mean = errs.iter().sum::<f64>() / errs.len() as f64;
+        let p90 = errs[errs.len() * 9 / 10];
+        assert!(
+            mean < 20.0 && p90 < 50.0,
+            "seed {seed}: heading error after re-grips mean {mean:.1}°, p90 {p90:.1}°"
+        );
+        assert!(
+            odo.stats().regrips as usize >= regrips.len(),
+            "seed {seed}: {} re-grips followed of {}",
+            odo.stats().regrips,
+            regrips.len()
+        );
+    }
 }
