@@ -372,6 +372,12 @@ impl GaitOdometry {
 
     /// Feeds one event; returns a step when one completed.
     pub fn push(&mut self, ev: &SensorEvent) -> Option<StepEvent> {
+        // A phone standing still reads one place's field again and again: each reading would
+        // count as new evidence for the heading while all share that place's disturbance, so
+        // the compass waits for the next step (once walking has shown a direction; before, the
+        // heading has nothing else). Only `Still`: while the phone is handled it turns, and
+        // holding then lost 0.27 m on site1/F1's cross-validation.
+        self.orientation.hold_magnetic_updates(self.motion == Motion::Still && self.relative_dir.is_some());
         let used = self.orientation.push(ev);
         let SensorEvent::Accel(a) = ev else { return None };
         if !used || !self.orientation.is_initialised() {

@@ -137,6 +137,7 @@ pub struct OrientationFilter {
     last_accel_t: Option<TimeNs>,
     last_mag_t: Option<TimeNs>,
     pending_mag: Option<Vector3<f64>>,
+    hold_mag: bool,
     last_mag_update_t: Option<TimeNs>,
     last_os_update_t: Option<TimeNs>,
     accel_lowpass: Option<Vector3<f64>>,
@@ -192,6 +193,7 @@ impl OrientationFilter {
             last_accel_t: None,
             last_mag_t: None,
             pending_mag: None,
+            hold_mag: false,
             last_mag_update_t: None,
             last_os_update_t: None,
             accel_lowpass: None,
@@ -204,6 +206,14 @@ impl OrientationFilter {
             mag_freeze: FreezeDetector::default(),
             stats: OrientationStats::default(),
         }
+    }
+
+    /// Holds the magnetic heading updates (true) or lets them run (false, the default). While
+    /// the device stays in one place its readings share one disturbance: the caller (the gait
+    /// odometry, when it sees the phone still) holds them, and the gyro carries the yaw. A
+    /// filter without gyroscope samples ignores the hold.
+    pub fn hold_magnetic_updates(&mut self, hold: bool) {
+        self.hold_mag = hold;
     }
 
     /// `world_from_device`.
@@ -295,7 +305,8 @@ impl OrientationFilter {
                 let due = self
                     .last_mag_update_t
                     .is_none_or(|l| crate::event::dt_s(t, l) >= self.cfg.mag_update_interval_s);
-                if self.initialised && due {
+                // Held only with a gyroscope: without one the compass is all the yaw has.
+                if self.initialised && due && !(self.hold_mag && self.has_gyro) {
                     self.last_mag_update_t = Some(t);
                     self.mag_update(x);
                 } else {

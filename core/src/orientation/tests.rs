@@ -189,3 +189,35 @@ fn block_covariance_propagation_equals_the_full_product() {
     propagate_covariance(&mut p, &g);
     assert!((p - want).abs().max() < 1e-14, "{}", (p - want).abs().max());
 }
+
+#[test]
+fn held_magnetic_updates_leave_the_yaw_to_the_gyro() {
+    // A still device in a place whose field points 0.4 rad off the Earth's: updated, the yaw
+    // follows the disturbance; held (the odometry holds them while the phone stands in one
+    // place), it stays where the clean readings put it. Without a gyroscope the compass is all
+    // the yaw has, and the hold is ignored.
+    let truth = UnitQuaternion::from_euler_angles(0.0, 0.0, 0.5);
+    let disturbed = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.4)
+        .transform_vector(&Vector3::new(0.0, 25.0, -43.3));
+    let a = truth.inverse_transform_vector(&Vector3::new(0.0, 0.0, G));
+    let m = truth.inverse_transform_vector(&disturbed);
+    let moved = |gyro: bool, hold: bool| {
+        let mut f = OrientationFilter::new(OrientationConfig::default());
+        feed_static(&mut f, truth, 2.0, gyro);
+        f.hold_magnetic_updates(hold);
+        let before = f.attitude();
+        for i in 101..=600 {
+            let t = i * 20_000_000;
+            f.push(&SensorEvent::Accel(v3(t, a)));
+            if gyro {
+                f.push(&SensorEvent::Gyro(v3(t, Vector3::new(1e-4 * (i % 3) as f64, 0.0, 0.0))));
+            }
+            f.push(&SensorEvent::Mag(v3(t, m)));
+        }
+        f.attitude().angle_to(&before)
+    };
+    let (updated, held, no_gyro) = (moved(true, false), moved(true, true), moved(false, true));
+    assert!(updated > 0.05, "updated: the yaw moved {updated} rad");
+    assert!(held < 0.01, "held: the yaw moved {held} rad");
+    assert!(no_gyro > 0.05, "held without a gyroscope: the yaw moved {no_gyro} rad");
+}
