@@ -171,7 +171,7 @@ fn landscape_regrips_turn_the_walking_direction_at_once() {
     // device's twist yaw moves by more than 45° within 1.5 s. Over the steps of the 4 s from
     // each onset, before re-grips were followed in the attitude (the gait alone had to measure
     // the new grip): mean heading error 26.2 / 29.8°, p90 101 / 94°, 22 of 93 / 21 of 86
-    // steps over 45° (seeds 1 / 2). Followed: 11.4 / 16.3°, p90 34 / 32°, 2 / 7 steps.
+    // steps over 45° (seeds 1 / 2). Followed: 11.3 / 16.2°, p90 34 / 31°, 2 / 7 steps.
     use crate::event::TruthPose;
     use crate::math::wrap_angle;
     use crate::orientation::twist_yaw;
