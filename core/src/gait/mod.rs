@@ -159,6 +159,14 @@ pub struct GaitStats {
     pub regrips: u64,
 }
 
+/// The unit vector a share `w` of the way from unit vector `a` to `b` (their weighted sum,
+/// normalised).
+fn blend_unit(a: (f64, f64), b: (f64, f64), w: f64) -> (f64, f64) {
+    let (c, s) = (a.0 * (1.0 - w) + b.0 * w, a.1 * (1.0 - w) + b.1 * w);
+    let norm = libm::sqrt(c * c + s * s).max(1e-12);
+    (c / norm, s / norm)
+}
+
 /// Analysis ticks a re-grip is followed after the grip last moved (3° a tick or more).
 const GRIP_SETTLE_TICKS: u32 = 8;
 
@@ -643,11 +651,8 @@ impl GaitOdometry {
         } else {
             // Settled: the reference follows slowly (about 1.3 s at 15 Hz), so that a re-grip
             // (a quarter turn in about a second) leaves it behind instead of dragging it along.
-            let r = grip.forward;
-            let (c, s) = (r.0 * 0.95 + forward.0 * 0.05, r.1 * 0.95 + forward.1 * 0.05);
-            let norm = libm::sqrt(c * c + s * s).max(1e-12);
             grip.azimuth += 0.05 * change;
-            grip.forward = (c / norm, s / norm);
+            grip.forward = blend_unit(grip.forward, forward, 0.05);
             false
         }
     }
@@ -707,10 +712,7 @@ impl GaitOdometry {
             None => self.relative_dir = Some(target),
             Some(cur) if agree(cur, d) => {
                 self.disagreements = 0;
-                let w = 0.15 + 0.25 * cos.abs();
-                let (c, s) = (cur.0 * (1.0 - w) + target.0 * w, cur.1 * (1.0 - w) + target.1 * w);
-                let norm = libm::sqrt(c * c + s * s).max(1e-12);
-                self.relative_dir = Some((c / norm, s / norm));
+                self.relative_dir = Some(blend_unit(cur, target, 0.15 + 0.25 * cos.abs()));
             }
             Some(_) => {
                 self.disagreements += 1;

@@ -20,19 +20,24 @@ pub struct OdoReport {
     pub p90_heading_err_deg: f64,
 }
 
-fn truth_at(poses: &[TruthPose], t: TimeNs) -> &TruthPose {
+/// The truth pose in force at `t` (the last one at or before it, else the first).
+pub(crate) fn truth_at(poses: &[TruthPose], t: TimeNs) -> &TruthPose {
     let i = poses.partition_point(|p| p.t_ns <= t).saturating_sub(1);
     &poses[i]
+}
+
+/// The simulator's truth poses, in time order.
+pub(crate) fn truth_poses(out: &SimOutput) -> Vec<TruthPose> {
+    out.events
+        .iter()
+        .filter_map(|e| if let SensorEvent::TruthPose(p) = e { Some(*p) } else { None })
+        .collect()
 }
 
 /// Runs the odometry over a simulated log and compares it with the simulator's truth: step
 /// count, walked distance, and the per-step heading error against the true torso heading.
 pub fn evaluate(out: &SimOutput, gait: GaitConfig, orient: OrientationConfig) -> OdoReport {
-    let poses: Vec<TruthPose> = out
-        .events
-        .iter()
-        .filter_map(|e| if let SensorEvent::TruthPose(p) = e { Some(*p) } else { None })
-        .collect();
+    let poses = truth_poses(out);
     let mut odo = GaitOdometry::new(gait, orient);
     let mut steps = vec![];
     for e in &out.events {

@@ -177,11 +177,7 @@ fn landscape_regrips_turn_the_walking_direction_at_once() {
     use crate::orientation::twist_yaw;
     for seed in [1, 2] {
         let out = sim(600.0, Carry::Hand, 50.0, seed);
-        let poses: Vec<TruthPose> = out
-            .events
-            .iter()
-            .filter_map(|e| if let SensorEvent::TruthPose(p) = e { Some(*p) } else { None })
-            .collect();
+        let poses = super::simcheck::truth_poses(&out);
         let relative = |p: &TruthPose| {
             let [w, x, y, z] = p.world_from_device_wxyz.unwrap();
             let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
@@ -202,8 +198,8 @@ fn landscape_regrips_turn_the_walking_direction_at_once() {
         for e in &out.events {
             let Some(s) = odo.push(e) else { continue };
             if regrips.iter().any(|&t| s.t_ns >= t && s.t_ns < t + 4_000_000_000) {
-                let k = poses.partition_point(|p| p.t_ns <= s.t_ns).saturating_sub(1);
-                errs.push(wrap_angle(s.heading_world_rad - poses[k].heading_world_rad).abs().to_degrees());
+                let truth = super::simcheck::truth_at(&poses, s.t_ns);
+                errs.push(wrap_angle(s.heading_world_rad - truth.heading_world_rad).abs().to_degrees());
             }
         }
         errs.sort_by(f64::total_cmp);
