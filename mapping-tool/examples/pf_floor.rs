@@ -20,7 +20,8 @@
 //! the validation walks, `WALK_R=r` rebuilds the walkable grid with radius r m (2 by
 //! default), `MAGBIAS=1` prints each validation walk's magnetometer magnitude against the
 //! map along its tapped track (a per-phone offset shows as the walk's mean) and stops,
-//! `COVER=1` prints the share of each scored walk's tapped track (every 0.5 m) outside the
+//! `SURVEY_KEEP=m` builds the maps from every m-th of the fold's surveys only (a thinly
+//! surveyed floor), `COVER=1` prints the share of each scored walk's tapped track (every 0.5 m) outside the
 //! walkable grid of the maps' surveys and stops. `PATHLOSS=lo,hi` builds the Wi-Fi maps with
 //! a path-loss mean, its exponent in [lo, hi] (`WifiMapConfig::path_loss_exponent`);
 //! `MEAN_CELL=m` and `BIN_M=m` build them with an m-metre mean grid and survey bin. `TTF=1`
@@ -66,6 +67,7 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "global" => cfg.global = f != 0.0,
         "inject" => cfg.inject_when_tracking = f != 0.0,
         "inject_r" => cfg.injection_radius_m = f,
+        "settle" => cfg.global_settle_confidence = f,
         "inject_at" => cfg.injection_threshold = f,
         "rough_h" => cfg.roughen_heading_rad = f,
         "rough_m" => cfg.roughen_m = f,
@@ -241,6 +243,11 @@ fn main() -> anyhow::Result<()> {
         for (i, e) in surveys.into_iter().enumerate() {
             let e = ble_merged(e);
             if i % 5 == fold { v.push(weak_dropped(e)) } else { s.push(e) }
+        }
+        // `SURVEY_KEEP=m` (diagnostic): maps from every m-th of those surveys only, for a
+        // floor surveyed more thinly.
+        if let Some(m) = std::env::var("SURVEY_KEEP").ok().and_then(|m| m.parse::<usize>().ok()) {
+            s = s.into_iter().step_by(m.max(1)).collect();
         }
         (floor, v, s)
     } else {

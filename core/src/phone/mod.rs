@@ -109,6 +109,10 @@ pub struct PhoneConfig {
     /// When tracking, injected particles are drawn within this distance of the estimate (m;
     /// 0: anywhere on the floor).
     pub injection_radius_m: f64,
+    /// Global mode: while the estimate's confidence (its cluster's share of the weight) is at
+    /// least this, injection draws within [`injection_radius_m`](Self::injection_radius_m) of
+    /// it as when tracking, else over the whole floor (0: always the whole floor).
+    pub global_settle_confidence: f64,
     /// Roughening after each resampling (regularised particle filter): heading-bias (rad) and
     /// position (m) jitter, so that copies of one particle spread again at once.
     pub roughen_heading_rad: f64,
@@ -178,7 +182,8 @@ impl Default for PhoneConfig {
             global: false,
             inject_when_tracking: true,
             injection_threshold: 0.3,
-            injection_radius_m: 15.0,
+            injection_radius_m: 5.0,
+            global_settle_confidence: 0.5,
             roughen_heading_rad: 0.0,
             roughen_m: 0.0,
             cluster_radius_m: 3.0,
@@ -1542,15 +1547,7 @@ impl PhoneLocalizer {
         // per-scan likelihood is noisy, so only a clear, sustained drop triggers it.
         if (self.cfg.global || self.cfg.inject_when_tracking) && share > self.cfg.injection_threshold {
             let k = (share * 0.5 * self.cfg.particles as f64) as usize;
-            // Tracking from a known start: recovery looks for the walker near the estimate
-            // (a far-away place with similar access points is no better explanation than
-            // the odometry's error since the start).
-            let near = match (self.cfg.global, self.last) {
-                (false, Some(e)) if self.cfg.injection_radius_m > 0.0 => {
-                    Some((Vec2::new(e.x_m, e.y_m), self.cfg.injection_radius_m))
-                }
-                _ => None,
-            };
+            let near = self.injection_area();
             let fresh = self.sample_from_wifi(&readings, k.max(1), near);
             if let Some(pf) = &mut self.pf
                 && !fresh.is_empty()
@@ -1570,6 +1567,19 @@ impl PhoneLocalizer {
         let e = self.extract(t)?;
         // Steps gathered before the scan are still to come: the estimate carries them.
         if self.pending.n > 0 { self.carried_estimate(t) } else { Some(e) }
+    }
+
+    /// Where recovery injects (centre, radius), `None` for the whole floor. Tracking from a
+    /// known start, it looks for the walker near the estimate: a far-away place with similar
+    /// access points is no better explanation than the odometry's error since the start. In
+    /// global mode it searches the floor until an estimate holds
+    /// [`PhoneConfig::global_settle_confidence`] of the cloud, and near that estimate while one
+    /// does.
+    fn injection_area(&self) -> Option<(Vec2, f64)> {
+        let (cfg, e) = (&self.cfg, self.last?);
+        let settled = cfg.global_settle_confidence > 0.0 && e.confidence >= cfg.global_settle_confidence;
+        (cfg.injection_radius_m > 0.0 && (!cfg.global || settled))
+            .then(|| (Vec2::new(e.x_m, e.y_m), cfg.injection_radius_m))
     }
 
     /// Draws `n` particles over the floor (or within `near`'s radius of its centre) in

@@ -244,6 +244,36 @@ fn injection_draws_stay_within_the_search_radius() {
     assert!(loc.sample_from_wifi(&readings, 300, Some((Vec2::new(1e4, 1e4), 5.0))).is_empty());
 }
 
+/// Where recovery injects: near the estimate when tracking; in global mode over the whole
+/// floor until the estimate holds the settling share of the cloud, then near it.
+#[test]
+fn global_injection_searches_near_a_confident_estimate_only() {
+    let m = maps(1);
+    let estimate = |confidence: f64| PositionEstimate {
+        t_ns: 0,
+        x_m: 12.0,
+        y_m: 8.0,
+        floor: None,
+        heading_world_rad: None,
+        accuracy_m: 2.0,
+        confidence,
+    };
+    let area = |cfg: PhoneConfig, last: Option<PositionEstimate>| {
+        let mut loc = localizer(&m, cfg);
+        loc.last = last;
+        loc.injection_area()
+    };
+    let near = Some((Vec2::new(12.0, 8.0), 5.0));
+    let tracking = PhoneConfig { injection_radius_m: 5.0, ..PhoneConfig::default() };
+    let global = PhoneConfig { global: true, global_settle_confidence: 0.5, ..tracking };
+    assert_eq!(area(tracking, Some(estimate(0.1))), near);
+    assert_eq!(area(global, Some(estimate(0.49))), None);
+    assert_eq!(area(global, Some(estimate(0.5))), near);
+    assert_eq!(area(global, None), None);
+    assert_eq!(area(PhoneConfig { global_settle_confidence: 0.0, ..global }, Some(estimate(0.99))), None);
+    assert_eq!(area(PhoneConfig { injection_radius_m: 0.0, ..tracking }, Some(estimate(0.9))), None);
+}
+
 /// The estimate's accuracy radius is the weighted RMS distance of the whole cloud from the
 /// estimate (computed from moments in one pass; checked here against the direct sum).
 #[test]
