@@ -12,7 +12,8 @@
 //!
 //! Environment: NU, EXTRA (Student-t ν, added variance), SB (σ of a per-scan offset marginalised
 //! out, Gaussian), MINR / TOPK (drop weak readings / keep the K strongest), LOCAL (only cells
-//! within this many metres of the truth: the posterior as a tracking filter sees it).
+//! within this many metres of the truth: the posterior as a tracking filter sees it),
+//! SURVEY_KEEP=m (maps from every m-th of the other surveys only).
 use lodestone_core::event::SensorEvent;
 use lodestone_core::field::survey::Positioning;
 use lodestone_core::field::wifi::{WifiSurvey, scan_correlation};
@@ -37,6 +38,10 @@ fn main() -> anyhow::Result<()> {
     let (mut v, mut s) = (Vec::new(), Vec::new());
     for (i, e) in surveys.into_iter().enumerate() {
         if i % 5 == 0 { v.push(e) } else { s.push(e) }
+    }
+    // `SURVEY_KEEP=m`: the maps from every m-th of the other surveys only (a thin survey).
+    if let Some(m) = std::env::var("SURVEY_KEEP").ok().and_then(|m| m.parse::<usize>().ok()) {
+        s = s.into_iter().step_by(m.max(1)).collect();
     }
     let refs: Vec<&[SensorEvent]> = s.iter().map(|v| v.as_slice()).collect();
     let (wifi, _, _, _) = lodestone_mapping::map::build_all(&refs, &floor.plan, &Default::default())?;
@@ -278,8 +283,9 @@ fn main() -> anyhow::Result<()> {
     let (wifi_all, _, _, _) = lodestone_mapping::map::build_all(&all_refs, &floor.plan, &Default::default())?;
     let f = |r: Option<f64>| r.map_or("-".to_string(), |r| format!("{r:.3}"));
     println!(
-        "scan correlation rho: held out {}, in sample {} (the same walks), {} (the map's other walks)",
+        "scan correlation rho: held out {}, the map's own surveys {}; with a map of every survey: in sample {} (the same walks), {} (the map's other walks)",
         f(scan_correlation(&wifi, &held_out, extra)),
+        f(scan_correlation(&wifi, &rest, extra)),
         f(scan_correlation(&wifi_all, &held_out, extra)),
         f(scan_correlation(&wifi_all, &rest, extra))
     );
