@@ -188,3 +188,42 @@ fn eval_floor_pf_runs_with_a_regression_margin() {
     let (mean, p90) = (r.summary.mean_m.unwrap(), r.summary.p90_m.unwrap());
     assert!(mean < 3.3 && p90 < 6.8, "pf regressed: mean {mean:.2} m, p90 {p90:.2} m");
 }
+
+/// A thinly surveyed floor: maps from a quarter of the surveys of one cross-validation fold
+/// (17 walks), scored on that fold's held-out survey walks. Wi-Fi must not make the filter
+/// worse than walls, odometry and the magnetic map alone. Measured on fold 0, seeds 0 / 1 / 2:
+/// 4.43 / 4.75 / 4.47 m with Wi-Fi against 4.80 / 4.53 / 4.55 m without (ratios 0.92 / 1.05 /
+/// 0.98); with the recovery injections drawn within 15 m instead of 5 m, as before stop 34,
+/// 6.89 / 6.92 / 6.93 m (ratios 1.44–1.53). The test walks are never read.
+#[test]
+fn wifi_helps_or_holds_on_a_thinly_surveyed_floor() {
+    use lodestone_core::phone::{PhoneConfig, WifiUse};
+    use lodestone_mapping::eval::{StepModel, run_pf, select_step_model, survey_pairs, waypoints_of};
+    let Some(floor_dir) = ilc_floor_or_skip("wifi_helps_or_holds_on_a_thinly_surveyed_floor") else { return };
+    let (floor, _tests, surveys) = lodestone_mapping::eval::load_floor_split(&floor_dir, 5, 2).unwrap();
+    let (held_out, rest): (Vec<_>, Vec<_>) = surveys.iter().enumerate().partition(|(i, _)| i % 5 == 0);
+    let maps_from: Vec<&[lodestone_core::event::SensorEvent]> =
+        rest.iter().step_by(4).map(|(_, e)| e.as_slice()).collect();
+    assert_eq!((held_out.len(), maps_from.len()), (17, 17));
+    let opts = lodestone_mapping::map::MapBuildOptions { threads: 2, ..Default::default() };
+    let (maps, _) = lodestone_mapping::map::phone_maps(&maps_from, &floor.plan, &opts).unwrap();
+    let maps = std::sync::Arc::new(maps);
+    let pairs: Vec<_> = maps_from.iter().map(|e| survey_pairs(e)).collect();
+    let model = select_step_model(&pairs).unwrap_or(StepModel::DEFAULT);
+    // The mean error over the held-out walks' taps after the first (the start).
+    let mean_error = |wifi: WifiUse| {
+        let errors: Vec<f64> = held_out
+            .iter()
+            .filter(|(_, ev)| waypoints_of(ev).len() >= 2)
+            .flat_map(|(_, ev)| {
+                let wps = waypoints_of(ev);
+                let (est, _) =
+                    run_pf(ev, wps.first(), &maps, &model, PhoneConfig { wifi, ..PhoneConfig::default() });
+                lodestone_core::eval::score_at_waypoints(&wps[1..], &est).0.into_iter().map(|p| p.error_m)
+            })
+            .collect();
+        errors.iter().sum::<f64>() / errors.len() as f64
+    };
+    let (with, without) = (mean_error(WifiUse::All), mean_error(WifiUse::Off));
+    assert!(with < 1.2 * without, "thin maps: {with:.2} m with Wi-Fi against {without:.2} m without");
+}
