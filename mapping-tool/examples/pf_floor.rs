@@ -24,7 +24,8 @@
 //! surveyed floor), `COVER=1` prints the share of each scored walk's tapped track (every 0.5 m) outside the
 //! walkable grid of the maps' surveys and stops. `PATHLOSS=lo,hi` builds the Wi-Fi maps with
 //! a path-loss mean, its exponent in [lo, hi] (`WifiMapConfig::path_loss_exponent`);
-//! `MEAN_CELL=m` and `BIN_M=m` build them with an m-metre mean grid and survey bin. `TTF=1`
+//! `MEAN_CELL=m` and `BIN_M=m` build them with an m-metre mean grid and survey bin, `LS_MAX=m`
+//! with the GPs' length scale at most m metres (60 by default). `TTF=1`
 //! prints each walk's time to fix (`none`: never within 3 m to its end).
 //!
 //!     cargo run --release -p lodestone-mapping --example pf_floor -- office N [NAME=VALUE… [-- …]]
@@ -268,6 +269,10 @@ fn main() -> anyhow::Result<()> {
         let n: Vec<f64> = v.split(',').filter_map(|x| x.parse().ok()).collect();
         anyhow::ensure!(n.len() == 2 && n[0] <= n[1], "PATHLOSS=lo,hi, got {v:?}");
         map_cfg.wifi.path_loss_exponent = Some((n[0], n[1]));
+    }
+    // `LS_MAX=m` (diagnostic): the Wi-Fi GPs' length scale at most m metres.
+    if let Some(v) = std::env::var("LS_MAX").ok().and_then(|v| v.parse::<f64>().ok()) {
+        map_cfg.wifi.bounds.length_scale_m.1 = v;
     }
     // `MEAN_CELL=m` / `BIN_M=m` (diagnostics): the Wi-Fi maps' mean grid cell / survey bin.
     if let Some(v) = std::env::var("MEAN_CELL").ok().and_then(|v| v.parse().ok()) {
