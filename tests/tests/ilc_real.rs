@@ -211,12 +211,13 @@ fn wifi_helps_or_holds_on_a_thinly_surveyed_floor() {
     let pairs: Vec<_> = maps_from.iter().map(|e| survey_pairs(e)).collect();
     let model = select_step_model(&pairs).unwrap_or(StepModel::DEFAULT);
     // The mean error over the held-out walks' taps after the first (the start).
+    // Each held-out walk with its taps (walks with fewer than two taps score nothing).
+    let walks: Vec<_> =
+        held_out.iter().map(|(_, ev)| (ev, waypoints_of(ev))).filter(|(_, wps)| wps.len() >= 2).collect();
     let mean_error = |wifi: WifiUse| {
-        let errors: Vec<f64> = held_out
+        let errors: Vec<f64> = walks
             .iter()
-            .filter(|(_, ev)| waypoints_of(ev).len() >= 2)
-            .flat_map(|(_, ev)| {
-                let wps = waypoints_of(ev);
+            .flat_map(|(ev, wps)| {
                 let (est, _) =
                     run_pf(ev, wps.first(), &maps, &model, PhoneConfig { wifi, ..PhoneConfig::default() });
                 lodestone_core::eval::score_at_waypoints(&wps[1..], &est).0.into_iter().map(|p| p.error_m)
