@@ -6,7 +6,9 @@
 //! under the tempered one-scan posterior: the exponent that maximises it is the calibrated one.
 //! Then the same single-scan error for k-NN on the raw survey fingerprints (site1/F1: 7.2 m
 //! mean at k = 3 or 5 against the map's 6.4 m), and the scan correlation ρ
-//! (`field::wifi::scan_correlation`'s estimate) held out and in sample.
+//! (`field::wifi::scan_correlation`'s estimate) held out and in sample, and the calibration of
+//! the map's variances: the mean r²/(σ² + EXTRA) of the fresh readings at the true positions,
+//! by the map's latent σ there, held out and on the map's own surveys.
 //!
 //!     cargo run --release -p lodestone-mapping --example diag_wifi -- ../shared/data/ilc/site1/F1
 //!
@@ -298,5 +300,54 @@ fn main() -> anyhow::Result<()> {
         rms(&after_walk),
         rms(&after_scan)
     );
+    // Calibration of the map's variances: mean squared standardised residual r² / (var +
+    // EXTRA) of the fresh readings at the true positions (1 if the variances are right), by
+    // the map's latent standard deviation there, on held-out walks and on the map's own.
+    let calib = |walks: &[Vec<SensorEvent>]| {
+        const EDGES: [f64; 5] = [2.0, 4.0, 6.0, 8.0, f64::INFINITY];
+        let mut bins = [(0usize, 0.0f64, 0.0f64); 5];
+        for ev in walks {
+            let wps = waypoints_of(ev);
+            let mut prev = None;
+            for e in ev {
+                let SensorEvent::Wifi(sc) = e else { continue };
+                let since = prev.unwrap_or(sc.t_ns - 5_000_000_000);
+                prev = Some(sc.t_ns);
+                for en in sc.entries.iter().filter(|en| en.last_seen_ns > since) {
+                    let (Some(k), Some(p)) = (wifi.index_of(en.bssid), truth_at(&wps, en.last_seen_ns))
+                    else {
+                        continue;
+                    };
+                    let f = &wifi.fields[k];
+                    let pr = f.predict(p);
+                    if pr.p_detect < 0.3 {
+                        continue;
+                    }
+                    let latent = (pr.var_db2 - f.hyper.noise_var).max(0.0).sqrt();
+                    let r = en.rssi_dbm as f64 - pr.mean_dbm;
+                    let b = EDGES.iter().position(|&e| latent < e).unwrap_or(4);
+                    bins[b].0 += 1;
+                    bins[b].1 += r * r / (pr.var_db2 + extra);
+                    bins[b].2 += pr.var_db2 + extra;
+                }
+            }
+        }
+        let n: usize = bins.iter().map(|b| b.0).sum();
+        let z: f64 = bins.iter().map(|b| b.1).sum();
+        let mut out = format!("all {:.2} (n {n})", z / n.max(1) as f64);
+        for (e, b) in EDGES.iter().zip(&bins) {
+            if b.0 > 0 {
+                out += &format!(
+                    " | latent sd < {e}: {:.2} (n {}, mean var {:.1})",
+                    b.1 / b.0 as f64,
+                    b.0,
+                    b.2 / b.0 as f64
+                );
+            }
+        }
+        out
+    };
+    println!("r^2/var held out: {}", calib(&v));
+    println!("r^2/var own surveys: {}", calib(&s));
     Ok(())
 }

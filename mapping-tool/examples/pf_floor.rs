@@ -25,7 +25,8 @@
 //! walkable grid of the maps' surveys and stops. `PATHLOSS=lo,hi` builds the Wi-Fi maps with
 //! a path-loss mean, its exponent in [lo, hi] (`WifiMapConfig::path_loss_exponent`);
 //! `MEAN_CELL=m` and `BIN_M=m` build them with an m-metre mean grid and survey bin, `LS_MAX=m`
-//! with the GPs' length scale at most m metres (60 by default). `TTF=1`
+//! with the GPs' length scale at most m metres (60 by default), `NOISE_MIN=v` / `LS_MIN=m`
+//! with their noise variance at least v dB² / length scale at least m metres. `TTF=1`
 //! prints each walk's time to fix (`none`: never within 3 m to its end).
 //!
 //!     cargo run --release -p lodestone-mapping --example pf_floor -- office N [NAME=VALUE… [-- …]]
@@ -273,6 +274,14 @@ fn main() -> anyhow::Result<()> {
     // `LS_MAX=m` (diagnostic): the Wi-Fi GPs' length scale at most m metres.
     if let Some(v) = std::env::var("LS_MAX").ok().and_then(|v| v.parse::<f64>().ok()) {
         map_cfg.wifi.bounds.length_scale_m.1 = v;
+    }
+    // `NOISE_MIN=v` / `LS_MIN=m` (diagnostics): the Wi-Fi GPs' noise variance at least v dB²,
+    // their length scale at least m metres.
+    if let Some(v) = std::env::var("NOISE_MIN").ok().and_then(|v| v.parse::<f64>().ok()) {
+        map_cfg.wifi.bounds.noise_var.0 = v;
+    }
+    if let Some(v) = std::env::var("LS_MIN").ok().and_then(|v| v.parse::<f64>().ok()) {
+        map_cfg.wifi.bounds.length_scale_m.0 = v;
     }
     // `MEAN_CELL=m` / `BIN_M=m` (diagnostics): the Wi-Fi maps' mean grid cell / survey bin.
     if let Some(v) = std::env::var("MEAN_CELL").ok().and_then(|v| v.parse().ok()) {
