@@ -7,7 +7,7 @@ use lodestone_core::event::{Bssid, SensorEvent};
 use lodestone_core::field::magnetic::{
     MagneticMap, MagneticMapConfig, build_magnetic_map, positioned_readings,
 };
-use lodestone_core::field::survey::{Positioning, SurveyTrack, position_survey};
+use lodestone_core::field::survey::{self, Positioning, SurveyTrack, position_survey_with};
 use lodestone_core::field::walkable::WalkableGrid;
 use lodestone_core::field::wifi::{WifiMap, WifiMapConfig, WifiSurvey, build_field};
 use lodestone_core::geometry::{FloorPlan, Vec2};
@@ -55,13 +55,17 @@ pub struct BuildReport {
     pub seconds: f64,
 }
 
-/// Positions every survey (in parallel).
+/// Positions every survey (in parallel; walks too short for their own heading offset
+/// against the floor's, [`lodestone_core::field::survey::position_surveys`]).
 pub fn position_surveys(
     surveys: &[&[SensorEvent]],
     mode: Positioning,
     threads: usize,
 ) -> Vec<Option<SurveyTrack>> {
-    par_map(surveys, threads, |ev| position_survey(ev, mode))
+    survey::position_surveys(surveys.len(), |walks, fallback| {
+        let some: Vec<&[SensorEvent]> = walks.iter().map(|&i| surveys[i]).collect();
+        par_map(&some, threads, |ev| position_survey_with(ev, mode, fallback))
+    })
 }
 
 /// Builds the Wi-Fi and magnetic maps of a floor from survey walks (each with ≥ 2 waypoints).
@@ -82,10 +86,17 @@ pub fn build_all(
 ) -> Result<(WifiMap, Option<MagneticMap>, WalkableGrid, BuildReport)> {
     let t0 = Instant::now();
     let pb = crate::progress::bar(surveys.len() as u64, "positioning");
-    let tracks: Vec<Option<SurveyTrack>> = par_map(surveys, opts.threads, |ev| {
-        let t = position_survey(ev, opts.positioning);
-        pb.inc(1);
-        t
+    let tracks = survey::position_surveys(surveys.len(), |walks, fallback| {
+        let some: Vec<&[SensorEvent]> = walks.iter().map(|&i| surveys[i]).collect();
+        if walks.len() < surveys.len() {
+            // The second pass, over the short walks.
+            pb.inc_length(walks.len() as u64);
+        }
+        par_map(&some, opts.threads, |ev| {
+            let t = position_survey_with(ev, opts.positioning, fallback);
+            pb.inc(1);
+            t
+        })
     });
     pb.finish_and_clear();
     let wifi = WifiSurvey::from_logs(surveys, &tracks);

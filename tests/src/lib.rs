@@ -83,3 +83,90 @@ pub fn assert_same_events(
     }
     assert_eq!(got.len(), want.len(), "{what}: lengths differ");
 }
+
+/// Writes a copy of an ILC floor folder (`floor_info.json`, `geojson_map.json`,
+/// `path_data_files/*.txt.gz`) turned by `deg` degrees counter-clockwise about its centre,
+/// plan and tapped waypoints alike, and shifted so that the turned outline's bounding box
+/// starts at the origin again: a floor whose plan is not north-up, from phones whose sensors
+/// are unchanged. The GeoJSON of the copy is in floor metres (the format's linear lon/lat
+/// transform then maps it onto itself). Returns the turned floor's width and height.
+pub fn write_turned_ilc_floor(src: &Path, dst: &Path, deg: f64) -> std::io::Result<(f64, f64)> {
+    use serde_json::Value;
+    use std::io::{BufRead, Write};
+    let bad = |what: &str| std::io::Error::new(std::io::ErrorKind::InvalidData, what.to_string());
+    let info: Value = serde_json::from_slice(&std::fs::read(src.join("floor_info.json"))?)?;
+    let size = |k: &str| info["map_info"][k].as_f64().ok_or_else(|| bad("floor_info.json: no map_info size"));
+    let (w, h) = (size("width")?, size("height")?);
+    let mut geo: Value = serde_json::from_slice(&std::fs::read(src.join("geojson_map.json"))?)?;
+    // Visits every [x, y] position of a GeoJSON coordinates tree.
+    fn positions(v: &mut Value, f: &mut dyn FnMut(&mut Vec<Value>)) {
+        if let Value::Array(a) = v {
+            if a.first().is_some_and(Value::is_number) {
+                f(a);
+            } else {
+                a.iter_mut().for_each(|x| positions(x, f));
+            }
+        }
+    }
+    let xy = |a: &Vec<Value>| (a[0].as_f64().unwrap_or(f64::NAN), a[1].as_f64().unwrap_or(f64::NAN));
+    // The format's frame: the first feature's (the outline's) lon/lat box onto [0, w] × [0, h].
+    let mut b = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    positions(&mut geo["features"][0]["geometry"]["coordinates"], &mut |a| {
+        let (x, y) = xy(a);
+        b = (b.0.min(x), b.1.min(y), b.2.max(x), b.3.max(y));
+    });
+    if !(b.2 > b.0 && b.3 > b.1) {
+        return Err(bad("geojson_map.json: no outline"));
+    }
+    let metres = |(lon, lat): (f64, f64)| ((lon - b.0) / (b.2 - b.0) * w, (lat - b.1) / (b.3 - b.1) * h);
+    let (s, c) = deg.to_radians().sin_cos();
+    let turn = |(x, y): (f64, f64)| {
+        let (dx, dy) = (x - 0.5 * w, y - 0.5 * h);
+        (0.5 * w + c * dx - s * dy, 0.5 * h + s * dx + c * dy)
+    };
+    let mut lo = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    positions(&mut geo["features"][0]["geometry"]["coordinates"], &mut |a| {
+        let (x, y) = turn(metres(xy(a)));
+        lo = (lo.0.min(x), lo.1.min(y), lo.2.max(x), lo.3.max(y));
+    });
+    let place = |p: (f64, f64)| {
+        let (x, y) = turn(p);
+        (x - lo.0, y - lo.1)
+    };
+    if let Some(features) = geo["features"].as_array_mut() {
+        for f in features {
+            positions(&mut f["geometry"]["coordinates"], &mut |a| {
+                let (x, y) = place(metres(xy(a)));
+                (a[0], a[1]) = (x.into(), y.into());
+            });
+        }
+    }
+    let (w2, h2) = (lo.2 - lo.0, lo.3 - lo.1);
+    std::fs::create_dir_all(dst.join("path_data_files"))?;
+    std::fs::write(dst.join("geojson_map.json"), serde_json::to_vec(&geo)?)?;
+    let info2 = serde_json::json!({"map_info": {"width": w2, "height": h2}});
+    std::fs::write(dst.join("floor_info.json"), serde_json::to_vec(&info2)?)?;
+    for e in std::fs::read_dir(src.join("path_data_files"))? {
+        let e = e?;
+        let name = e.file_name();
+        let input = std::io::BufReader::new(flate2::read::GzDecoder::new(std::fs::File::open(e.path())?));
+        let file = std::fs::File::create(dst.join("path_data_files").join(&name))?;
+        let mut out =
+            flate2::write::GzEncoder::new(std::io::BufWriter::new(file), flate2::Compression::fast());
+        for line in input.lines() {
+            let line = line?;
+            let mut f: Vec<&str> = line.split('\t').collect();
+            let (x, y);
+            if f.len() >= 4 && f[1] == "TYPE_WAYPOINT" {
+                let p = (f[2].parse::<f64>(), f[3].parse::<f64>());
+                let (Ok(px), Ok(py)) = p else { return Err(bad("a waypoint's coordinates do not parse")) };
+                let q = place((px, py));
+                (x, y) = (q.0.to_string(), q.1.to_string());
+                (f[2], f[3]) = (&x, &y);
+            }
+            writeln!(out, "{}", f.join("\t"))?;
+        }
+        out.finish()?.flush()?;
+    }
+    Ok((w2, h2))
+}

@@ -228,3 +228,39 @@ fn wifi_helps_or_holds_on_a_thinly_surveyed_floor() {
     let (with, without) = (mean_error(WifiUse::All), mean_error(WifiUse::Off));
     assert!(with < 1.2 * without, "thin maps: {with:.2} m with Wi-Fi against {without:.2} m without");
 }
+
+/// A floor whose plan is not north-up, as other buildings' plans need not be: site1/F1 turned
+/// by 50° in its own frame (plan and taps; the phones' sensors unchanged), written to a
+/// temporary folder. The surveys' heading calibration must find the turn (the offset between
+/// the compass's north and the plan's +y) and the filter must track as on the floor itself.
+/// Measured: offset 54.2° against 4.2° unturned; seeds 0 / 1 / 2 2.66 / 2.62 / 2.71 m mean,
+/// 4.98 / 4.58 / 4.95 m p90 (unturned 2.55 / 2.65 / 2.55 m, 4.63 / 4.48 / 4.88 m). With the
+/// surveys' heading offset left out of the localizer's steps (by hand), the turned floor gives
+/// 8.61 m mean and 17.7 m p90 at seed 0, and this test fails.
+#[test]
+fn a_floor_plan_turned_against_north_is_calibrated_and_tracked() {
+    use lodestone_mapping::eval::{select_step_model, survey_pairs};
+    let Some(floor_dir) = ilc_floor_or_skip("a_floor_plan_turned_against_north_is_calibrated_and_tracked")
+    else {
+        return;
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let turned = tmp.path().join("site1/F1");
+    lodestone_tests::write_turned_ilc_floor(&floor_dir, &turned, 50.0).unwrap();
+    // The unturned floor's calibration, from the same surveys.
+    let (_, _, surveys) = lodestone_mapping::eval::load_floor_split(&floor_dir, 5, 2).unwrap();
+    let pairs: Vec<_> = surveys.iter().map(|e| survey_pairs(e)).collect();
+    let flat = select_step_model(&pairs).unwrap().calibration.heading_offset_rad.to_degrees();
+    let (r, _) = eval_floor(&protocol(turned, Method::Pf)).unwrap();
+    assert_eq!(r.traces, 22);
+    let offset = r.calibration.as_ref().unwrap().heading_offset_deg;
+    assert!(
+        (offset - flat - 50.0).abs() < 1.0,
+        "heading offset {offset:.1}° on the turned floor, {flat:.1}° unturned"
+    );
+    let (mean, p90) = (r.summary.mean_m.unwrap(), r.summary.p90_m.unwrap());
+    println!(
+        "turned by 50°: heading offset {offset:.1}° ({flat:.1}° unturned), mean {mean:.2} m, p90 {p90:.2} m"
+    );
+    assert!(mean < 3.3 && p90 < 6.8, "turned floor: mean {mean:.2} m, p90 {p90:.2} m");
+}

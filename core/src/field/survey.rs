@@ -54,6 +54,11 @@ pub struct SurveyTrack {
     pub mag: Vec<WorldMag>,
     pub legs_odometry: usize,
     pub legs_linear: usize,
+    /// The walk's own heading offset (rad: the circular median of the rotations of its legs'
+    /// odometry onto their taps, over the legs whose lengths agree), against which its legs'
+    /// directions were checked; `None` when it has fewer than three such legs, and the
+    /// caller's fallback served.
+    pub heading_reference_rad: Option<f64>,
 }
 
 impl SurveyTrack {
@@ -84,6 +89,65 @@ struct OdoPoint {
     p: Vec2,
 }
 
+/// One leg of a survey walk, its odometry against its two taps.
+struct Leg {
+    /// The first tap, and the odometry's point at its time.
+    pa: Vec2,
+    oa: Vec2,
+    /// Tapped over odometry length, and the rotation of the odometry's direction onto the
+    /// taps' (rad).
+    scale: f64,
+    rot: f64,
+    lengths_agree: bool,
+}
+
+/// The walk's heading offset, against which each leg's direction is checked: the median
+/// rotation of the legs whose lengths agree, where there are at least three (so that one
+/// failed leg cannot decide it). The offset is the plan's turn against the compass's north
+/// plus the phone's own error: 0 only on a north-up plan, which other buildings' plans need
+/// not be (a fixed test against 0 made most legs of a plan turned by 1.2 rad linear:
+/// `field::tests::survey_positions_turn_with_a_turned_plan`).
+fn heading_reference(legs: &[Leg]) -> Option<f64> {
+    let rots: Vec<f64> = legs.iter().filter(|l| l.lengths_agree).map(|l| l.rot).collect();
+    (rots.len() >= 3).then(|| circular_median(&rots))
+}
+
+/// A circular median: the angles unwrapped about their mean direction, then the middle one.
+fn circular_median(angles: &[f64]) -> f64 {
+    let (sn, cs) = angles.iter().fold((0.0, 0.0), |(s, c), r| (s + libm::sin(*r), c + libm::cos(*r)));
+    let centre = libm::atan2(sn, cs);
+    let mut around: Vec<f64> = angles.iter().map(|r| wrap_angle(r - centre)).collect();
+    around.sort_by(f64::total_cmp);
+    wrap_angle(centre + around[around.len() / 2])
+}
+
+/// Positions every survey of a floor (in order; `position` positions one walk with a
+/// fallback offset, e.g. [`position_survey_with`] in parallel): first each walk on its own,
+/// then again the walks too short for their own heading offset, checked against the floor's
+/// (the circular median of the other walks' offsets) instead of 0. `position` is called with
+/// the indices of the walks to position and returns their tracks in that order.
+pub fn position_surveys(
+    count: usize,
+    mut position: impl FnMut(&[usize], f64) -> Vec<Option<SurveyTrack>>,
+) -> Vec<Option<SurveyTrack>> {
+    let all: Vec<usize> = (0..count).collect();
+    let mut tracks = position(&all, 0.0);
+    let offsets: Vec<f64> = tracks.iter().flatten().filter_map(|t| t.heading_reference_rad).collect();
+    if offsets.is_empty() {
+        return tracks;
+    }
+    let floor = circular_median(&offsets);
+    let short: Vec<usize> = (0..tracks.len())
+        .filter(|&i| tracks[i].as_ref().is_some_and(|t| t.heading_reference_rad.is_none()))
+        .collect();
+    if !short.is_empty() && floor != 0.0 {
+        for (i, t) in short.iter().zip(position(&short, floor)) {
+            tracks[*i] = t;
+        }
+    }
+    tracks
+}
+
 fn odometry_at(path: &[OdoPoint], t: TimeNs) -> Vec2 {
     let i = path.partition_point(|p| p.t_ns <= t);
     if i == 0 {
@@ -98,8 +162,20 @@ fn odometry_at(path: &[OdoPoint], t: TimeNs) -> Vec2 {
     a.p + (b.p - a.p) * f
 }
 
-/// Positions a survey log. `None` when it has fewer than two waypoints.
+/// Positions a survey log. `None` when it has fewer than two waypoints. A walk with fewer
+/// than three legs whose lengths agree checks its legs' directions against 0 (a north-up
+/// plan); [`position_surveys`] gives such walks the floor's offset instead.
 pub fn position_survey(events: &[SensorEvent], mode: Positioning) -> Option<SurveyTrack> {
+    position_survey_with(events, mode, 0.0)
+}
+
+/// [`position_survey`] with the heading offset (rad) against which a walk too short for its
+/// own is checked.
+pub fn position_survey_with(
+    events: &[SensorEvent],
+    mode: Positioning,
+    fallback_rad: f64,
+) -> Option<SurveyTrack> {
     let mut wps: Vec<Waypoint> = events
         .iter()
         .filter_map(|e| if let SensorEvent::Waypoint(w) = e { Some(*w) } else { None })
@@ -134,31 +210,42 @@ pub fn position_survey(events: &[SensorEvent], mode: Positioning) -> Option<Surv
             mag_raw.push(WorldMag { t_ns: m.t_ns, field_ut: [w.x, w.y, w.z] });
         }
     }
-    let mut track = SurveyTrack::default();
+    // Each leg's odometry against its taps: length, and the rotation that turns the
+    // odometry's direction onto the taps'.
+    let legs: Vec<Leg> = wps
+        .windows(2)
+        .map(|leg| {
+            let (pa, pb) = (Vec2::new(leg[0].x_m, leg[0].y_m), Vec2::new(leg[1].x_m, leg[1].y_m));
+            let truth = pb - pa;
+            let oa = odometry_at(&path, leg[0].t_ns);
+            let od = odometry_at(&path, leg[1].t_ns) - oa;
+            let (lt, lo) = (truth.norm(), od.norm());
+            let lengths_agree = lo >= MIN_ODOMETRY_M
+                && lt >= 1.0
+                && lo / lt <= MAX_SCALE_FACTOR
+                && lt / lo <= MAX_SCALE_FACTOR;
+            let rot = wrap_angle(libm::atan2(truth.y, truth.x) - libm::atan2(od.y, od.x));
+            Leg { pa, oa, scale: if lo > 0.0 { lt / lo } else { 0.0 }, rot, lengths_agree }
+        })
+        .collect();
+    let own = heading_reference(&legs);
+    let reference = own.unwrap_or(fallback_rad);
+    let mut track = SurveyTrack { heading_reference_rad: own, ..SurveyTrack::default() };
     let mut rotations: Vec<Option<f64>> = Vec::new();
-    for leg in wps.windows(2) {
-        let (a, b) = (leg[0], leg[1]);
-        let (pa, pb) = (Vec2::new(a.x_m, a.y_m), Vec2::new(b.x_m, b.y_m));
-        let truth = pb - pa;
-        let (oa, ob) = (odometry_at(&path, a.t_ns), odometry_at(&path, b.t_ns));
-        let od = ob - oa;
-        let (lt, lo) = (truth.norm(), od.norm());
-        let rot = wrap_angle(libm::atan2(truth.y, truth.x) - libm::atan2(od.y, od.x));
+    for (leg, w) in legs.iter().zip(wps.windows(2)) {
+        let (a, b) = (w[0], w[1]);
         let usable = mode == Positioning::Odometry
-            && lo >= MIN_ODOMETRY_M
-            && lt >= 1.0
-            && lo / lt <= MAX_SCALE_FACTOR
-            && lt / lo <= MAX_SCALE_FACTOR
-            && rot.abs() <= MAX_ROTATION_RAD;
-        track.points.push(TrackPoint { t_ns: a.t_ns, p: pa });
+            && leg.lengths_agree
+            && wrap_angle(leg.rot - reference).abs() <= MAX_ROTATION_RAD;
+        track.points.push(TrackPoint { t_ns: a.t_ns, p: leg.pa });
         if usable {
             track.legs_odometry += 1;
-            let s = lt / lo;
+            let (s, rot) = (leg.scale, leg.rot);
             let (sn, cs) = (libm::sin(rot), libm::cos(rot));
             let first = path.partition_point(|p| p.t_ns <= a.t_ns);
             for q in path[first..].iter().take_while(|q| q.t_ns < b.t_ns) {
-                let d = q.p - oa;
-                let p = pa + Vec2::new(s * (cs * d.x - sn * d.y), s * (sn * d.x + cs * d.y));
+                let d = q.p - leg.oa;
+                let p = leg.pa + Vec2::new(s * (cs * d.x - sn * d.y), s * (sn * d.x + cs * d.y));
                 track.points.push(TrackPoint { t_ns: q.t_ns, p });
             }
             rotations.push(Some(rot));

@@ -414,6 +414,105 @@ fn survey_positions_follow_the_true_path() {
     assert!(odo < 1.2 && odo < lin, "odometry {odo:.2} m vs linear {lin:.2} m");
 }
 
+/// A plan turned against the compass's north (taps turned by 0.5, 1.2 and 2.8 rad about the
+/// origin, the phone's sensors unchanged): each leg's odometry is bent onto the turned taps by
+/// the same similarity turned with them, so the track and its world-frame magnetometer readings
+/// are the unturned ones turned, and as many legs use the odometry. (Before the legs' directions
+/// were checked against the walk's own median rotation, the test against 0 made 14 of the 17
+/// legs linear at 1.2 rad.)
+#[test]
+fn survey_positions_turn_with_a_turned_plan() {
+    use super::survey::{Positioning, position_survey};
+    use crate::event::SensorEvent;
+    use crate::geometry::Vec2;
+    use crate::sim::office::office_plan;
+    use crate::sim::{SimConfig, simulate};
+    let out =
+        simulate(&office_plan(), &SimConfig { seconds: 240.0, seed: 4, ..SimConfig::default() }).unwrap();
+    let flat = position_survey(&out.events, Positioning::Odometry).unwrap();
+    assert!(flat.legs_odometry > flat.legs_linear);
+    for angle in [0.5f64, 1.2, 2.8] {
+        let (sn, cs) = (libm::sin(angle), libm::cos(angle));
+        let turn = |x: f64, y: f64| (cs * x - sn * y, sn * x + cs * y);
+        let events: alloc::vec::Vec<SensorEvent> = out
+            .events
+            .iter()
+            .map(|e| match e {
+                SensorEvent::Waypoint(w) => {
+                    let (x_m, y_m) = turn(w.x_m, w.y_m);
+                    SensorEvent::Waypoint(crate::event::Waypoint { x_m, y_m, ..*w })
+                }
+                e => e.clone(),
+            })
+            .collect();
+        let turned = position_survey(&events, Positioning::Odometry).unwrap();
+        assert_eq!(
+            (turned.legs_odometry, turned.legs_linear),
+            (flat.legs_odometry, flat.legs_linear),
+            "{angle}"
+        );
+        assert_eq!(turned.points.len(), flat.points.len());
+        for (a, b) in flat.points.iter().zip(&turned.points) {
+            let (x, y) = turn(a.p.x, a.p.y);
+            assert!(a.t_ns == b.t_ns && b.p.distance(Vec2::new(x, y)) < 1e-6, "{angle}: {a:?} {b:?}");
+        }
+        assert_eq!(turned.mag.len(), flat.mag.len());
+        for (a, b) in flat.mag.iter().zip(&turned.mag) {
+            let (x, y) = turn(a.field_ut[0], a.field_ut[1]);
+            let d = [b.field_ut[0] - x, b.field_ut[1] - y, b.field_ut[2] - a.field_ut[2]];
+            assert!(d.iter().all(|v| v.abs() < 1e-6), "{angle}: {a:?} {b:?}");
+        }
+    }
+}
+
+/// A walk too short for its own heading offset (two legs) on a turned plan is checked against
+/// the floor's, the median of the other walks' offsets, by `position_surveys`: it positions as
+/// it does unturned, where alone (against 0) it falls back to linear legs.
+#[test]
+fn short_survey_walks_take_the_floors_heading_offset() {
+    use super::survey::{Positioning, position_survey, position_survey_with, position_surveys};
+    use crate::event::SensorEvent;
+    use crate::sim::office::office_plan;
+    use crate::sim::{SimConfig, simulate};
+    let out =
+        simulate(&office_plan(), &SimConfig { seconds: 240.0, seed: 4, ..SimConfig::default() }).unwrap();
+    let (sn, cs) = (libm::sin(1.2f64), libm::cos(1.2f64));
+    let turned: alloc::vec::Vec<SensorEvent> = out
+        .events
+        .iter()
+        .map(|e| match e {
+            SensorEvent::Waypoint(w) => SensorEvent::Waypoint(crate::event::Waypoint {
+                x_m: cs * w.x_m - sn * w.y_m,
+                y_m: sn * w.x_m + cs * w.y_m,
+                ..*w
+            }),
+            e => e.clone(),
+        })
+        .collect();
+    // The short walk: its first three taps only.
+    let short = |events: &[SensorEvent]| -> alloc::vec::Vec<SensorEvent> {
+        let third = events
+            .iter()
+            .filter_map(|e| if let SensorEvent::Waypoint(w) = e { Some(w.t_ns) } else { None })
+            .nth(2)
+            .unwrap();
+        events.iter().filter(|e| !matches!(e, SensorEvent::Waypoint(w) if w.t_ns > third)).cloned().collect()
+    };
+    let (flat_short, turned_short) = (short(&out.events), short(&turned));
+    let flat = position_survey(&flat_short, Positioning::Odometry).unwrap();
+    assert_eq!((flat.legs_odometry, flat.legs_linear, flat.heading_reference_rad), (2, 0, None));
+    let alone = position_survey(&turned_short, Positioning::Odometry).unwrap();
+    assert_eq!(alone.legs_odometry, 0, "against 0, a plan turned by 1.2 rad");
+    let walks = [turned.as_slice(), turned_short.as_slice()];
+    let tracks = position_surveys(walks.len(), |idx, fallback| {
+        idx.iter().map(|&i| position_survey_with(walks[i], Positioning::Odometry, fallback)).collect()
+    });
+    let own = tracks[0].as_ref().unwrap().heading_reference_rad.unwrap();
+    assert!((own - 1.2).abs() < 0.3, "the long walk's offset {own}");
+    let t = tracks[1].as_ref().unwrap();
+    assert_eq!((t.legs_odometry, t.legs_linear, t.heading_reference_rad), (2, 0, None));
+}
+
 /// The scan correlation against known answers: scans whose readings share a per-scan offset of
 /// variance σc² on top of independent noise of variance σe² have residuals correlated by
 /// σc²/(σc² + σe²) (here 0 and 0.5), measured in sample against the map fitted to them.

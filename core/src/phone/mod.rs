@@ -269,8 +269,10 @@ impl PhoneMaps {
     /// grid. `None` when no survey has two waypoints.
     pub fn from_surveys(plan: FloorPlan, surveys: &[&[SensorEvent]]) -> Option<PhoneMaps> {
         use crate::field::{magnetic, survey, walkable, wifi};
-        let tracks: Vec<Option<survey::SurveyTrack>> =
-            surveys.iter().map(|e| survey::position_survey(e, survey::Positioning::Odometry)).collect();
+        let tracks = survey::position_surveys(surveys.len(), |walks, fallback| {
+            let mode = survey::Positioning::Odometry;
+            walks.iter().map(|&i| survey::position_survey_with(surveys[i], mode, fallback)).collect()
+        });
         let refs: Vec<&survey::SurveyTrack> = tracks.iter().flatten().collect();
         if refs.is_empty() {
             return None;
