@@ -523,6 +523,23 @@ impl LonLatToFloor {
 pub struct IlcFloor {
     pub plan: FloorPlan,
     pub transform: LonLatToFloor,
+    /// Polygons and holes left out because their ring has fewer than three distinct points
+    /// (they bound no area; a floor plan would refuse them, and with them the whole floor).
+    pub degenerate_rings_skipped: usize,
+}
+
+/// Whether a ring bounds an area at all: at least three distinct points.
+fn ring_has_area(ring: &[Vec2]) -> bool {
+    let mut distinct: Vec<Vec2> = Vec::with_capacity(3);
+    for p in ring {
+        if !distinct.contains(p) {
+            distinct.push(*p);
+            if distinct.len() == 3 {
+                return true;
+            }
+        }
+    }
+    false
 }
 
 fn polygons_of(geom: &Value) -> Option<Vec<Vec<Vec<[f64; 2]>>>> {
@@ -611,21 +628,37 @@ pub fn parse_floor(
             holes: rings.iter().skip(1).map(conv).collect(),
         }
     };
-    let outline: Vec<Polygon> = outline_ll.iter().map(to_polygon).collect();
+    // A ring without area (a slip of the map's drawing: a point, a line) bounds nothing: it
+    // is left out and counted rather than failing the floor. The outline must keep a polygon.
+    let mut skipped = 0;
+    let mut keep = |mut p: Polygon| -> Option<Polygon> {
+        let holes = p.holes.len();
+        p.holes.retain(|h| ring_has_area(h));
+        skipped += holes - p.holes.len();
+        if ring_has_area(&p.exterior) {
+            Some(p)
+        } else {
+            skipped += 1 + p.holes.len();
+            None
+        }
+    };
+    let outline: Vec<Polygon> = outline_ll.iter().map(to_polygon).filter_map(&mut keep).collect();
     let mut areas = Vec::new();
     for f in &features[1..] {
         // Features without polygon geometry (points, labels) carry no walls.
         let Some(polys) = f.get("geometry").and_then(polygons_of) else { continue };
         let name = f.pointer("/properties/name").and_then(Value::as_str).unwrap_or_default().to_string();
         for p in &polys {
-            areas.push(Area { name: name.clone(), kind: WallKind::Soft, polygon: to_polygon(p) });
+            if let Some(polygon) = keep(to_polygon(p)) {
+                areas.push(Area { name: name.clone(), kind: WallKind::Soft, polygon });
+            }
         }
     }
     let plan = FloorPlan::new(floor_id, outline, areas, Vec::new()).map_err(|source| IlcError::Plan {
         file: floor_dir.join("geojson_map.json").display().to_string(),
         source,
     })?;
-    Ok(IlcFloor { plan, transform: tf })
+    Ok(IlcFloor { plan, transform: tf, degenerate_rings_skipped: skipped })
 }
 
 #[cfg(test)]
@@ -784,6 +817,34 @@ oops\tTYPE_ACCELEROMETER\t0\t0\t9.8\t3\n\
         let t = parse_trace(io::Cursor::new(bytes), "t", "t").unwrap();
         assert_eq!(t.events.len(), 2);
         assert_eq!(t.stats.skipped[&IssueKind::Malformed], 2);
+    }
+
+    /// A shop drawn as a point or a line (and a hole without area) is left out and counted,
+    /// not the floor refused; an outline without any area still is.
+    #[test]
+    fn rings_without_area_are_skipped_and_counted() {
+        let info = r#"{"map_info": {"width": 100.0, "height": 50.0}}"#;
+        let map = |outline: &str| {
+            format!(
+                r#"{{"type": "FeatureCollection", "features": [
+                {{"type": "Feature", "geometry": {{"type": "Polygon", "coordinates": {outline}}}}},
+                {{"type": "Feature", "properties": {{"name": "shop"}}, "geometry": {{"type": "Polygon", "coordinates": [[[1, 1], [3, 1], [3, 3], [1, 1]]]}}}},
+                {{"type": "Feature", "properties": {{"name": "dot"}}, "geometry": {{"type": "Polygon", "coordinates": [[[5, 5], [5, 5], [5, 5], [5, 5]]]}}}},
+                {{"type": "Feature", "properties": {{"name": "line"}}, "geometry": {{"type": "MultiPolygon", "coordinates": [[[[6, 6], [7, 7], [6, 6]]], [[[8, 8], [9, 8], [9, 9], [8, 8]], [[8.5, 8.5], [8.5, 8.5]]]]}}}}
+            ]}}"#
+            )
+        };
+        let square = "[[[0, 0], [10, 0], [10, 10], [0, 10], [0, 0]]]";
+        let f = parse_floor(info, &map(square), "x".into(), Path::new("x")).unwrap();
+        assert_eq!(f.degenerate_rings_skipped, 3, "the dot, the line, the hole");
+        let names: Vec<&str> = f.plan.areas.iter().map(|a| a.name.as_str()).collect();
+        assert_eq!(names, ["shop", "line"]);
+        assert!(f.plan.areas[1].polygon.holes.is_empty());
+        let flat = "[[[0, 0], [10, 10], [0, 0]]]";
+        assert!(matches!(
+            parse_floor(info, &map(flat), "x".into(), Path::new("x")),
+            Err(IlcError::Plan { .. })
+        ));
     }
 
     #[test]

@@ -444,7 +444,7 @@ pub fn load_floor_split(
     k: usize,
     threads: usize,
 ) -> Result<(ilc::IlcFloor, Vec<Walk>, Vec<Walk>)> {
-    let floor = ilc::read_floor(floor_dir)?;
+    let floor = crate::import::read_ilc_floor(floor_dir)?;
     let paths = ilc::list_traces(floor_dir)?;
     let (tests, surveys) = split_traces(&paths, k.max(1));
     let load = |ps: &[&PathBuf]| -> Vec<Vec<SensorEvent>> {
@@ -471,7 +471,7 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
             opts.method
         );
     }
-    let floor = ilc::read_floor(&opts.floor_dir)?;
+    let floor = crate::import::read_ilc_floor(&opts.floor_dir)?;
     let paths = ilc::list_traces(&opts.floor_dir)?;
     if paths.is_empty() {
         bail!("{} has no traces in path_data_files/", opts.floor_dir.display());

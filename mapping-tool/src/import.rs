@@ -107,13 +107,28 @@ pub struct ImportReport {
     pub topic_counts: BTreeMap<String, u64>,
     pub undocumented: BTreeMap<String, u64>,
     pub skipped: BTreeMap<String, u64>,
+    /// Plan polygons and holes left out for bounding no area (`IlcFloor::degenerate_rings_skipped`).
+    pub plan_rings_skipped: usize,
     pub traces: Vec<TraceReport>,
+}
+
+/// [`ilc::read_floor`], warning on stderr about plan rings left out for bounding no area.
+pub fn read_ilc_floor(floor_dir: &Path) -> Result<ilc::IlcFloor> {
+    let floor = ilc::read_floor(floor_dir)?;
+    if floor.degenerate_rings_skipped > 0 {
+        eprintln!(
+            "warning: {}: {} plan polygon(s) or hole(s) with fewer than three distinct points left out",
+            floor_dir.join("geojson_map.json").display(),
+            floor.degenerate_rings_skipped
+        );
+    }
+    Ok(floor)
 }
 
 /// Imports a floor directory of the public dataset into `out`: `floorplan.geojson` and one
 /// MCAP log per trace under `logs/`. A trace that fails is reported and the others go on.
 pub fn import_ilc_floor(floor_dir: &Path, out: &Path) -> Result<ImportReport> {
-    let floor = ilc::read_floor(floor_dir)?;
+    let floor = read_ilc_floor(floor_dir)?;
     let paths = ilc::list_traces(floor_dir)?;
     let logs = out.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
@@ -146,6 +161,7 @@ pub fn import_ilc_floor(floor_dir: &Path, out: &Path) -> Result<ImportReport> {
         floorplan,
         traces_imported: 0,
         traces_failed: 0,
+        plan_rings_skipped: floor.degenerate_rings_skipped,
         topic_counts: BTreeMap::new(),
         undocumented: BTreeMap::new(),
         skipped: BTreeMap::new(),

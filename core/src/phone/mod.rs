@@ -1054,12 +1054,24 @@ impl PhoneLocalizer {
         let sigma = if sigma_m.is_finite() && sigma_m > 0.0 { sigma_m } else { self.cfg.start_sigma_m };
         let cfg = self.cfg;
         let plan = &self.maps.plan;
+        let b = plan.bounds();
+        let near = Vec2::new(p.x.clamp(b.min.x, b.max.x), p.y.clamp(b.min.y, b.max.y));
+        let reach = (0.25 * (b.max - b.min).norm()).max(sigma);
         let rng = &mut self.init_rng;
         let particles: Vec<Particle> = (0..n)
             .map(|_| {
+                // Twenty draws at σ. A start outside the plan or in a wall (a tap beside the
+                // outline, an estimate carried out of it) then draws around its nearest point
+                // of the plan's box, widening by a quarter per try up to a quarter of the box's
+                // diagonal, so that the cloud starts in the nearest free space instead of
+                // where no move can enter the plan.
                 let mut q = p;
-                for _ in 0..20 {
-                    q = p + Vec2::new(sigma * gauss(rng), sigma * gauss(rng));
+                let (mut s, mut c) = (sigma, p);
+                for k in 0..120 {
+                    if k >= 20 {
+                        (s, c) = ((s * 1.25).min(reach), near);
+                    }
+                    q = c + Vec2::new(s * gauss(rng), s * gauss(rng));
                     if plan.is_inside(q) {
                         break;
                     }

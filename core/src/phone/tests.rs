@@ -666,3 +666,23 @@ fn gathered_steps_move_the_cloud_once_and_the_estimate_every_step() {
         assert!((b / a - 1.0).abs() < 0.1, "spread per step {single:?}, two at a time {paired:?}");
     }
 }
+
+/// A start beside the plan (a tap 2 m outside the office's outline): the cloud starts in the
+/// free space nearest to it, not outside, where no move could enter the plan. (Before, 20
+/// draws at σ = 0.5 m left every particle outside.)
+#[test]
+fn a_start_outside_the_plan_starts_the_cloud_inside() {
+    let m = maps(3);
+    let mut loc = localizer(&m, PhoneConfig::default());
+    let start = Vec2::new(20.0, -2.0);
+    loc.set_position(0, start, 0.5);
+    let inside = loc.particles().iter().filter(|q| m.plan.is_inside(q.p)).count();
+    assert_eq!(inside, loc.particles().len());
+    let e = loc.estimate().unwrap();
+    let d = Vec2::new(e.x_m, e.y_m).distance(start);
+    assert!(d < 5.0, "estimate {d:.2} m from the start: {e:?}");
+    // A start inside is drawn as before: at σ around it.
+    loc.set_position(0, Vec2::new(20.0, 11.5), 0.5);
+    let far = loc.particles().iter().filter(|q| q.p.distance(Vec2::new(20.0, 11.5)) > 2.5).count();
+    assert_eq!(far, 0);
+}
