@@ -256,11 +256,11 @@ pub fn position_survey_with(
     }
     let last = wps[wps.len() - 1];
     track.points.push(TrackPoint { t_ns: last.t_ns, p: Vec2::new(last.x_m, last.y_m) });
-    // Heading correction of the world frame per leg: the leg's own rotation, else the median
-    // of the walk's reliable legs (the filter's heading offset on this walk), else none.
-    let mut reliable: Vec<f64> = rotations.iter().flatten().copied().collect();
-    reliable.sort_by(f64::total_cmp);
-    let fallback = if reliable.is_empty() { 0.0 } else { reliable[reliable.len() / 2] };
+    // Heading correction of the world frame per leg: the leg's own rotation, else the circular
+    // median of the walk's reliable legs (the filter's heading offset on this walk), else the
+    // offset its legs were checked against (not 0: the plan need not be north-up).
+    let reliable: Vec<f64> = rotations.iter().flatten().copied().collect();
+    let fallback = if reliable.is_empty() { reference } else { circular_median(&reliable) };
     for m in mag_raw {
         if m.t_ns < wps[0].t_ns || m.t_ns > last.t_ns {
             continue;

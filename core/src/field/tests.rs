@@ -417,9 +417,9 @@ fn survey_positions_follow_the_true_path() {
 /// A plan turned against the compass's north (taps turned by 0.5, 1.2 and 2.8 rad about the
 /// origin, the phone's sensors unchanged): each leg's odometry is bent onto the turned taps by
 /// the same similarity turned with them, so the track and its world-frame magnetometer readings
-/// are the unturned ones turned, and as many legs use the odometry. (Before the legs' directions
-/// were checked against the walk's own median rotation, the test against 0 made 14 of the 17
-/// legs linear at 1.2 rad.)
+/// are the unturned ones turned, and as many legs use the odometry; with linear legs only, the
+/// readings turn too. (Before the legs' directions were checked against the walk's own median
+/// rotation, the test against 0 made 14 of the 17 legs linear at 1.2 rad.)
 #[test]
 fn survey_positions_turn_with_a_turned_plan() {
     use super::survey::{Positioning, position_survey};
@@ -445,6 +445,20 @@ fn survey_positions_turn_with_a_turned_plan() {
                 e => e.clone(),
             })
             .collect();
+        // With linear legs only, the readings are turned by the walk's offset (they were
+        // left unturned: referred to the compass's north, not the plan's).
+        let (a, b) = (
+            position_survey(&out.events, Positioning::Linear).unwrap(),
+            position_survey(&events, Positioning::Linear).unwrap(),
+        );
+        assert_eq!((b.legs_odometry, a.mag.len()), (0, b.mag.len()));
+        for (a, b) in a.mag.iter().zip(&b.mag) {
+            let (x, y) = turn(a.field_ut[0], a.field_ut[1]);
+            assert!(
+                (b.field_ut[0] - x).abs() < 1e-6 && (b.field_ut[1] - y).abs() < 1e-6,
+                "{angle}: {a:?} {b:?}"
+            );
+        }
         let turned = position_survey(&events, Positioning::Odometry).unwrap();
         assert_eq!(
             (turned.legs_odometry, turned.legs_linear),
