@@ -98,7 +98,7 @@ fn office(args: &[String]) -> anyhow::Result<()> {
     let walks: Vec<_> = (1..=n)
         .map(|seed| {
             let (mut survey_cfg, test_cfg) = lodestone_mapping::demo::demo_walks(seed);
-            if let Some(s) = std::env::var("SURVEY_S").ok().and_then(|v| v.parse().ok()) {
+            if let Some(s) = env_value("SURVEY_S") {
                 survey_cfg.seconds = s;
             }
             let survey = simulate(&plan, &survey_cfg).expect("survey");
@@ -187,7 +187,7 @@ fn ble_merged(ev: Vec<SensorEvent>) -> Vec<SensorEvent> {
 
 /// `WIFI_MIN=x` (diagnostic, walks only): Wi-Fi readings weaker than x dBm left out.
 fn weak_dropped(mut ev: Vec<SensorEvent>) -> Vec<SensorEvent> {
-    let Some(min) = std::env::var("WIFI_MIN").ok().and_then(|v| v.parse::<f32>().ok()) else { return ev };
+    let Some(min) = env_value::<f32>("WIFI_MIN") else { return ev };
     for e in ev.iter_mut() {
         if let SensorEvent::Wifi(s) = e {
             s.entries.retain(|x| x.rssi_dbm >= min);
@@ -229,6 +229,11 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
     (mu, (v.iter().map(|x| (x - mu) * (x - mu)).sum::<f64>() / n).sqrt())
 }
 
+/// The value of environment variable `name` (a diagnostic knob), if set and it parses.
+fn env_value<T: std::str::FromStr>(name: &str) -> Option<T> {
+    std::env::var(name).ok().and_then(|v| v.parse().ok())
+}
+
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).is_some_and(|a| a == "office") {
@@ -248,7 +253,7 @@ fn main() -> anyhow::Result<()> {
         }
         // `SURVEY_KEEP=m` (diagnostic): maps from every m-th of those surveys only, for a
         // floor surveyed more thinly.
-        if let Some(m) = std::env::var("SURVEY_KEEP").ok().and_then(|m| m.parse::<usize>().ok()) {
+        if let Some(m) = env_value::<usize>("SURVEY_KEEP") {
             s = s.into_iter().step_by(m.max(1)).collect();
         }
         (floor, v, s)
@@ -272,28 +277,28 @@ fn main() -> anyhow::Result<()> {
         map_cfg.wifi.path_loss_exponent = Some((n[0], n[1]));
     }
     // `LS_MAX=m` (diagnostic): the Wi-Fi GPs' length scale at most m metres.
-    if let Some(v) = std::env::var("LS_MAX").ok().and_then(|v| v.parse::<f64>().ok()) {
+    if let Some(v) = env_value::<f64>("LS_MAX") {
         map_cfg.wifi.bounds.length_scale_m.1 = v;
     }
     // `NOISE_MIN=v` / `LS_MIN=m` (diagnostics): the Wi-Fi GPs' noise variance at least v dB²,
     // their length scale at least m metres.
-    if let Some(v) = std::env::var("NOISE_MIN").ok().and_then(|v| v.parse::<f64>().ok()) {
+    if let Some(v) = env_value::<f64>("NOISE_MIN") {
         map_cfg.wifi.bounds.noise_var.0 = v;
     }
-    if let Some(v) = std::env::var("LS_MIN").ok().and_then(|v| v.parse::<f64>().ok()) {
+    if let Some(v) = env_value::<f64>("LS_MIN") {
         map_cfg.wifi.bounds.length_scale_m.0 = v;
     }
     // `MEAN_CELL=m` / `BIN_M=m` (diagnostics): the Wi-Fi maps' mean grid cell / survey bin.
-    if let Some(v) = std::env::var("MEAN_CELL").ok().and_then(|v| v.parse().ok()) {
+    if let Some(v) = env_value("MEAN_CELL") {
         map_cfg.wifi.mean_cell_m = v;
     }
-    if let Some(v) = std::env::var("BIN_M").ok().and_then(|v| v.parse().ok()) {
+    if let Some(v) = env_value("BIN_M") {
         map_cfg.wifi.bin_m = v;
     }
     let (wifi, magnetic, walkable, report) = lodestone_mapping::map::build_all(&refs, &floor.plan, &map_cfg)?;
     println!("scan correlation measured on the surveys: {:?}", report.wifi_scan_correlation);
     // `WALK_R=r` (diagnostic): the walkable grid rebuilt with radius r (m) instead of 2.
-    let walkable = match std::env::var("WALK_R").ok().and_then(|v| v.parse::<f64>().ok()) {
+    let walkable = match env_value::<f64>("WALK_R") {
         Some(r) => {
             use lodestone_core::field::survey::{Positioning, position_survey};
             let tracks: Vec<_> =

@@ -62,9 +62,27 @@ pub fn position_surveys(
     mode: Positioning,
     threads: usize,
 ) -> Vec<Option<SurveyTrack>> {
+    position_surveys_shown(surveys, mode, threads, &indicatif::ProgressBar::hidden())
+}
+
+/// [`position_surveys`], counting each positioned walk on `pb`.
+fn position_surveys_shown(
+    surveys: &[&[SensorEvent]],
+    mode: Positioning,
+    threads: usize,
+    pb: &indicatif::ProgressBar,
+) -> Vec<Option<SurveyTrack>> {
     survey::position_surveys(surveys.len(), |walks, fallback| {
         let some: Vec<&[SensorEvent]> = walks.iter().map(|&i| surveys[i]).collect();
-        par_map(&some, threads, |ev| position_survey_with(ev, mode, fallback))
+        if walks.len() < surveys.len() {
+            // The second pass, over the short walks.
+            pb.inc_length(walks.len() as u64);
+        }
+        par_map(&some, threads, |ev| {
+            let t = position_survey_with(ev, mode, fallback);
+            pb.inc(1);
+            t
+        })
     })
 }
 
@@ -86,18 +104,7 @@ pub fn build_all(
 ) -> Result<(WifiMap, Option<MagneticMap>, WalkableGrid, BuildReport)> {
     let t0 = Instant::now();
     let pb = crate::progress::bar(surveys.len() as u64, "positioning");
-    let tracks = survey::position_surveys(surveys.len(), |walks, fallback| {
-        let some: Vec<&[SensorEvent]> = walks.iter().map(|&i| surveys[i]).collect();
-        if walks.len() < surveys.len() {
-            // The second pass, over the short walks.
-            pb.inc_length(walks.len() as u64);
-        }
-        par_map(&some, opts.threads, |ev| {
-            let t = position_survey_with(ev, opts.positioning, fallback);
-            pb.inc(1);
-            t
-        })
-    });
+    let tracks = position_surveys_shown(surveys, opts.positioning, opts.threads, &pb);
     pb.finish_and_clear();
     let wifi = WifiSurvey::from_logs(surveys, &tracks);
     let usable: Vec<&SurveyTrack> = tracks.iter().flatten().collect();
