@@ -28,7 +28,7 @@ fn benches(c: &mut Criterion) {
     };
     let cloud: Vec<Vec2> =
         (0..1000).map(|_| Vec2::new(20.0 + 3.0 * gauss(&mut rng), 12.0 + 3.0 * gauss(&mut rng))).collect();
-    let fields: Vec<usize> = (0..wifi.fields.len()).collect();
+    let fields: Vec<usize> = (0..wifi.fields().len()).collect();
     let mut g = c.benchmark_group("maps");
     for (name, particles) in [("tracking cloud", &cloud), ("uniform over the floor", &uniform)] {
         g.throughput(Throughput::Elements((particles.len() * fields.len()) as u64));
@@ -37,7 +37,7 @@ fn benches(c: &mut Criterion) {
                 let mut acc = 0.0;
                 for p in particles.iter() {
                     for &k in &fields {
-                        let pr = wifi.fields[k].predict(*p);
+                        let pr = wifi.fields()[k].predict(*p);
                         acc += pr.mean_dbm + pr.var_db2 + pr.p_detect;
                     }
                 }
@@ -70,7 +70,7 @@ fn benches(c: &mut Criterion) {
     g.bench_function("bssid index lookup (binary search)", |bch| {
         bch.iter(|| {
             let mut n = 0;
-            for f in &wifi.fields {
+            for f in wifi.fields() {
                 n += wifi.index_of(black_box(f.bssid)).unwrap_or(0);
             }
             black_box(n)

@@ -121,7 +121,7 @@ fn office() -> &'static (Vec<u8>, Vec<String>) {
     B.get_or_init(|| {
         let b = crate::soak::office_bundle().expect("office map");
         let m = lodestone_core::bundle::MapBundle::decode(&b).expect("office map decodes");
-        let bssids = m.wifi.fields.iter().map(|f| f.bssid.to_string()).collect();
+        let bssids = m.wifi.fields().iter().map(|f| f.bssid.to_string()).collect();
         (b, bssids)
     })
 }

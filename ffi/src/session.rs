@@ -324,7 +324,7 @@ impl State {
     /// Counts scans that share no BSSID with the map; five in a row make the map suspect.
     fn check_map(&mut self, scan: &WifiScan) {
         let wifi = &self.maps.wifi;
-        if scan.entries.is_empty() || wifi.fields.is_empty() {
+        if scan.entries.is_empty() || wifi.fields().is_empty() {
             return;
         }
         if scan.entries.iter().any(|e| wifi.index_of(e.bssid).is_some()) {

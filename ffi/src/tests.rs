@@ -363,7 +363,7 @@ fn a_map_built_on_the_device_opens_a_session() {
     b.add_survey(path.to_string_lossy().into()).unwrap();
     let bytes = b.build().unwrap();
     let bundle = lodestone_core::bundle::MapBundle::decode(&bytes).unwrap();
-    assert!(!bundle.wifi.fields.is_empty() && bundle.provenance.step_model.is_some());
+    assert!(!bundle.wifi.fields().is_empty() && bundle.provenance.step_model.is_some());
     // The scan correlation measured on the survey travels with the bundle.
     assert!(bundle.provenance.wifi_scan_correlation.is_some_and(|r| (0.0..1.0).contains(&r)));
     let s = PositioningSession::new(bytes, small()).unwrap();

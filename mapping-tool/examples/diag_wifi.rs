@@ -80,7 +80,7 @@ fn main() -> anyhow::Result<()> {
                     }
                     let Some(k) = wifi.index_of(en.bssid) else { continue };
                     let Some(p) = truth(en.last_seen_ns) else { continue };
-                    let pr = wifi.fields[k].predict(p);
+                    let pr = wifi.fields()[k].predict(p);
                     if pr.p_detect < 0.3 {
                         continue;
                     }
@@ -156,7 +156,7 @@ fn main() -> anyhow::Result<()> {
                 for &c in &cells {
                     let (mut l, mut sr, mut si) = (0.0, 0.0, 0.0);
                     for &(k, z) in &rd {
-                        let pr = wifi.fields[k].predict(c);
+                        let pr = wifi.fields()[k].predict(c);
                         let var = pr.var_db2 + extra;
                         let r = z - pr.mean_dbm;
                         if sb2 > 0.0 {
@@ -319,7 +319,7 @@ fn main() -> anyhow::Result<()> {
                 let (Some(k), Some(p)) = (wifi.index_of(en.bssid), truth_at(wps, en.last_seen_ns)) else {
                     continue;
                 };
-                let f = &wifi.fields[k];
+                let f = &wifi.fields()[k];
                 let pr = f.predict(p);
                 if pr.p_detect < 0.3 {
                     continue;

@@ -137,7 +137,7 @@ pub fn build_all(
         legs_odometry: usable.iter().map(|t| t.legs_odometry).sum(),
         legs_linear: usable.iter().map(|t| t.legs_linear).sum(),
         bssids_seen: wifi.observations.len(),
-        bssids_kept: wifi_map.fields.len(),
+        bssids_kept: wifi_map.fields().len(),
         bssids_failed: failed,
         wifi_observations: wifi.observations.values().map(|v| v.len()).sum(),
         wifi_scans: wifi.scans.len(),
@@ -510,7 +510,7 @@ pub fn map_plot(bundle_path: &Path, out: &Path, bssids: &[String]) -> Result<Vec
         (nx, ny, cell)
     };
     let chosen: Vec<&lodestone_core::field::wifi::WifiField> = if bssids.is_empty() {
-        let mut v: Vec<_> = bundle.wifi.fields.iter().collect();
+        let mut v: Vec<_> = bundle.wifi.fields().iter().collect();
         v.sort_by(|a, b| b.observations.cmp(&a.observations).then(a.bssid.cmp(&b.bssid)));
         v.into_iter().take(4).collect()
     } else {

@@ -21,9 +21,9 @@ fn simulated_survey_maps_recover_the_true_rssi_field() {
             .unwrap();
     assert!(report.legs_odometry > report.legs_linear, "{report:?}");
     assert!(
-        wifi.fields.len() >= out.wifi.aps.len() / 2,
+        wifi.fields().len() >= out.wifi.aps.len() / 2,
         "{} of {} APs mapped",
-        wifi.fields.len(),
+        wifi.fields().len(),
         out.wifi.aps.len()
     );
     let path: Vec<Vec2> = out
@@ -59,7 +59,7 @@ fn simulated_survey_maps_recover_the_true_rssi_field() {
     let const_rmse = (const_sq / n as f64).sqrt();
     println!(
         "{} APs mapped, {n} points: RMSE vs true field {rmse:.2} dB (constant {const_rmse:.2} dB)",
-        wifi.fields.len()
+        wifi.fields().len()
     );
     // Measured 5.44 dB (constant 11.0 dB). The limit is the survey, not the positions: with
     // the true positions it is 5.42 dB. A 6-minute walk with a scan every 3 s samples each

@@ -336,8 +336,8 @@ impl MapBundle {
         };
         payload.section(b"PLAN", &serde_json::to_vec(&rec).unwrap_or_default());
         let mut w = Writer(Vec::new());
-        w.u32(self.wifi.fields.len() as u32);
-        for f in &self.wifi.fields {
+        w.u32(self.wifi.fields().len() as u32);
+        for f in self.wifi.fields() {
             w.u64(f.bssid.0);
             w.f64(f.mean_dbm);
             w.hyper(&f.hyper);

@@ -224,7 +224,7 @@ fn random_mutations_never_panic() {
         }
         let v = if round % 2 == 0 { seal(&v) } else { v };
         if let Ok(b) = MapBundle::decode(&v) {
-            for f in &b.wifi.fields {
+            for f in b.wifi.fields() {
                 assert!(f.grid.is_consistent());
                 let _ = f.predict(Vec2::new(3.0, 4.0));
             }

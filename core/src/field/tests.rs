@@ -559,7 +559,7 @@ fn scan_correlation_recovers_a_shared_offset() {
         }
         let floor = Aabb { min: Vec2::new(0.0, 0.0), max: Vec2::new(40.0, 20.0) };
         let (map, failed) = build_map(&survey, &floor, &WifiMapConfig::default());
-        assert_eq!((map.fields.len(), failed), (aps.len(), 0));
+        assert_eq!((map.fields().len(), failed), (aps.len(), 0));
         scan_correlation(&map, &survey, 4.0).expect("300 scans of 8 readings")
     };
     for seed in [1, 2] {
@@ -572,4 +572,35 @@ fn scan_correlation_recovers_a_shared_offset() {
     let mut few = WifiSurvey::default();
     few.scans.push(ScanRecord { p: [1.0, 1.0], detected: alloc::vec![], readings: alloc::vec![] });
     assert_eq!(scan_correlation(&super::wifi::WifiMap::new(alloc::vec![]), &few, 4.0), None);
+}
+
+#[test]
+fn bssid_index_finds_each_field_and_nothing_else() {
+    use super::wifi::{ScanRecord, WifiMap, WifiMapConfig, WifiSurvey, build_field};
+    use crate::event::MacAddress;
+    use crate::geometry::{Aabb, Vec2};
+    let b = MacAddress(0x0200_0000_0001);
+    let mut survey = WifiSurvey::default();
+    for i in 0..20 {
+        let p = [1.0 * i as f64, 5.0];
+        survey.scans.push(ScanRecord { p, detected: alloc::vec![b], readings: alloc::vec![] });
+        survey.observations.entry(b).or_default().push((p, -60.0 - 0.5 * p[0]));
+    }
+    let floor = Aabb { min: Vec2::new(0.0, 0.0), max: Vec2::new(20.0, 10.0) };
+    let one = build_field(&survey, b, &floor, &WifiMapConfig::default()).unwrap();
+    let with = |id: u64| {
+        let mut f = one.clone();
+        f.bssid = MacAddress(id);
+        f
+    };
+    // Given out of order and with a duplicate: `new` sorts and keeps one of each.
+    let map = WifiMap::new([70u64, 10, 50, 30, 10].iter().map(|&id| with(id)).collect());
+    assert_eq!(map.fields().len(), 4);
+    for (k, id) in [10u64, 30, 50, 70].iter().enumerate() {
+        assert_eq!(map.index_of(MacAddress(*id)), Some(k));
+        assert_eq!(map.field(MacAddress(*id)).map(|f| f.bssid), Some(MacAddress(*id)));
+    }
+    for id in [0u64, 20, 71] {
+        assert_eq!(map.index_of(MacAddress(id)), None);
+    }
 }

@@ -283,6 +283,8 @@ pub struct LatticeAxes {
     /// off the grid).
     cols: Vec<usize>,
     rows: Vec<usize>,
+    /// On an aligned grid: each point's cell bytes (`None` off the grid).
+    vals: Vec<Option<[u8; 3]>>,
 }
 
 /// What a field predicts at one position.
@@ -350,14 +352,23 @@ impl WifiField {
             cols.extend(ax.iter().map(|a| a.map_or(usize::MAX, |(x0, _, _)| x0 as usize)));
             rows.extend(ay.iter().map(|a| a.map_or(usize::MAX, |(y0, _, _)| y0 as usize * nx)));
         }
-        for &(i, j) in at {
-            let (i, j) = (i as usize, j as usize);
-            f(if aligned {
-                let (c, r) = (cols[i], rows[j]);
-                if c != usize::MAX && r != usize::MAX { self.predict_cell(r + c) } else { self.prior() }
-            } else {
-                self.predict_axes(ax[i], ay[j])
-            })
+        if aligned {
+            // The cells' bytes first, in a loop of loads only: each is likely a cache miss
+            // (one grid among a floor's thousand), and with no arithmetic between them the
+            // processor has many under way at once.
+            let vals = &mut axes.vals;
+            vals.clear();
+            vals.extend(at.iter().map(|&(i, j)| {
+                let (c, r) = (cols[i as usize], rows[j as usize]);
+                (c != usize::MAX && r != usize::MAX).then(|| self.grid.cells[r + c])
+            }));
+            for v in vals.iter() {
+                f(v.map_or_else(|| self.prior(), |v| self.cell_value(v)))
+            }
+        } else {
+            for &(i, j) in at {
+                f(self.predict_axes(ax[i as usize], ay[j as usize]))
+            }
         }
     }
 
@@ -375,7 +386,12 @@ impl WifiField {
     /// 1, 0, 0, 0, to the same bits (1·v = v, and adding 0·w = +0 changes nothing).
     #[inline]
     fn predict_cell(&self, i: usize) -> WifiPrediction {
-        let v = self.grid.cells[i];
+        self.cell_value(self.grid.cells[i])
+    }
+
+    /// The prediction of one cell's stored bytes.
+    #[inline]
+    fn cell_value(&self, v: [u8; 3]) -> WifiPrediction {
         let s = STD_STEP_DB * v[1] as f32 as f64;
         WifiPrediction {
             mean_dbm: RSSI_OFFSET_DBM + RSSI_STEP_DB * v[0] as f32 as f64,
@@ -407,19 +423,31 @@ impl WifiField {
 /// All BSSID fields of a floor, sorted by BSSID.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct WifiMap {
-    pub fields: Vec<WifiField>,
+    /// Sorted by BSSID, one field each.
+    fields: Vec<WifiField>,
+    /// The fields' BSSIDs in their order: the look-up's binary search reads this compact
+    /// array (8 bytes an entry) instead of one 192-byte field per probe, each probe a cache
+    /// miss on a floor of a thousand maps. (The fields are read-only after `new`, so the
+    /// two cannot disagree.)
+    bssids: Vec<Bssid>,
 }
 
 impl WifiMap {
     pub fn new(mut fields: Vec<WifiField>) -> WifiMap {
         fields.sort_by_key(|f| f.bssid);
         fields.dedup_by_key(|f| f.bssid);
-        WifiMap { fields }
+        let bssids = fields.iter().map(|f| f.bssid).collect();
+        WifiMap { fields, bssids }
+    }
+
+    /// The fields, sorted by BSSID (indices as [`index_of`](Self::index_of) gives them).
+    pub fn fields(&self) -> &[WifiField] {
+        &self.fields
     }
 
     /// Index of a BSSID's field (binary search); `None` for BSSIDs without a map.
     pub fn index_of(&self, bssid: Bssid) -> Option<usize> {
-        self.fields.binary_search_by_key(&bssid, |f| f.bssid).ok()
+        self.bssids.binary_search(&bssid).ok()
     }
 
     pub fn field(&self, bssid: Bssid) -> Option<&WifiField> {

@@ -356,12 +356,18 @@ impl GaitOdometry {
         libm::sqrt(c * c + s * s) / k as f64
     }
 
-    /// Sum of the last `k` twist-yaw unit vectors (k ≤ the ring's length).
+    /// Sum of the last `k` twist-yaw unit vectors.
     fn yaw_sum(&self, k: usize) -> (f64, f64) {
-        let n = self.yaw_ring.len();
-        (0..k)
-            .map(|i| self.yaw_ring[(self.yaw_head + n - 1 - i) % n])
-            .fold((0.0, 0.0), |(c, s), (yc, ys)| (c + yc, s + ys))
+        // Newest first: the ring before its head backwards, then the rest backwards (and
+        // round again for a longer k, as indices modulo the length would).
+        let (newer, older) = self.yaw_ring.split_at(self.yaw_head);
+        newer
+            .iter()
+            .rev()
+            .chain(older.iter().rev())
+            .cycle()
+            .take(k)
+            .fold((0.0, 0.0), |(c, s), &(yc, ys)| (c + yc, s + ys))
     }
 
     /// Mean of the last `k` twist-yaw unit vectors.
@@ -380,13 +386,24 @@ impl GaitOdometry {
 
     /// Feeds one event; returns a step when one completed.
     pub fn push(&mut self, ev: &SensorEvent) -> Option<StepEvent> {
+        self.push_checked(ev, true)
+    }
+
+    /// [`push`](Self::push) of an event its caller has validated (`SensorEvent::validate`
+    /// passed; the orientation filter then does not check it again).
+    pub(crate) fn push_valid(&mut self, ev: &SensorEvent) -> Option<StepEvent> {
+        self.push_checked(ev, false)
+    }
+
+    #[inline(always)]
+    fn push_checked(&mut self, ev: &SensorEvent, check: bool) -> Option<StepEvent> {
         // A phone standing still reads one place's field again and again: each reading would
         // count as new evidence for the heading while all share that place's disturbance, so
         // the compass waits for the next step (once walking has shown a direction; before, the
         // heading has nothing else). Only `Still`: while the phone is handled it turns, and
         // holding then lost 0.27 m on site1/F1's cross-validation.
         self.orientation.hold_magnetic_updates(self.motion == Motion::Still && self.relative_dir.is_some());
-        let used = self.orientation.push(ev);
+        let used = if check { self.orientation.push(ev) } else { self.orientation.push_valid(ev) };
         let SensorEvent::Accel(a) = ev else { return None };
         if !used || !self.orientation.is_initialised() {
             return None;

@@ -198,7 +198,9 @@ impl SlidingDft {
 
     /// The window's samples, oldest first.
     pub fn window(&self) -> impl Iterator<Item = f64> + '_ {
-        (0..self.n).map(move |m| self.buf[(self.head + m) % self.n])
+        // The ring from its head on, then its start: no division per sample.
+        let (newer, older) = self.buf.split_at(self.head);
+        older.iter().chain(newer).copied()
     }
 }
 

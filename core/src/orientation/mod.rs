@@ -253,6 +253,17 @@ impl OrientationFilter {
     /// Feeds one event (accelerometer, gyroscope, magnetometer; others are ignored).
     /// Returns whether the event was used.
     pub fn push(&mut self, ev: &SensorEvent) -> bool {
+        self.push_checked(ev, true)
+    }
+
+    /// [`push`](Self::push) of an event its caller has validated (`SensorEvent::validate`
+    /// passed): the same but for the second check, which is a call per sample.
+    pub(crate) fn push_valid(&mut self, ev: &SensorEvent) -> bool {
+        self.push_checked(ev, false)
+    }
+
+    #[inline(always)]
+    fn push_checked(&mut self, ev: &SensorEvent, check: bool) -> bool {
         if let SensorEvent::RotationVector(r) = ev {
             return self.on_rotation_vector(r);
         }
@@ -262,7 +273,7 @@ impl OrientationFilter {
             SensorEvent::Mag(s) => (s.t_ns, [s.x, s.y, s.z], 2),
             _ => return false,
         };
-        if ev.validate().is_err() {
+        if check && ev.validate().is_err() {
             self.stats.rejected_invalid += 1;
             return false;
         }

@@ -1142,7 +1142,7 @@ impl PhoneLocalizer {
             self.mag_sum += n;
             self.mag_n += 1;
         }
-        if let Some(step) = self.odo.push(ev) {
+        if let Some(step) = self.odo.push_valid(ev) {
             self.stats.steps += step.steps as u64;
             if self.pf.is_some() {
                 return self.step(step.t_ns, step.length_m, step.heading_world_rad);
@@ -1454,7 +1454,7 @@ impl PhoneLocalizer {
             && let Some(e) = self.last
         {
             let c = Vec2::new(e.x_m, e.y_m);
-            for (k, f) in maps.wifi.fields.iter().enumerate() {
+            for (k, f) in maps.wifi.fields().iter().enumerate() {
                 if heard.binary_search(&f.bssid).is_err()
                     && f.grid.spec.contains(c)
                     && f.predict(c).p_detect >= 0.5
@@ -1512,7 +1512,7 @@ impl PhoneLocalizer {
             sums.clear();
             sums.resize(cells.centres.len(), ReadingsLoglik::default());
             for &r in &order[at..end] {
-                let (f, z) = (&maps.wifi.fields[readings[r].0], readings[r].1);
+                let (f, z) = (&maps.wifi.fields()[readings[r].0], readings[r].1);
                 let mut acc = sums.iter_mut();
                 f.predict_lattice(&lattice.xs, &lattice.ys, &lattice.at, &mut axes, |pr| {
                     if let Some(a) = acc.next() {
@@ -1527,7 +1527,7 @@ impl PhoneLocalizer {
         }
         if let Some(cells) = current_cells.as_ref().filter(|_| !missing.is_empty()) {
             for &k in &missing {
-                let f = &maps.wifi.fields[k];
+                let f = &maps.wifi.fields()[k];
                 let vals: Vec<f64> = cells
                     .centres
                     .iter()
@@ -1655,7 +1655,7 @@ impl PhoneLocalizer {
                 _ => {
                     let c = lattice_point((kx, ky), cell, 0.5);
                     let l = readings_loglik(
-                        readings.iter().map(|(k, z, _)| (maps.wifi.fields[*k].predict(c), *z)),
+                        readings.iter().map(|(k, z, _)| (maps.wifi.fields()[*k].predict(c), *z)),
                         &cfg,
                     );
                     if let Some(v) = memo.get_mut(slot) {

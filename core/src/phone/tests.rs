@@ -112,7 +112,7 @@ fn bad_input_is_counted_and_survived() {
     let absurd = WifiScan {
         t_ns: i64::MAX,
         entries: alloc::vec![WifiEntry {
-            bssid: m.wifi.fields[0].bssid,
+            bssid: m.wifi.fields()[0].bssid,
             ssid: String::new(),
             rssi_dbm: -60.0,
             freq_mhz: 2412,
@@ -229,8 +229,9 @@ fn injection_draws_stay_within_the_search_radius() {
     let m = maps(1);
     let mut loc = localizer(&m, PhoneConfig::default());
     let truth = Vec2::new(30.0, 11.5);
-    let readings: Vec<(usize, f64, TimeNs)> =
-        (0..m.wifi.fields.len().min(8)).map(|k| (k, m.wifi.fields[k].predict(truth).mean_dbm, 0)).collect();
+    let readings: Vec<(usize, f64, TimeNs)> = (0..m.wifi.fields().len().min(8))
+        .map(|k| (k, m.wifi.fields()[k].predict(truth).mean_dbm, 0))
+        .collect();
     let centre = Vec2::new(10.0, 11.5);
     let near = loc.sample_from_wifi(&readings, 300, Some((centre, 6.0)));
     assert_eq!(near.len(), 300);
@@ -333,7 +334,7 @@ fn lattice_look_ups_are_the_fields_predictions_bit_for_bit() {
             .collect();
         let points = if round % 4 == 3 { pos } else { Cells::of(&pos, 2.0, false).centres };
         lattice.of(&points);
-        for f in maps.wifi.fields.iter().step_by(3) {
+        for f in maps.wifi.fields().iter().step_by(3) {
             let mut got = Vec::new();
             f.predict_lattice(&lattice.xs, &lattice.ys, &lattice.at, &mut axes, |p| got.push(p));
             assert_eq!(got.len(), points.len());
