@@ -8,7 +8,7 @@
 //!     cargo run --release -p lodestone-mapping --example diag_shadow -- ../shared/data/ilc/site1/F1
 use lodestone_core::event::{SensorEvent, Waypoint};
 use lodestone_core::geometry::Vec2;
-use lodestone_mapping::eval::waypoints_of;
+use lodestone_mapping::eval::each_wifi_scan;
 
 /// Position and walking direction at `t` on the straight legs between the taps.
 fn truth_at(wps: &[Waypoint], t: i64) -> Option<(Vec2, f64)> {
@@ -101,33 +101,26 @@ fn main() -> anyhow::Result<()> {
     for (name, walks) in [("held out", &v), ("in sample", &s)] {
         let mut fits: Vec<Fit> = BANDS.iter().map(|_| Fit::new()).collect();
         let mut all = Fit::new();
-        for ev in walks.iter() {
-            let wps = waypoints_of(ev);
-            let mut prev = None;
-            for e in ev.iter() {
-                let SensorEvent::Wifi(sc) = e else { continue };
-                let since = prev.unwrap_or(sc.t_ns - 5_000_000_000);
-                prev = Some(sc.t_ns);
-                for en in &sc.entries {
-                    if en.last_seen_ns <= since {
-                        continue;
-                    }
-                    let Some(k) = wifi.index_of(en.bssid) else { continue };
-                    let Some((p, h)) = truth_at(&wps, en.last_seen_ns) else { continue };
-                    let pr = wifi.fields()[k].predict(p);
-                    if pr.p_detect < 0.3 {
-                        continue;
-                    }
-                    let r = en.rssi_dbm as f64 - pr.mean_dbm;
-                    let d = peaks[k] - p;
-                    let dist = d.x.hypot(d.y);
-                    let c = (h - d.y.atan2(d.x)).cos();
-                    let band = BANDS.iter().position(|&m| dist < m).unwrap();
-                    fits[band].add(r, c);
-                    all.add(r, c);
+        each_wifi_scan(walks, |wps, sc, since| {
+            for en in &sc.entries {
+                if en.last_seen_ns <= since {
+                    continue;
                 }
+                let Some(k) = wifi.index_of(en.bssid) else { continue };
+                let Some((p, h)) = truth_at(wps, en.last_seen_ns) else { continue };
+                let pr = wifi.fields()[k].predict(p);
+                if pr.p_detect < 0.3 {
+                    continue;
+                }
+                let r = en.rssi_dbm as f64 - pr.mean_dbm;
+                let d = peaks[k] - p;
+                let dist = d.x.hypot(d.y);
+                let c = (h - d.y.atan2(d.x)).cos();
+                let band = BANDS.iter().position(|&m| dist < m).unwrap();
+                fits[band].add(r, c);
+                all.add(r, c);
             }
-        }
+        });
         let k = all.slope();
         let (r0, r1) = all.rms(k);
         println!("{name}: {} readings, slope {k:.2} dB, RMS {r0:.2} -> {r1:.2} dB", all.n);
@@ -146,49 +139,42 @@ fn main() -> anyhow::Result<()> {
     let (nu, extra) = (4.0f64, 4.0f64);
     for kk in [0.0, 1.5, 3.0, 4.5] {
         let (mut n, mut err, mut along, mut cross) = (0.0, 0.0, 0.0, 0.0);
-        for ev in v.iter() {
-            let wps = waypoints_of(ev);
-            let mut prev = None;
-            for e in ev.iter() {
-                let SensorEvent::Wifi(sc) = e else { continue };
-                let since = prev.unwrap_or(sc.t_ns - 5_000_000_000);
-                prev = Some(sc.t_ns);
-                let Some((tp, h)) = truth_at(&wps, sc.t_ns) else { continue };
-                let rd: Vec<(usize, f64)> = sc
-                    .entries
-                    .iter()
-                    .filter(|en| en.last_seen_ns > since)
-                    .filter_map(|en| wifi.index_of(en.bssid).map(|k| (k, en.rssi_dbm as f64)))
-                    .collect();
-                if rd.len() < 3 {
-                    continue;
-                }
-                let (uh, vh) = (h.cos(), h.sin());
-                let mut best = (f64::NEG_INFINITY, tp);
-                for &c in &cells {
-                    let mut l = 0.0;
-                    for &(k, z) in &rd {
-                        let pr = wifi.fields()[k].predict(c);
-                        let d = peaks[k] - c;
-                        let dn = d.x.hypot(d.y).max(1.0);
-                        let cs = (uh * d.x + vh * d.y) / dn;
-                        let var = pr.var_db2 + extra;
-                        let r = z - pr.mean_dbm - kk * cs;
-                        l += pr.p_detect.clamp(0.02, 1.0).ln()
-                            - 0.5 * var.ln()
-                            - 0.5 * (nu + 1.0) * (1.0 + r * r / (var * nu)).ln();
-                    }
-                    if l > best.0 {
-                        best = (l, c)
-                    }
-                }
-                let d = best.1 - tp;
-                n += 1.0;
-                err += d.x.hypot(d.y);
-                along += d.x * uh + d.y * vh;
-                cross += (-d.x * vh + d.y * uh).abs();
+        each_wifi_scan(&v, |wps, sc, since| {
+            let Some((tp, h)) = truth_at(wps, sc.t_ns) else { return };
+            let rd: Vec<(usize, f64)> = sc
+                .entries
+                .iter()
+                .filter(|en| en.last_seen_ns > since)
+                .filter_map(|en| wifi.index_of(en.bssid).map(|k| (k, en.rssi_dbm as f64)))
+                .collect();
+            if rd.len() < 3 {
+                return;
             }
-        }
+            let (uh, vh) = (h.cos(), h.sin());
+            let mut best = (f64::NEG_INFINITY, tp);
+            for &c in &cells {
+                let mut l = 0.0;
+                for &(k, z) in &rd {
+                    let pr = wifi.fields()[k].predict(c);
+                    let d = peaks[k] - c;
+                    let dn = d.x.hypot(d.y).max(1.0);
+                    let cs = (uh * d.x + vh * d.y) / dn;
+                    let var = pr.var_db2 + extra;
+                    let r = z - pr.mean_dbm - kk * cs;
+                    l += pr.p_detect.clamp(0.02, 1.0).ln()
+                        - 0.5 * var.ln()
+                        - 0.5 * (nu + 1.0) * (1.0 + r * r / (var * nu)).ln();
+                }
+                if l > best.0 {
+                    best = (l, c)
+                }
+            }
+            let d = best.1 - tp;
+            n += 1.0;
+            err += d.x.hypot(d.y);
+            along += d.x * uh + d.y * vh;
+            cross += (-d.x * vh + d.y * uh).abs();
+        });
         println!(
             "k {kk}: {n} scans, ML error {:.2} m, along-track {:+.2} m, |cross| {:.2} m",
             err / n,

@@ -16,11 +16,11 @@
 //! out, Gaussian), MINR / TOPK (drop weak readings / keep the K strongest), LOCAL (only cells
 //! within this many metres of the truth: the posterior as a tracking filter sees it),
 //! SURVEY_KEEP=m (maps from every m-th of the other surveys only).
-use lodestone_core::event::{SensorEvent, Waypoint, WifiScan};
+use lodestone_core::event::{SensorEvent, Waypoint};
 use lodestone_core::field::survey::Positioning;
 use lodestone_core::field::wifi::{WifiSurvey, scan_correlation};
 use lodestone_core::geometry::Vec2;
-use lodestone_mapping::eval::waypoints_of;
+use lodestone_mapping::eval::{each_wifi_scan, waypoints_of};
 /// The position at `t` on the straight legs between the taps (`None` outside them).
 fn truth_at(wps: &[Waypoint], t: i64) -> Option<Vec2> {
     let k = wps.partition_point(|w| w.t_ns <= t);
@@ -30,21 +30,6 @@ fn truth_at(wps: &[Waypoint], t: i64) -> Option<Vec2> {
     let (a, b) = (&wps[k - 1], &wps[k]);
     let u = (t - a.t_ns) as f64 / (b.t_ns - a.t_ns) as f64;
     Some(Vec2::new(a.x_m + u * (b.x_m - a.x_m), a.y_m + u * (b.y_m - a.y_m)))
-}
-
-/// Calls `f` with each scan of each walk, the walk's taps, and the time of the walk's scan
-/// before it (5 s earlier for the first): readings seen after it are the scan's fresh ones.
-fn each_scan(walks: &[Vec<SensorEvent>], mut f: impl FnMut(&[Waypoint], &WifiScan, i64)) {
-    for ev in walks {
-        let wps = waypoints_of(ev);
-        let mut prev = None;
-        for e in ev {
-            let SensorEvent::Wifi(sc) = e else { continue };
-            let since = prev.unwrap_or(sc.t_ns - 5_000_000_000);
-            prev = Some(sc.t_ns);
-            f(&wps, sc, since);
-        }
-    }
 }
 
 fn main() -> anyhow::Result<()> {
@@ -231,7 +216,7 @@ fn main() -> anyhow::Result<()> {
     // interpolated truth), against the map's maximum likelihood above.
     let prints = |walks: &[Vec<SensorEvent>]| {
         let mut out: Vec<(Vec2, std::collections::HashMap<u64, f64>)> = vec![];
-        each_scan(walks, |wps, sc, since| {
+        each_wifi_scan(walks, |wps, sc, since| {
             let Some(tp) = truth_at(wps, sc.t_ns) else { return };
             let m: std::collections::HashMap<u64, f64> = sc
                 .entries
@@ -314,7 +299,7 @@ fn main() -> anyhow::Result<()> {
     let calib = |walks: &[Vec<SensorEvent>]| {
         const EDGES: [f64; 5] = [2.0, 4.0, 6.0, 8.0, f64::INFINITY];
         let mut bins = [(0usize, 0.0f64, 0.0f64); 5];
-        each_scan(walks, |wps, sc, since| {
+        each_wifi_scan(walks, |wps, sc, since| {
             for en in sc.entries.iter().filter(|en| en.last_seen_ns > since) {
                 let (Some(k), Some(p)) = (wifi.index_of(en.bssid), truth_at(wps, en.last_seen_ns)) else {
                     continue;

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result, bail};
 use lodestone_core::eval::{ErrorStats, ScoredPoint, after_fix, score_at_waypoints, time_to_fix_s};
-use lodestone_core::event::{PositionEstimate, SensorEvent, TimeNs, TruthPose, Waypoint};
+use lodestone_core::event::{PositionEstimate, SensorEvent, TimeNs, TruthPose, Waypoint, WifiScan};
 use lodestone_core::gait::calibration::{Calibration, DisplacementPair, fit_similarity};
 use lodestone_core::gait::{GaitConfig, GaitOdometry, StepEvent};
 use lodestone_core::geometry::{FloorPlan, Vec2};
@@ -305,6 +305,22 @@ pub fn run_odometry(events: &[SensorEvent], start: &Waypoint, model: &StepModel)
         });
     }
     track
+}
+
+/// Calls `f` with each Wi-Fi scan of each walk (in log order), the walk's taps, and the time
+/// of the walk's scan before it (5 s earlier for the first): readings seen after it are the
+/// scan's fresh ones. For diagnostics (`examples/diag_wifi`, `diag_shadow`).
+pub fn each_wifi_scan(walks: &[Vec<SensorEvent>], mut f: impl FnMut(&[Waypoint], &WifiScan, TimeNs)) {
+    for ev in walks {
+        let wps = waypoints_of(ev);
+        let mut prev = None;
+        for e in ev {
+            let SensorEvent::Wifi(sc) = e else { continue };
+            let since = prev.unwrap_or(sc.t_ns - 5_000_000_000);
+            prev = Some(sc.t_ns);
+            f(&wps, sc, since);
+        }
+    }
 }
 
 /// Per leg of at least `min_leg_m` between consecutive taps of a walk: the direction of the
