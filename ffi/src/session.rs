@@ -25,7 +25,8 @@ use std::sync::{Arc, Mutex, MutexGuard, OnceLock, Weak};
 pub enum WifiMode {
     /// Every scan.
     All,
-    /// At most 4 scans per 2 minutes, as Android 9+ allows a foreground app.
+    /// At most 4 scans per 2 minutes, as Android 9+ allows a foreground app, each used only
+    /// 10 s after the last one used (so the four spread over the walk).
     Throttled,
     /// Ignore Wi-Fi (odometry, walls and the magnetic map only).
     Off,

@@ -84,6 +84,7 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "straight_n" => cfg.straight_window = f as usize,
         "steps" => cfg.steps_per_update = f as usize,
         "tilt" => cfg.tilt_noise = f,
+        "gap" => cfg.throttled_gap_s = f,
         _ => panic!("unknown setting {k}"),
     }
 }

@@ -50,7 +50,8 @@ use rand::RngExt;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WifiUse {
     All,
-    /// At most 4 scans per 2 minutes (Android 9+ foreground limit).
+    /// At most 4 scans per 2 minutes (Android 9+ foreground limit), each at least
+    /// [`PhoneConfig::throttled_gap_s`] after the last one used.
     Throttled,
     Off,
 }
@@ -149,6 +150,15 @@ pub struct PhoneConfig {
     /// cross-validation over the surveys (CV 3.207 against 3.212 m per step, 3.33 m at 4)
     /// for a fifth fewer instructions.
     pub steps_per_update: usize,
+    /// [`WifiUse::Throttled`]: a scan is used only this long (s, at most 30) after the last
+    /// one used, so that the four scans two minutes allow spread over the walk instead of
+    /// coming one after the other (0: the first four). Scans a few seconds apart are heard at
+    /// nearly one place and share the map's errors there. 10 s was chosen by paired
+    /// cross-validation over the surveys (site1/F1, throttled: −0.128 ± 0.032 m against the
+    /// first four, seeds 0–5; −0.140 ± 0.031 m at seeds 6–11; 6 / 8 / 12 / 15 / 20 / 30 s:
+    /// −0.082 / −0.108 / −0.117 / −0.116 / −0.030 / −0.065 m). On a phone it is the
+    /// schedule an app under the limit would request its scans at.
+    pub throttled_gap_s: f64,
 }
 
 /// Most steps [`PhoneConfig::steps_per_update`] can gather.
@@ -194,6 +204,7 @@ impl Default for PhoneConfig {
             straight_window: 4,
             tilt_noise: 0.08,
             steps_per_update: 2,
+            throttled_gap_s: 10.0,
         }
     }
 }
@@ -1406,7 +1417,10 @@ impl PhoneLocalizer {
                 {
                     self.scan_times.pop_front();
                 }
-                if self.scan_times.len() >= 4 {
+                let gap = (self.cfg.throttled_gap_s.clamp(0.0, 30.0) * 1e9) as i64;
+                if self.scan_times.len() >= 4
+                    || self.scan_times.back().is_some_and(|t| scan.t_ns.saturating_sub(*t) < gap)
+                {
                     self.stats.scans_throttled += 1;
                     return None;
                 }

@@ -86,6 +86,50 @@ fn global_start_converges_from_wifi() {
 
 /// Bad input: scans of unknown BSSIDs only, empty scans, NaN samples, a map of another floor
 /// (no BSSID in common), and every particle dying against walls — counted, recovered, no panic.
+/// The times (s) of the scans a throttled localizer uses out of one every 2 s for 300 s.
+fn throttled_scan_times(m: &Arc<PhoneMaps>, gap_s: f64) -> Vec<i64> {
+    use crate::event::WifiEntry;
+    let cfg = PhoneConfig { wifi: WifiUse::Throttled, throttled_gap_s: gap_s, ..PhoneConfig::default() };
+    let mut loc = localizer(m, cfg);
+    loc.set_position(0, Vec2::new(20.0, 11.5), 0.5);
+    let f = &m.wifi.fields()[0];
+    let mut used = Vec::new();
+    for k in 0..150i64 {
+        let t = k * 2_000_000_000;
+        let entries = alloc::vec![WifiEntry {
+            bssid: f.bssid,
+            ssid: String::new(),
+            rssi_dbm: f.predict(Vec2::new(20.0, 11.5)).mean_dbm as f32,
+            freq_mhz: 2412,
+            last_seen_ns: t,
+        }];
+        let before = loc.stats().scans_used;
+        loc.push(&SensorEvent::Wifi(WifiScan { t_ns: t, entries }));
+        if loc.stats().scans_used > before {
+            used.push(2 * k);
+        }
+    }
+    assert_eq!(loc.stats().scans_throttled as usize + used.len(), 150);
+    used
+}
+
+#[test]
+fn throttled_scans_keep_the_limit_and_spread_by_the_gap() {
+    let m = maps(3);
+    // The first four of each two minutes, one after the other, without a gap ...
+    let first = throttled_scan_times(&m, 0.0);
+    assert_eq!(first, [0, 2, 4, 6, 120, 122, 124, 126, 240, 242, 244, 246]);
+    // ... and 10 s apart with the default gap.
+    let gap = throttled_scan_times(&m, PhoneConfig::default().throttled_gap_s);
+    assert_eq!(gap, [0, 10, 20, 30, 120, 130, 140, 150, 240, 250, 260, 270]);
+    // Never more than four within any two minutes.
+    for times in [&first, &gap] {
+        for (i, t) in times.iter().enumerate() {
+            assert!(times[i..].iter().take_while(|u| **u < t + 120).count() <= 4, "{times:?}");
+        }
+    }
+}
+
 #[test]
 fn bad_input_is_counted_and_survived() {
     use crate::event::{MacAddress, Vec3Sample, WifiEntry};

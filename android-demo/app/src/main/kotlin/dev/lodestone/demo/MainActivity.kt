@@ -21,6 +21,8 @@ import dev.lodestone.android.LodestoneSensorListener
 import dev.lodestone.android.WifiScanReceiver
 import java.io.File
 import kotlinx.coroutines.Dispatchers
+import kotlinx.coroutines.Job
+import kotlinx.coroutines.delay
 import kotlinx.coroutines.launch
 import kotlinx.coroutines.withContext
 import org.json.JSONObject
@@ -38,6 +40,7 @@ class MainActivity : AppCompatActivity() {
     private var session: PositioningSession? = null
     private var sensors: LodestoneSensorListener? = null
     private var recorder: SurveyRecorder? = null
+    private var scans: Job? = null
 
     override fun onCreate(savedInstanceState: Bundle?) {
         super.onCreate(savedInstanceState)
@@ -80,7 +83,11 @@ class MainActivity : AppCompatActivity() {
         lifecycleScope.launch { s.positions().collect { p -> runOnUiThread { floor.show(p); status.text = describe(p) } } }
         sensors = LodestoneSensorListener(getSystemService(Context.SENSOR_SERVICE) as SensorManager, s, rec).also { it.start() }
         val wifi = applicationContext.getSystemService(Context.WIFI_SERVICE) as WifiManager
-        WifiScanReceiver(wifi, s, rec).also { it.register(this); it.requestScan() }
+        val receiver = WifiScanReceiver(wifi, s, rec).also { it.register(this) }
+        // A scan every 10 s: under Android's limit of 4 per 2 minutes the OS refuses the rest,
+        // and the four it grants are spread as the SDK's throttled mode spreads them
+        // (PhoneConfig::throttled_gap_s).
+        scans = lifecycleScope.launch { while (true) { receiver.requestScan(); delay(10_000) } }
     }
 
     /** Pushes a recorded log through the session as fast as it goes, drawing every position. */
@@ -110,6 +117,7 @@ class MainActivity : AppCompatActivity() {
     private fun describe(p: Position) = "x %.1f m  y %.1f m  ± %.1f m".format(p.xM, p.yM, p.accuracyM)
 
     private fun stopAll() {
+        scans?.cancel(); scans = null
         sensors?.stop(); sensors = null
         recorder?.finish(); recorder = null
         session?.close(); session = null
