@@ -56,7 +56,7 @@ fn main() -> anyhow::Result<()> {
         let mut scans: Vec<Vec<f64>> = vec![];
         for e in ev {
             if let SensorEvent::Wifi(sc) = e {
-                let since = prev.unwrap_or(sc.t_ns - 5_000_000_000);
+                let since = prev.unwrap_or(sc.t_ns.saturating_sub(5_000_000_000));
                 prev = Some(sc.t_ns);
                 let mut sr = vec![];
                 for en in &sc.entries {
@@ -119,7 +119,7 @@ fn main() -> anyhow::Result<()> {
         let mut prev = None;
         for e in ev {
             if let SensorEvent::Wifi(sc) = e {
-                let since = prev.unwrap_or(sc.t_ns - 5_000_000_000);
+                let since = prev.unwrap_or(sc.t_ns.saturating_sub(5_000_000_000));
                 prev = Some(sc.t_ns);
                 let Some(tp) = truth_at(&wps, sc.t_ns) else { continue };
                 let mut rd: Vec<(usize, f64)> = sc

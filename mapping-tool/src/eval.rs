@@ -316,7 +316,7 @@ pub fn each_wifi_scan(walks: &[Vec<SensorEvent>], mut f: impl FnMut(&[Waypoint],
         let mut prev = None;
         for e in ev {
             let SensorEvent::Wifi(sc) = e else { continue };
-            let since = prev.unwrap_or(sc.t_ns - 5_000_000_000);
+            let since = prev.unwrap_or(sc.t_ns.saturating_sub(5_000_000_000));
             prev = Some(sc.t_ns);
             f(&wps, sc, since);
         }
