@@ -114,85 +114,77 @@ fn main() -> anyhow::Result<()> {
     let mut nread = 0usize;
     const TEMPERS: [f64; 8] = [0.005, 0.01, 0.02, 0.035, 0.05, 0.1, 0.25, 1.0];
     let (mut lpd, mut spread, mut merr) = ([0.0; 8], [0.0; 8], [0.0; 8]);
-    for ev in &v {
-        let wps = waypoints_of(ev);
-        let mut prev = None;
-        for e in ev {
-            if let SensorEvent::Wifi(sc) = e {
-                let since = prev.unwrap_or(sc.t_ns.saturating_sub(5_000_000_000));
-                prev = Some(sc.t_ns);
-                let Some(tp) = truth_at(&wps, sc.t_ns) else { continue };
-                let mut rd: Vec<(usize, f64)> = sc
-                    .entries
-                    .iter()
-                    .filter(|en| en.last_seen_ns > since && en.rssi_dbm as f64 >= minr)
-                    .filter_map(|en| wifi.index_of(en.bssid).map(|k| (k, en.rssi_dbm as f64)))
-                    .collect();
-                rd.sort_by(|a, b| b.1.total_cmp(&a.1));
-                rd.truncate(topk);
-                nread += rd.len();
-                if rd.is_empty() {
-                    continue;
+    each_wifi_scan(&v, |wps, sc, since| {
+        let Some(tp) = truth_at(wps, sc.t_ns) else { return };
+        let mut rd: Vec<(usize, f64)> = sc
+            .entries
+            .iter()
+            .filter(|en| en.last_seen_ns > since && en.rssi_dbm as f64 >= minr)
+            .filter_map(|en| wifi.index_of(en.bssid).map(|k| (k, en.rssi_dbm as f64)))
+            .collect();
+        rd.sort_by(|a, b| b.1.total_cmp(&a.1));
+        rd.truncate(topk);
+        nread += rd.len();
+        if rd.is_empty() {
+            return;
+        }
+        let mut best = (f64::NEG_INFINITY, tp);
+        let mut lls: Vec<f64> = Vec::with_capacity(cells.len());
+        let local: f64 = std::env::var("LOCAL").map_or(1e9, |v| v.parse().unwrap());
+        let cells: Vec<Vec2> = cells.iter().copied().filter(|c| c.distance(tp) <= local).collect();
+        for &c in &cells {
+            let (mut l, mut sr, mut si) = (0.0, 0.0, 0.0);
+            for &(k, z) in &rd {
+                let pr = wifi.fields()[k].predict(c);
+                let var = pr.var_db2 + extra;
+                let r = z - pr.mean_dbm;
+                if sb2 > 0.0 {
+                    let rc = r.clamp(-3.0 * var.sqrt(), 3.0 * var.sqrt());
+                    l += pr.p_detect.clamp(0.02, 1.0).ln() - 0.5 * var.ln() - 0.5 * rc * rc / var;
+                    sr += rc / var;
+                    si += 1.0 / var;
+                } else {
+                    l += pr.p_detect.clamp(0.02, 1.0).ln()
+                        - 0.5 * var.ln()
+                        - 0.5 * (nu + 1.0) * (1.0 + r * r / (var * nu)).ln();
                 }
-                let mut best = (f64::NEG_INFINITY, tp);
-                let mut lls: Vec<f64> = Vec::with_capacity(cells.len());
-                let local: f64 = std::env::var("LOCAL").map_or(1e9, |v| v.parse().unwrap());
-                let cells: Vec<Vec2> = cells.iter().copied().filter(|c| c.distance(tp) <= local).collect();
-                for &c in &cells {
-                    let (mut l, mut sr, mut si) = (0.0, 0.0, 0.0);
-                    for &(k, z) in &rd {
-                        let pr = wifi.fields()[k].predict(c);
-                        let var = pr.var_db2 + extra;
-                        let r = z - pr.mean_dbm;
-                        if sb2 > 0.0 {
-                            let rc = r.clamp(-3.0 * var.sqrt(), 3.0 * var.sqrt());
-                            l += pr.p_detect.clamp(0.02, 1.0).ln() - 0.5 * var.ln() - 0.5 * rc * rc / var;
-                            sr += rc / var;
-                            si += 1.0 / var;
-                        } else {
-                            l += pr.p_detect.clamp(0.02, 1.0).ln()
-                                - 0.5 * var.ln()
-                                - 0.5 * (nu + 1.0) * (1.0 + r * r / (var * nu)).ln();
-                        }
-                    }
-                    if sb2 > 0.0 {
-                        l += 0.5 * sr * sr / (1.0 / sb2 + si) - 0.5 * (1.0 + sb2 * si).ln();
-                    }
-                    lls.push(l);
-                    if l > best.0 {
-                        best = (l, c)
-                    }
-                }
-                // truth cell index (nearest cell centre)
-                let ti = cells
-                    .iter()
-                    .enumerate()
-                    .min_by(|a, b| a.1.distance(tp).total_cmp(&b.1.distance(tp)))
-                    .map(|x| x.0)
-                    .unwrap();
-                for (j, &tau) in TEMPERS.iter().enumerate() {
-                    let m = lls.iter().fold(f64::NEG_INFINITY, |a, &l| a.max(tau * l));
-                    let z: f64 = lls.iter().map(|&l| (tau * l - m).exp()).sum();
-                    let lp = tau * lls[ti] - m - z.ln() - (4.0f64).ln();
-                    let (mut sx, mut sy) = (0.0, 0.0);
-                    for (c, &l) in cells.iter().zip(&lls) {
-                        let w = (tau * l - m).exp() / z;
-                        sx += w * c.x;
-                        sy += w * c.y;
-                    }
-                    let mut sd = 0.0;
-                    for (c, &l) in cells.iter().zip(&lls) {
-                        let w = (tau * l - m).exp() / z;
-                        sd += w * ((c.x - sx).powi(2) + (c.y - sy).powi(2));
-                    }
-                    lpd[j] += lp;
-                    spread[j] += sd;
-                    merr[j] += (sx - tp.x).powi(2) + (sy - tp.y).powi(2);
-                }
-                errs.push(((best.1.x - tp.x).powi(2) + (best.1.y - tp.y).powi(2)).sqrt());
+            }
+            if sb2 > 0.0 {
+                l += 0.5 * sr * sr / (1.0 / sb2 + si) - 0.5 * (1.0 + sb2 * si).ln();
+            }
+            lls.push(l);
+            if l > best.0 {
+                best = (l, c)
             }
         }
-    }
+        // truth cell index (nearest cell centre)
+        let ti = cells
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.distance(tp).total_cmp(&b.1.distance(tp)))
+            .map(|x| x.0)
+            .unwrap();
+        for (j, &tau) in TEMPERS.iter().enumerate() {
+            let m = lls.iter().fold(f64::NEG_INFINITY, |a, &l| a.max(tau * l));
+            let z: f64 = lls.iter().map(|&l| (tau * l - m).exp()).sum();
+            let lp = tau * lls[ti] - m - z.ln() - (4.0f64).ln();
+            let (mut sx, mut sy) = (0.0, 0.0);
+            for (c, &l) in cells.iter().zip(&lls) {
+                let w = (tau * l - m).exp() / z;
+                sx += w * c.x;
+                sy += w * c.y;
+            }
+            let mut sd = 0.0;
+            for (c, &l) in cells.iter().zip(&lls) {
+                let w = (tau * l - m).exp() / z;
+                sd += w * ((c.x - sx).powi(2) + (c.y - sy).powi(2));
+            }
+            lpd[j] += lp;
+            spread[j] += sd;
+            merr[j] += (sx - tp.x).powi(2) + (sy - tp.y).powi(2);
+        }
+        errs.push(((best.1.x - tp.x).powi(2) + (best.1.y - tp.y).powi(2)).sqrt());
+    });
     errs.sort_by(f64::total_cmp);
     println!(
         "readings/scan {:.0} n {} mean {:.2} median {:.2} p90 {:.2}",

@@ -84,8 +84,6 @@ fn global_start_converges_from_wifi() {
     assert!(err < 4.0, "global start: mean error {err:.2} m");
 }
 
-/// Bad input: scans of unknown BSSIDs only, empty scans, NaN samples, a map of another floor
-/// (no BSSID in common), and every particle dying against walls — counted, recovered, no panic.
 /// The times (s) of the scans a throttled localizer uses out of one every 2 s for 300 s.
 fn throttled_scan_times(m: &Arc<PhoneMaps>, gap_s: f64) -> Vec<i64> {
     use crate::event::WifiEntry;
@@ -130,6 +128,8 @@ fn throttled_scans_keep_the_limit_and_spread_by_the_gap() {
     }
 }
 
+/// Bad input: scans of unknown BSSIDs only, empty scans, NaN samples, a map of another floor
+/// (no BSSID in common), and every particle dying against walls — counted, recovered, no panic.
 #[test]
 fn bad_input_is_counted_and_survived() {
     use crate::event::{MacAddress, Vec3Sample, WifiEntry};
