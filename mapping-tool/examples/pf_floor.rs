@@ -22,7 +22,8 @@
 //! map along its tapped track (a per-phone offset shows as the walk's mean) and stops,
 //! `SURVEY_KEEP=m` builds the maps from every m-th of the fold's surveys only (a thinly
 //! surveyed floor), `COVER=1` prints the share of each scored walk's tapped track (every 0.5 m) outside the
-//! walkable grid of the maps' surveys and stops. `PATHLOSS=lo,hi` builds the Wi-Fi maps with
+//! walkable grid (the surveys' cells and the plan's open space), and outside the surveys' own
+//! cells, and stops. `PATHLOSS=lo,hi` builds the Wi-Fi maps with
 //! a path-loss mean, its exponent in [lo, hi] (`WifiMapConfig::path_loss_exponent`);
 //! `MEAN_CELL=m` and `BIN_M=m` build them with an m-metre mean grid and survey bin, `LS_MAX=m`
 //! with the GPs' length scale at most m metres (60 by default), `NOISE_MIN=v` / `LS_MIN=m`
@@ -60,6 +61,7 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "scale_init" => cfg.scale_init = f,
         "soft" => cfg.soft_wall_penalty = f,
         "offpath" => cfg.off_path_penalty = f,
+        "openpath" => cfg.open_space_penalty = f,
         "nu" => cfg.wifi_nu = f,
         "extra" => cfg.wifi_extra_var_db2 = f,
         "rho" => cfg.wifi_correlation = Some(f),
@@ -309,6 +311,8 @@ fn main() -> anyhow::Result<()> {
         }
         None => walkable,
     };
+    // The surveys' own cells, before the maps add the plan's open space (`COVER=1`).
+    let surveyed = walkable.clone();
     let maps = Arc::new(
         PhoneMaps::new(floor.plan.clone(), wifi, magnetic, Some(walkable))
             .with_scan_correlation(report.wifi_scan_correlation),
@@ -319,10 +323,9 @@ fn main() -> anyhow::Result<()> {
     }
     if std::env::var("COVER").is_ok() {
         // The share of each scored walk (points every 0.5 m on the straight legs between its
-        // taps) outside the walkable grid of the maps' surveys: how often the path prior
-        // penalises the truth.
+        // taps) outside the walkable grid: how often the path prior penalises the truth.
         let walk = maps.walkable.as_ref().expect("walkable grid");
-        let (mut all_off, mut all_n) = (0usize, 0usize);
+        let (mut all_off, mut all_n, mut off_surveys) = (0usize, 0usize, 0usize);
         for ev in &tv {
             let wps = waypoints_of(ev);
             let (mut off, mut n) = (0usize, 0usize);
@@ -336,6 +339,7 @@ fn main() -> anyhow::Result<()> {
                     let p = a + (b - a) * (i as f64 / k as f64);
                     n += 1;
                     off += usize::from(!walk.walked(p));
+                    off_surveys += usize::from(!surveyed.walked(p));
                 }
             }
             println!(
@@ -345,8 +349,9 @@ fn main() -> anyhow::Result<()> {
             (all_off, all_n) = (all_off + off, all_n + n);
         }
         println!(
-            "all walks: {:.1} % of {all_n} points off the walked cells",
-            100.0 * all_off as f64 / all_n.max(1) as f64
+            "all walks: {:.1} % of {all_n} points off the walkable cells, {:.1} % off the surveys' own",
+            100.0 * all_off as f64 / all_n.max(1) as f64,
+            100.0 * off_surveys as f64 / all_n.max(1) as f64
         );
         return Ok(());
     }

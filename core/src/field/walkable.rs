@@ -1,14 +1,17 @@
 //! Where people walk: a grid marking the cells near any positioned survey path. The survey
 //! walks of a floor trace its corridors; a particle filter can use the grid as a soft motion
 //! prior (a shop interior or a void that no survey ever crossed is unlikely, not impossible).
+//! The plan's open space — inside the outline, outside every area — can be added to it
+//! ([`WalkableGrid::add_open_space`]): a corridor no survey walked is walkable all the same.
 
 use super::grid::GridSpec;
 use super::survey::SurveyTrack;
-use crate::geometry::{Aabb, Vec2};
+use crate::geometry::{Aabb, FloorPlan, Polygon, Vec2, point_in_ring};
 use alloc::vec;
 use alloc::vec::Vec;
 
-/// Cells within `radius_m` of a survey path (1) or not (0).
+/// Cells within `radius_m` of a survey path ([`WalkableGrid::SURVEYED`]), in the plan's open
+/// space and no nearer a path ([`WalkableGrid::OPEN`]), or neither (0).
 #[derive(Debug, Clone, PartialEq)]
 pub struct WalkableGrid {
     pub spec: GridSpec,
@@ -16,6 +19,11 @@ pub struct WalkableGrid {
 }
 
 impl WalkableGrid {
+    /// A cell near a survey path.
+    pub const SURVEYED: u8 = 1;
+    /// A cell of the plan's open space that no survey path came near.
+    pub const OPEN: u8 = 2;
+
     /// Marks every cell whose centre lies within `radius_m` of the tracks' paths (sampled
     /// every half cell along each segment).
     pub fn from_tracks(tracks: &[&SurveyTrack], floor: &Aabb, cell_m: f64, radius_m: f64) -> WalkableGrid {
@@ -31,7 +39,7 @@ impl WalkableGrid {
                     let c = spec.center(ix as u32, iy as u32);
                     let (dx, dy) = (c[0] - p.x, c[1] - p.y);
                     if dx * dx + dy * dy <= radius_m * radius_m {
-                        cells[(iy * nx + ix) as usize] = 1;
+                        cells[(iy * nx + ix) as usize] = Self::SURVEYED;
                     }
                 }
             }
@@ -48,16 +56,106 @@ impl WalkableGrid {
         WalkableGrid { spec, cells }
     }
 
-    /// Whether `p` is in a walked cell (outside the grid: no).
+    /// Marks every cell whose centre lies inside the plan's outline and outside all of its
+    /// areas (shops, rooms, obstacles) as [`WalkableGrid::OPEN`]: the plan's open space, where
+    /// people may walk whether or not a survey went there. Cells near a survey path stay
+    /// [`WalkableGrid::SURVEYED`] (a survey through a shop keeps it). Row by row: each ring's crossings with the row of cell centres, in the
+    /// even-odd rule of [`point_in_ring`], so a cell is marked exactly when
+    /// `plan.is_inside(c)` holds and no area's polygon contains `c`.
+    pub fn add_open_space(&mut self, plan: &FloorPlan) {
+        let nx = self.spec.nx as usize;
+        let ny = self.spec.ny as usize;
+        let spans = |p: &Polygon| {
+            let (lo, hi) = p
+                .exterior
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v.y), hi.max(v.y)));
+            (lo, hi)
+        };
+        let outline: Vec<(&Polygon, (f64, f64))> = plan.outline.iter().map(|p| (p, spans(p))).collect();
+        let areas: Vec<(&Polygon, (f64, f64))> =
+            plan.areas.iter().map(|a| (&a.polygon, spans(&a.polygon))).collect();
+        let mut crossings: Vec<f64> = Vec::new();
+        let mut inside = vec![false; nx];
+        let mut covered = vec![false; nx];
+        for iy in 0..ny {
+            let y = self.spec.origin[1] + (iy as f64 + 0.5) * self.spec.cell_m;
+            inside.iter_mut().for_each(|c| *c = false);
+            covered.iter_mut().for_each(|c| *c = false);
+            for (polys, row) in [(&outline, &mut inside), (&areas, &mut covered)] {
+                for &(poly, (lo, hi)) in polys.iter() {
+                    if y < lo || y > hi {
+                        continue;
+                    }
+                    self.fill_row(poly, y, &mut crossings, row);
+                }
+            }
+            let base = iy * nx;
+            for ix in 0..nx {
+                if inside[ix] && !covered[ix] && self.cells[base + ix] == 0 {
+                    self.cells[base + ix] = Self::OPEN;
+                }
+            }
+        }
+    }
+
+    /// Sets `row[ix]` for the cells of the row at height `y` whose centre `poly` contains.
+    fn fill_row(&self, poly: &Polygon, y: f64, crossings: &mut Vec<f64>, row: &mut [bool]) {
+        let ring = &poly.exterior;
+        let n = ring.len();
+        if n < 3 {
+            return;
+        }
+        crossings.clear();
+        // The crossings as `point_in_ring` computes them (same edge order, same formula).
+        let mut j = n - 1;
+        for i in 0..n {
+            let (a, b) = (ring[i], ring[j]);
+            if (a.y > y) != (b.y > y) {
+                crossings.push(a.x + (y - a.y) / (b.y - a.y) * (b.x - a.x));
+            }
+            j = i;
+        }
+        crossings.sort_unstable_by(f64::total_cmp);
+        let (ox, c) = (self.spec.origin[0], self.spec.cell_m);
+        let nx = row.len();
+        // A point is inside when an odd number of crossings lie strictly to its right, that
+        // is (their count being even) when it lies in [x₁, x₂), [x₃, x₄), ….
+        for pair in crossings.chunks_exact(2) {
+            let (x0, x1) = (pair[0], pair[1]);
+            // Candidate cells, one more on either side; the exact test decides.
+            let first = libm::floor((x0 - ox) / c - 0.5).max(0.0);
+            let last = (libm::ceil((x1 - ox) / c - 0.5) + 1.0).min(nx as f64);
+            if first >= last {
+                continue;
+            }
+            for (ix, cell) in row.iter_mut().enumerate().take(last as usize).skip(first as usize) {
+                let cx = ox + (ix as f64 + 0.5) * c;
+                if cx >= x0 && cx < x1 && !poly.holes.iter().any(|h| point_in_ring(h, Vec2::new(cx, y))) {
+                    *cell = true;
+                }
+            }
+        }
+    }
+
+    /// Whether `p` is in a walkable cell, near a survey path or in the open space (outside
+    /// the grid: no).
     #[inline]
     pub fn walked(&self, p: Vec2) -> bool {
+        self.level(p) != 0
+    }
+
+    /// The cell's mark at `p`: [`WalkableGrid::SURVEYED`], [`WalkableGrid::OPEN`] or 0 (also
+    /// outside the grid).
+    #[inline]
+    pub fn level(&self, p: Vec2) -> u8 {
         let gx = (p.x - self.spec.origin[0]) / self.spec.cell_m;
         let gy = (p.y - self.spec.origin[1]) / self.spec.cell_m;
         if !(gx >= 0.0 && gy >= 0.0 && gx < self.spec.nx as f64 && gy < self.spec.ny as f64) {
-            return false;
+            return 0;
         }
         // In range (below nx, ny, which are u32), so the truncations are exact.
-        self.cells[gy as u32 as usize * self.spec.nx as usize + gx as u32 as usize] != 0
+        self.cells[gy as u32 as usize * self.spec.nx as usize + gx as u32 as usize]
     }
 
     /// Share of walked cells.
@@ -67,5 +165,108 @@ impl WalkableGrid {
 
     pub fn is_consistent(&self) -> bool {
         self.spec.is_valid() && self.cells.len() == self.spec.cells()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Area, WallKind};
+    use alloc::string::String;
+
+    fn ring(pts: &[(f64, f64)]) -> Vec<Vec2> {
+        pts.iter().map(|&(x, y)| Vec2::new(x, y)).collect()
+    }
+
+    /// An L-shaped outline with a courtyard hole, a slanted shop, a shop with a hole of its
+    /// own (a kiosk's surroundings inside it are open again only if outside every area), and
+    /// a hard obstacle.
+    fn plan() -> FloorPlan {
+        let outline = vec![Polygon {
+            exterior: ring(&[(0.0, 0.0), (30.0, 0.0), (30.0, 12.0), (14.3, 12.0), (14.3, 25.0), (0.0, 25.0)]),
+            holes: vec![ring(&[(3.0, 15.0), (8.2, 15.0), (8.2, 21.7), (3.0, 21.7)])],
+        }];
+        let area = |name: &str, kind, polygon| Area { name: String::from(name), kind, polygon };
+        let areas = vec![
+            area(
+                "slanted shop",
+                WallKind::Soft,
+                Polygon { exterior: ring(&[(2.0, 2.0), (11.3, 3.1), (9.7, 9.4), (1.2, 7.7)]), holes: vec![] },
+            ),
+            area(
+                "shop with a light well",
+                WallKind::Soft,
+                Polygon {
+                    exterior: ring(&[(16.0, 2.0), (28.0, 2.0), (28.0, 10.0), (16.0, 10.0)]),
+                    holes: vec![ring(&[(19.0, 4.0), (23.0, 4.0), (21.0, 8.0)])],
+                },
+            ),
+            area(
+                "column",
+                WallKind::Hard,
+                Polygon {
+                    exterior: ring(&[(12.0, 1.0), (13.0, 1.0), (13.0, 2.0), (12.0, 2.0)]),
+                    holes: vec![],
+                },
+            ),
+        ];
+        FloorPlan::new(String::from("test"), outline, areas, vec![]).unwrap()
+    }
+
+    #[test]
+    fn open_space_is_the_outline_minus_the_areas_cell_by_cell() {
+        let plan = plan();
+        for (cell, offset) in [(1.0, 0.0), (0.5, 0.13), (2.0, -0.7)] {
+            let lo = Vec2::new(plan.bounds().min.x + offset, plan.bounds().min.y + offset);
+            let spec = GridSpec::covering(lo, plan.bounds().max, cell);
+            let mut grid = WalkableGrid { spec, cells: vec![0; spec.cells()] };
+            grid.add_open_space(&plan);
+            let (mut open, mut closed) = (0, 0);
+            for iy in 0..spec.ny {
+                for ix in 0..spec.nx {
+                    let c = spec.center(ix, iy);
+                    let p = Vec2::new(c[0], c[1]);
+                    let expect = plan.is_inside(p) && !plan.areas.iter().any(|a| a.polygon.contains(p));
+                    let got = grid.cells[(iy * spec.nx + ix) as usize] == WalkableGrid::OPEN;
+                    assert_eq!(got, expect, "cell {ix},{iy} at {p:?} (cell {cell} m)");
+                    if expect { open += 1 } else { closed += 1 }
+                }
+            }
+            // Both kinds occur, so the comparison is not trivially true.
+            assert!(open > 10 && closed > 10, "{open} open, {closed} closed");
+        }
+        // Spot checks: the corridor, the courtyard, a shop, the light well (inside the
+        // shop's hole: open), outside the L.
+        let spec = GridSpec::covering(plan.bounds().min, plan.bounds().max, 0.5);
+        let mut grid = WalkableGrid { spec, cells: vec![0; spec.cells()] };
+        grid.add_open_space(&plan);
+        assert!(grid.walked(Vec2::new(14.0, 11.0)));
+        assert!(!grid.walked(Vec2::new(5.0, 18.0)));
+        assert!(!grid.walked(Vec2::new(6.0, 5.0)));
+        assert!(grid.walked(Vec2::new(21.0, 5.0)));
+        assert!(!grid.walked(Vec2::new(25.0, 20.0)));
+    }
+
+    #[test]
+    fn open_space_keeps_the_surveyed_cells() {
+        let plan = plan();
+        let spec = GridSpec::covering(plan.bounds().min, plan.bounds().max, 1.0);
+        let mut cells = vec![0; spec.cells()];
+        // A survey through the slanted shop, and one cell outside the outline.
+        let mut mark = |p: Vec2| {
+            let ix = ((p.x - spec.origin[0]) / spec.cell_m) as u32;
+            let iy = ((p.y - spec.origin[1]) / spec.cell_m) as u32;
+            cells[(iy * spec.nx + ix) as usize] = WalkableGrid::SURVEYED;
+        };
+        mark(Vec2::new(6.0, 5.0));
+        mark(Vec2::new(25.0, 20.0));
+        let mut grid = WalkableGrid { spec, cells };
+        grid.add_open_space(&plan);
+        assert_eq!(grid.level(Vec2::new(6.0, 5.0)), WalkableGrid::SURVEYED);
+        assert_eq!(grid.level(Vec2::new(25.0, 20.0)), WalkableGrid::SURVEYED);
+        assert_eq!(grid.level(Vec2::new(14.0, 11.0)), WalkableGrid::OPEN);
+        assert_eq!(grid.level(Vec2::new(7.5, 5.5)), 0);
+        assert_eq!(grid.level(Vec2::new(-1.0, 5.0)), 0);
+        assert!(grid.walked(Vec2::new(14.0, 11.0)) && !grid.walked(Vec2::new(7.5, 5.5)));
     }
 }

@@ -77,8 +77,13 @@ pub struct PhoneConfig {
     pub scale_init: f64,
     /// Weight factor per soft wall crossed.
     pub soft_wall_penalty: f64,
-    /// Weight factor per step that ends where no survey walked (1: no path prior).
+    /// Weight factor per step that ends off the walkable cells ([`PhoneMaps::walkable`]:
+    /// neither near a survey's path nor in the plan's open space; in practice, inside a shop
+    /// no survey crossed). 1: no path prior.
     pub off_path_penalty: f64,
+    /// Weight factor per step that ends in the plan's open space but away from the surveys'
+    /// paths (1: the open space is as walkable as the surveyed paths).
+    pub open_space_penalty: f64,
     /// Student-t degrees of freedom of the RSSI likelihood.
     pub wifi_nu: f64,
     /// Variance added to the map's (dB²): phone-to-phone differences the surveys do not see.
@@ -179,7 +184,8 @@ impl Default for PhoneConfig {
             scale_walk: 0.005,
             scale_init: 0.08,
             soft_wall_penalty: 0.3,
-            off_path_penalty: 0.6,
+            off_path_penalty: 0.3,
+            open_space_penalty: 1.0,
             wifi_nu: 4.0,
             wifi_extra_var_db2: 4.0,
             wifi_correlation: None,
@@ -227,7 +233,10 @@ pub struct PhoneMaps {
     pub plan: FloorPlan,
     pub wifi: WifiMap,
     pub magnetic: Option<MagneticMap>,
-    /// Where the surveys walked (a soft motion prior), if known.
+    /// Where people walk (a soft motion prior), if known: the cells near the surveys' paths
+    /// (the bundle's grid) and the plan's open space, inside the outline and outside every
+    /// area ([`crate::field::walkable::WalkableGrid::add_open_space`], added when the maps
+    /// load).
     pub walkable: Option<crate::field::walkable::WalkableGrid>,
     clearance: Clearance,
     /// The magnetic map's magnitude as the motion pass reads it (from `magnetic`).
@@ -250,6 +259,12 @@ impl PhoneMaps {
         let clearance = Clearance::new(&plan);
         let wall_directions = wall_directions(&plan);
         let magnitude = magnetic.as_ref().and_then(MagnitudeLevels::of);
+        // The surveys' cells and the plan's open space: a corridor no survey walked is as
+        // walkable as one they did; the prior weighs against shop interiors nobody crossed.
+        let walkable = walkable.map(|mut w| {
+            w.add_open_space(&plan);
+            w
+        });
         PhoneMaps {
             plan,
             wifi,
@@ -1264,6 +1279,7 @@ impl PhoneLocalizer {
         let maps = Arc::clone(&self.maps);
         let soft_log = libm::log(cfg.soft_wall_penalty.clamp(1e-6, 1.0));
         let off_log = libm::log(cfg.off_path_penalty.clamp(1e-6, 1.0));
+        let open_log = libm::log(cfg.open_space_penalty.clamp(1e-6, 1.0));
         let pf = self.pf.as_mut()?;
         let steps = &steps[..k];
         let d = steps[k - 1].cum;
@@ -1330,11 +1346,14 @@ impl PhoneLocalizer {
             let mut ll = soft as f64 * soft_log;
             for (j, st) in steps.iter().enumerate() {
                 let at = if j + 1 == k { to } else { inner[j][i] };
-                if off_log < 0.0
+                if (off_log < 0.0 || open_log < 0.0)
                     && let Some(w) = &maps.walkable
-                    && !w.walked(at)
                 {
-                    ll += off_log;
+                    ll += match w.level(at) {
+                        0 => off_log,
+                        crate::field::walkable::WalkableGrid::OPEN => open_log,
+                        _ => 0.0,
+                    };
                 }
                 // The field magnitude over the step, scored at the particle's point after it.
                 if let (Some(m), Some(z)) = (magnitude, st.mag) {

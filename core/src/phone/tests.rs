@@ -731,3 +731,47 @@ fn a_start_outside_the_plan_starts_the_cloud_inside() {
     let far = loc.particles().iter().filter(|q| q.p.distance(Vec2::new(20.0, 11.5)) > 2.5).count();
     assert_eq!(far, 0);
 }
+
+/// The path prior weighs against steps that end in a shop no survey crossed, and (by default)
+/// not against the plan's open space, which the maps add to the surveys' cells when they load:
+/// a cloud straddling a shop's edge, stepping along it, leaves the shop; with the prior off it
+/// stays where it was; weighing the open space instead sends it into the shop.
+#[test]
+fn path_prior_weighs_against_unsurveyed_shops_not_the_open_space() {
+    use crate::field::walkable::WalkableGrid;
+    use crate::geometry::{Area, Polygon, WallKind};
+    let rect = |x0: f64, y0: f64, x1: f64, y1: f64| Polygon {
+        exterior: alloc::vec![Vec2::new(x0, y0), Vec2::new(x1, y0), Vec2::new(x1, y1), Vec2::new(x0, y1)],
+        holes: alloc::vec![],
+    };
+    let shop = Area { name: "shop".into(), kind: WallKind::Soft, polygon: rect(20.0, 0.0, 40.0, 60.0) };
+    let plan = FloorPlan::new(
+        "hall".into(),
+        alloc::vec![rect(0.0, 0.0, 40.0, 60.0)],
+        alloc::vec![shop],
+        alloc::vec![],
+    )
+    .unwrap();
+    // No survey came near: every cell 0 in the bundle's grid.
+    let spec = crate::field::grid::GridSpec::covering(plan.bounds().min, plan.bounds().max, 1.0);
+    let grid = WalkableGrid { spec, cells: alloc::vec![0; spec.cells()] };
+    let maps =
+        Arc::new(PhoneMaps::new(plan, crate::field::wifi::WifiMap::new(alloc::vec![]), None, Some(grid)));
+    let walk = maps.walkable.as_ref().unwrap();
+    assert_eq!(walk.level(Vec2::new(10.0, 30.0)), WalkableGrid::OPEN);
+    assert_eq!(walk.level(Vec2::new(30.0, 30.0)), 0);
+    let in_shop = |off_path_penalty: f64, open_space_penalty: f64| {
+        let cfg = PhoneConfig { off_path_penalty, open_space_penalty, ..PhoneConfig::default() };
+        let mut loc = localizer(&maps, cfg);
+        loc.set_position(0, Vec2::new(20.0, 20.0), 3.0);
+        for k in 1..=20 {
+            loc.apply_step(k * 500_000_000, 0.5, core::f64::consts::FRAC_PI_2).unwrap();
+        }
+        let ps = loc.particles();
+        ps.iter().filter(|q| q.p.x > 20.0).count() as f64 / ps.len() as f64
+    };
+    let (prior, none, open) = (in_shop(0.3, 1.0), in_shop(1.0, 1.0), in_shop(1.0, 0.3));
+    assert!(prior < 0.2, "with the prior, {prior:.2} of the cloud in the shop");
+    assert!((0.3..0.7).contains(&none), "without it, {none:.2}");
+    assert!(open > 0.8, "weighing the open space instead, {open:.2}");
+}
