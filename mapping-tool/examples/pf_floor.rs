@@ -87,6 +87,7 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "steps" => cfg.steps_per_update = f as usize,
         "tilt" => cfg.tilt_noise = f,
         "gap" => cfg.throttled_gap_s = f,
+        "start_sigma" => cfg.start_sigma_m = f,
         _ => panic!("unknown setting {k}"),
     }
 }
