@@ -344,7 +344,7 @@ fn main() -> anyhow::Result<()> {
                 }
             }
             println!(
-                "{:.0} % of a walk's {n} points off the walked cells",
+                "{:.0} % of a walk's {n} points off the walkable cells",
                 100.0 * off as f64 / n.max(1) as f64
             );
             (all_off, all_n) = (all_off + off, all_n + n);

@@ -171,7 +171,7 @@ enum MapCmd {
         #[arg(required = true)]
         surveys: Vec<PathBuf>,
     },
-    /// Heat maps (SVG) of the strongest BSSIDs' maps and of the magnetic field.
+    /// Heat maps (SVG) of the strongest BSSIDs' maps, of the path prior and of the magnetic field.
     Plot {
         bundle: PathBuf,
         #[arg(long)]

@@ -495,8 +495,9 @@ pub fn wifi_survey_of(logs: &[&[SensorEvent]], threads: usize) -> WifiSurvey {
 }
 
 /// `lodestone map plot`: SVG heat maps of mean and standard deviation (and detection
-/// probability) for the given BSSIDs — by default the four most observed — and of the
-/// magnetic field's magnitude, declination and uncertainty. Returns the files written.
+/// probability) for the given BSSIDs — by default the four most observed —, of the path
+/// prior's weight per step (`walkable.svg`) and of the magnetic field's magnitude, declination
+/// and uncertainty. Returns the files written.
 pub fn map_plot(bundle_path: &Path, out: &Path, bssids: &[String]) -> Result<Vec<PathBuf>> {
     use crate::plot::plot_heatmap;
     let bundle = read_bundle(bundle_path)?;
@@ -559,6 +560,36 @@ pub fn map_plot(bundle_path: &Path, out: &Path, bssids: &[String]) -> Result<Vec
             plot_heatmap(plan, &map, &title(what), &path)?;
             written.push(path);
         }
+    }
+    if let Some(walk) = &bundle.walkable {
+        // The path prior as the localizer weighs it at the default settings: the surveys'
+        // cells with the plan's open space added (as the maps do when they load).
+        let mut walk = walk.clone();
+        walk.add_open_space(plan);
+        let cfg = lodestone_core::phone::PhoneConfig::default();
+        let s = walk.spec;
+        let values = (0..s.ny)
+            .flat_map(|iy| (0..s.nx).map(move |ix| (ix, iy)))
+            .zip(&walk.cells)
+            .map(|((ix, iy), &level)| {
+                let c = s.center(ix, iy);
+                if plan.is_inside(Vec2::new(c[0], c[1])) { cfg.path_prior_weight(level) } else { f64::NAN }
+            })
+            .collect();
+        let map = heatmap(
+            Vec2::new(s.origin[0], s.origin[1]),
+            (s.nx as usize, s.ny as usize, s.cell_m),
+            values,
+            "weight",
+            Some((0.0, 1.0)),
+        );
+        let path = out.join("walkable.svg");
+        let title = format!(
+            "path prior per step: near a survey 1, open space {}, elsewhere {}",
+            cfg.open_space_penalty, cfg.off_path_penalty
+        );
+        plot_heatmap(plan, &map, &title, &path)?;
+        written.push(path);
     }
     if let Some(m) = &bundle.magnetic {
         let (nx, ny, cell) = grid(0.5);

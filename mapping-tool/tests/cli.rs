@@ -313,7 +313,13 @@ fn map_build_eval_and_plot() {
     let plots = d.join("plots");
     run_ok(lodestone().args(["map", "plot"]).arg(&bundle).arg("--out").arg(&plots));
     let svgs = std::fs::read_dir(&plots).unwrap().count();
-    assert_eq!(svgs, 4 * 3 + 3, "four BSSIDs × (mean, std, detection) + three magnetic maps");
+    assert_eq!(
+        svgs,
+        4 * 3 + 1 + 3,
+        "four BSSIDs × (mean, std, detection) + the path prior + three magnetic maps"
+    );
+    let walkable = std::fs::read_to_string(plots.join("walkable.svg")).unwrap();
+    assert!(walkable.starts_with("<svg") && walkable.contains("path prior"));
     // A flipped byte: a clear error, no panic.
     let mut bytes = std::fs::read(&bundle).unwrap();
     let n = bytes.len();

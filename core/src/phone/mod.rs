@@ -169,6 +169,20 @@ pub struct PhoneConfig {
 /// Most steps [`PhoneConfig::steps_per_update`] can gather.
 pub const MAX_STEPS_PER_UPDATE: usize = 4;
 
+impl PhoneConfig {
+    /// The path prior's weight for a step that ends in a walkable-grid cell marked `level`
+    /// ([`crate::field::walkable::WalkableGrid`]: 0 off the walkable cells, `OPEN` in the open
+    /// space away from the surveys' paths, anything else near them), clamped to [1e-6, 1].
+    pub fn path_prior_weight(&self, level: u8) -> f64 {
+        match level {
+            0 => self.off_path_penalty,
+            crate::field::walkable::WalkableGrid::OPEN => self.open_space_penalty,
+            _ => 1.0,
+        }
+        .clamp(1e-6, 1.0)
+    }
+}
+
 impl Default for PhoneConfig {
     fn default() -> Self {
         PhoneConfig {
@@ -1278,8 +1292,8 @@ impl PhoneLocalizer {
         let cfg = self.cfg;
         let maps = Arc::clone(&self.maps);
         let soft_log = libm::log(cfg.soft_wall_penalty.clamp(1e-6, 1.0));
-        let off_log = libm::log(cfg.off_path_penalty.clamp(1e-6, 1.0));
-        let open_log = libm::log(cfg.open_space_penalty.clamp(1e-6, 1.0));
+        let off_log = libm::log(cfg.path_prior_weight(0));
+        let open_log = libm::log(cfg.path_prior_weight(crate::field::walkable::WalkableGrid::OPEN));
         let pf = self.pf.as_mut()?;
         let steps = &steps[..k];
         let d = steps[k - 1].cum;
