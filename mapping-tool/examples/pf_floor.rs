@@ -13,7 +13,9 @@
 //! `ALONG=1` prints each tap's error along and across the leg that ends there (of the odometry
 //! with `PDR=1`), `CLOUD=1` prints at each tap the estimate's error, the (unweighted) cloud
 //! mean's, the distance within which the cloud's nearest tenth lies and the cloud's share within
-//! 3 m of the truth (does a large error lie in the cloud or in the estimate drawn from it?).
+//! 3 m of the truth (does a large error lie in the cloud or in the estimate drawn from it?),
+//! `SPLIT=1` prints each tap's error with whether the truth and the estimate lie on the
+//! surveys' own cells.
 //! With `validate` only: `BLE=1` appends the BLE beacon readings since the
 //! previous Wi-Fi scan to each scan, keyed by the beacon's MAC (maps and walks; `BLE_MIN=x`
 //! keeps readings of at least x dBm), `WIFI_MIN=x` leaves Wi-Fi readings under x dBm out of
@@ -424,6 +426,19 @@ fn main() -> anyhow::Result<()> {
                             (mx - w.x_m).hypot(my - w.y_m),
                             d[d.len() / 10],
                             d.iter().filter(|x| **x <= 3.0).count() as f64 / n
+                        );
+                    }
+                }
+                if std::env::var("SPLIT").is_ok() {
+                    // Diagnostic: each tap's error, with whether the truth and the estimate lie
+                    // on the surveys' own cells.
+                    for p in &pts {
+                        let on = |x: f64, y: f64| surveyed.walked(lodestone_core::geometry::Vec2::new(x, y));
+                        println!(
+                            "SPLIT truth_on {} est_on {} err {:.3}",
+                            u8::from(on(p.truth_x_m, p.truth_y_m)),
+                            u8::from(on(p.est_x_m, p.est_y_m)),
+                            p.error_m
                         );
                     }
                 }
