@@ -59,10 +59,14 @@ impl WalkableGrid {
     /// Marks every cell whose centre lies inside the plan's outline and outside all of its
     /// areas (shops, rooms, obstacles) as [`WalkableGrid::OPEN`]: the plan's open space, where
     /// people may walk whether or not a survey went there. Cells near a survey path stay
-    /// [`WalkableGrid::SURVEYED`] (a survey through a shop keeps it). Row by row: each ring's crossings with the row of cell centres, in the
-    /// even-odd rule of [`point_in_ring`], so a cell is marked exactly when
-    /// `plan.is_inside(c)` holds and no area's polygon contains `c`.
+    /// [`WalkableGrid::SURVEYED`] (a survey through a shop keeps it). Row by row: each ring's
+    /// crossings with the row of cell centres, in the even-odd rule of [`point_in_ring`], so
+    /// a cell is marked exactly when `plan.is_inside(c)` holds and no area's polygon contains
+    /// `c`. A grid whose cells do not match its spec is left as it is.
     pub fn add_open_space(&mut self, plan: &FloorPlan) {
+        if !self.is_consistent() {
+            return;
+        }
         let nx = self.spec.nx as usize;
         let ny = self.spec.ny as usize;
         let spans = |p: &Polygon| {
@@ -268,5 +272,9 @@ mod tests {
         assert_eq!(grid.level(Vec2::new(7.5, 5.5)), 0);
         assert_eq!(grid.level(Vec2::new(-1.0, 5.0)), 0);
         assert!(grid.walked(Vec2::new(14.0, 11.0)) && !grid.walked(Vec2::new(7.5, 5.5)));
+        // Cells that do not match the spec (a corrupt grid): left as they are, no panic.
+        let mut short = WalkableGrid { spec, cells: vec![0; 7] };
+        short.add_open_space(&plan);
+        assert_eq!(short.cells, vec![0; 7]);
     }
 }
