@@ -69,12 +69,11 @@ impl WalkableGrid {
         }
         let nx = self.spec.nx as usize;
         let ny = self.spec.ny as usize;
+        // Each polygon's extent in y: rows outside it skip the polygon.
         let spans = |p: &Polygon| {
-            let (lo, hi) = p
-                .exterior
+            p.exterior
                 .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v.y), hi.max(v.y)));
-            (lo, hi)
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v.y), hi.max(v.y)))
         };
         let outline: Vec<(&Polygon, (f64, f64))> = plan.outline.iter().map(|p| (p, spans(p))).collect();
         let areas: Vec<(&Polygon, (f64, f64))> =

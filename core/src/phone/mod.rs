@@ -1292,8 +1292,10 @@ impl PhoneLocalizer {
         let cfg = self.cfg;
         let maps = Arc::clone(&self.maps);
         let soft_log = libm::log(cfg.soft_wall_penalty.clamp(1e-6, 1.0));
-        let off_log = libm::log(cfg.path_prior_weight(0));
-        let open_log = libm::log(cfg.path_prior_weight(crate::field::walkable::WalkableGrid::OPEN));
+        // The path prior's log weight per walkable-grid level (a level beyond these: 0).
+        let path_logs: [f64; crate::field::walkable::WalkableGrid::OPEN as usize + 1] =
+            core::array::from_fn(|level| libm::log(cfg.path_prior_weight(level as u8)));
+        let path_prior = path_logs.iter().any(|l| *l < 0.0);
         let pf = self.pf.as_mut()?;
         let steps = &steps[..k];
         let d = steps[k - 1].cum;
@@ -1360,14 +1362,8 @@ impl PhoneLocalizer {
             let mut ll = soft as f64 * soft_log;
             for (j, st) in steps.iter().enumerate() {
                 let at = if j + 1 == k { to } else { inner[j][i] };
-                if (off_log < 0.0 || open_log < 0.0)
-                    && let Some(w) = &maps.walkable
-                {
-                    ll += match w.level(at) {
-                        0 => off_log,
-                        crate::field::walkable::WalkableGrid::OPEN => open_log,
-                        _ => 0.0,
-                    };
+                if path_prior && let Some(w) = &maps.walkable {
+                    ll += path_logs.get(w.level(at) as usize).copied().unwrap_or(0.0);
                 }
                 // The field magnitude over the step, scored at the particle's point after it.
                 if let (Some(m), Some(z)) = (magnitude, st.mag) {
