@@ -5,7 +5,8 @@
 # difference of the mean errors B - A. Walks differ far more than settings do, so the paired
 # difference resolves effects of a few centimetres that the plain CV's ±0.05 m cannot; its
 # standard error is printed with it (walk runs of one walk at different seeds are not
-# independent, so read it as a lower bound).
+# independent, so read it as a lower bound), and the standard error of the walks' mean
+# differences over their seeds beside it.
 #
 #   bash scripts/cv-paired.sh "" "wcell=1"                    # defaults against one change
 #   bash scripts/cv-paired.sh "wifi=throttled" "wifi=throttled steps=3"
@@ -66,13 +67,20 @@ for f in range(5):
             sys.exit(f"{name}: an odd number of runs")
         ras, rbs = runs[::2], runs[1::2]
     for ra, rb in zip(ras, rbs):
-        pairs += [(sum(x) / len(x), sum(y) / len(y)) for x, y in zip(ra, rb) if x and y]
+        pairs += [(sum(x) / len(x), sum(y) / len(y), (f, w)) for w, (x, y) in enumerate(zip(ra, rb)) if x and y]
 if len(pairs) < 2:
     sys.exit("fewer than two walk runs scored")
-d = [y - x for x, y in pairs]
+d = [y - x for x, y, _ in pairs]
 se = statistics.stdev(d) / math.sqrt(len(d))
-print(f"{len(d)} walk runs: A {statistics.mean(x for x, _ in pairs):.3f} m, "
-      f"B {statistics.mean(y for _, y in pairs):.3f} m (means of walk means); "
-      f"B - A {statistics.mean(d):+.3f} m, standard error {se:.3f}; "
-      f"B better on {sum(v < 0 for v in d)}, worse on {sum(v > 0 for v in d)}")
+# Each walk's mean difference over its seeds: the standard error over the walks does not count
+# a walk's runs at several seeds as independent evidence.
+by_walk = {}
+for x, y, key in pairs:
+    by_walk.setdefault(key, []).append(y - x)
+wd = [statistics.mean(v) for v in by_walk.values()]
+se_walks = statistics.stdev(wd) / math.sqrt(len(wd)) if len(wd) > 1 else float("nan")
+print(f"{len(d)} walk runs: A {statistics.mean(x for x, _, _ in pairs):.3f} m, "
+      f"B {statistics.mean(y for _, y, _ in pairs):.3f} m (means of walk means); "
+      f"B - A {statistics.mean(d):+.3f} m, standard error {se:.3f} ({se_walks:.3f} over "
+      f"{len(wd)} walks); B better on {sum(v < 0 for v in d)}, worse on {sum(v > 0 for v in d)}")
 PY

@@ -15,7 +15,9 @@
 //! mean's, the distance within which the cloud's nearest tenth lies and the cloud's share within
 //! 3 m of the truth (does a large error lie in the cloud or in the estimate drawn from it?),
 //! `SPLIT=1` prints each tap's error with whether the truth and the estimate lie on the
-//! surveys' own cells.
+//! surveys' own cells, `ORACLE_MAPS=w|m|wm` builds the Wi-Fi (w) and/or magnetic (m) maps with
+//! the scored walks among their surveys (what the maps' errors at those walks cost; an oracle,
+//! never a result).
 //! With `validate` only: `BLE=1` appends the BLE beacon readings since the
 //! previous Wi-Fi scan to each scan, keyed by the beacon's MAC (maps and walks; `BLE_MIN=x`
 //! keeps readings of at least x dBm), `WIFI_MIN=x` leaves Wi-Fi readings under x dBm out of
@@ -90,6 +92,7 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "tilt" => cfg.tilt_noise = f,
         "gap" => cfg.throttled_gap_s = f,
         "start_sigma" => cfg.start_sigma_m = f,
+        "lead" => cfg.wifi_lead_s = f,
         _ => panic!("unknown setting {k}"),
     }
 }
@@ -301,7 +304,21 @@ fn main() -> anyhow::Result<()> {
     if let Some(v) = env_value("BIN_M") {
         map_cfg.wifi.bin_m = v;
     }
-    let (wifi, magnetic, walkable, report) = lodestone_mapping::map::build_all(&refs, &floor.plan, &map_cfg)?;
+    let (mut wifi, mut magnetic, walkable, report) =
+        lodestone_mapping::map::build_all(&refs, &floor.plan, &map_cfg)?;
+    // `ORACLE_MAPS=w|m|wm` (oracle diagnostic, never a result): the Wi-Fi (w) and/or magnetic
+    // (m) maps built with the scored walks among their surveys — how much the maps' errors at
+    // the scored walks' places cost (the step model, path prior and ρ stay the surveys').
+    if let Ok(which) = std::env::var("ORACLE_MAPS") {
+        let all: Vec<&[SensorEvent]> = sv.iter().chain(tv.iter()).map(|v| v.as_slice()).collect();
+        let (w, m, _, _) = lodestone_mapping::map::build_all(&all, &floor.plan, &map_cfg)?;
+        if which.contains('w') {
+            wifi = w;
+        }
+        if which.contains('m') {
+            magnetic = m;
+        }
+    }
     println!("scan correlation measured on the surveys: {:?}", report.wifi_scan_correlation);
     // `WALK_R=r` (diagnostic): the walkable grid rebuilt with radius r (m) instead of 2.
     let walkable = match env_value::<f64>("WALK_R") {

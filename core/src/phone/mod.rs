@@ -8,9 +8,11 @@
 //!   and the orientation filter's heading error instead of only spreading.
 //! - **Walls**: a move that touches a hard wall kills the particle; each soft wall crossed
 //!   multiplies its weight by `soft_wall_penalty` (shop fronts without doors in the data).
-//! - **Wi-Fi**: every fresh entry (seen since the previous scan) of a mapped BSSID, at its
-//!   `last_seen` position — the particle's position then, kept in a short history that
-//!   follows the cloud's lineage through resampling (the position of its ancestor) — scores
+//! - **Wi-Fi**: every fresh entry (seen since the previous scan) of a mapped BSSID, at the
+//!   particle's position `wifi_lead_s` (1 s) after its `last_seen` (at most its latest; a
+//!   scan's readings look like ones heard a little further along the walk), kept in a short
+//!   history that follows the cloud's lineage through resampling (the position of its
+//!   ancestor) — scores
 //!   log p_detect + log t_ν(z; μ, σ²) with the map's mean and variance (latent + noise; heavy
 //!   tail, thesis eq. 3.48); mapped BSSIDs the map expects to hear (p_detect ≥ 0.5 at the cloud)
 //!   but the scan did not contribute log(1 − p_detect). The whole scan is tempered by one
@@ -164,7 +166,20 @@ pub struct PhoneConfig {
     /// −0.082 / −0.108 / −0.117 / −0.116 / −0.030 / −0.065 m). On a phone it is the
     /// schedule an app under the limit would request its scans at.
     pub throttled_gap_s: f64,
+    /// A Wi-Fi reading is scored at each particle's position this long (s, at most
+    /// [`MAX_WIFI_LEAD_S`]) after its `last_seen`, or at the particle's latest position when
+    /// that is sooner (0: at `last_seen`). On held-out surveys of site1/F1 a single scan's
+    /// most likely position lies 1.4–1.7 m ahead of the truth along the walk
+    /// (`examples/diag_shadow`), about a second of walking; the walker's body, which shadows
+    /// the access points behind them, is one cause. 1 s was chosen by paired
+    /// cross-validation over the surveys (−0.055 ± 0.016 m against 0; 0.5 / 1.5 / 2 s:
+    /// −0.040 / −0.045 / −0.027 m; the entry after `last_seen` instead of the one before,
+    /// −0.014 ± 0.018 m, so it is more than the history's step spacing).
+    pub wifi_lead_s: f64,
 }
+
+/// Most [`PhoneConfig::wifi_lead_s`] can be (s).
+pub const MAX_WIFI_LEAD_S: f64 = 5.0;
 
 /// Most steps [`PhoneConfig::steps_per_update`] can gather.
 pub const MAX_STEPS_PER_UPDATE: usize = 4;
@@ -225,6 +240,7 @@ impl Default for PhoneConfig {
             tilt_noise: 0.08,
             steps_per_update: 2,
             throttled_gap_s: 10.0,
+            wifi_lead_s: 1.0,
         }
     }
 }
@@ -1507,17 +1523,12 @@ impl PhoneLocalizer {
             }
         }
         let cfg = self.cfg;
-        // Positions of the particles at each reading's time, by history index.
+        // Positions of the particles at each reading's time plus the lead (the latest when
+        // that is later), by history index.
         let n = self.pf.as_ref().map_or(0, |p| p.len());
-        let hist: Vec<Option<usize>> = readings
-            .iter()
-            .map(|(_, _, t)| {
-                let i = self.history.partition_point(|h| h.t <= *t);
-                // An entry from before a re-initialisation (other particle count) is not usable.
-                let i = if i == 0 { 0 } else { i - 1 };
-                self.history.get(i).filter(|h| h.pos.len() == n).map(|_| i)
-            })
-            .collect();
+        let lead_ns = wifi_lead_ns(cfg.wifi_lead_s);
+        let hist: Vec<Option<usize>> =
+            readings.iter().map(|(_, _, t)| reading_entry(&self.history, *t, lead_ns, n)).collect();
         let mut ll = alloc::vec![0.0f64; n];
         // The current cloud's cells: for readings without a usable history entry (none yet,
         // or one from before a re-initialisation) and for the non-detections.
@@ -1893,6 +1904,22 @@ pub fn step_model_of(m: Option<crate::bundle::StepModelRecord>) -> (GaitConfig, 
         ),
         None => (GaitConfig::default(), Calibration::IDENTITY),
     }
+}
+
+/// The history entry a reading heard at `t` is scored at: the last one at or before
+/// `t + lead_ns` (the latest when all are before; the first when all are after), `None` when
+/// the history is empty or that entry holds another number of particles than `n` (it is from
+/// before a re-initialisation).
+fn reading_entry(history: &VecDeque<HistoryEntry>, t: TimeNs, lead_ns: i64, n: usize) -> Option<usize> {
+    let t = t.saturating_add(lead_ns);
+    let i = history.partition_point(|h| h.t <= t).saturating_sub(1);
+    history.get(i).filter(|h| h.pos.len() == n).map(|_| i)
+}
+
+/// [`PhoneConfig::wifi_lead_s`] in nanoseconds, within [0, [`MAX_WIFI_LEAD_S`]] (NaN: 0).
+fn wifi_lead_ns(lead_s: f64) -> i64 {
+    let s = if lead_s.is_nan() { 0.0 } else { lead_s.clamp(0.0, MAX_WIFI_LEAD_S) };
+    (s * 1e9) as i64
 }
 
 /// The exponent of a scan of `n` readings whose residuals correlate by `rho`: 1/(1 + (n−1)ρ),

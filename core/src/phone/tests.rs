@@ -775,3 +775,37 @@ fn path_prior_weighs_against_unsurveyed_shops_not_the_open_space() {
     assert!((0.3..0.7).contains(&none), "without it, {none:.2}");
     assert!(open > 0.8, "weighing the open space instead, {open:.2}");
 }
+
+/// A reading is scored at the history entry `wifi_lead_s` after its `last_seen`: the last
+/// entry at or before that time, the latest when the lead reaches past it, none from before a
+/// re-initialisation; a lead that is negative or NaN counts as 0 and a huge one as the cap.
+#[test]
+fn a_reading_is_scored_a_lead_after_it_was_heard() {
+    let s = 1_000_000_000i64;
+    let entry =
+        |t: i64, n: usize| HistoryEntry { t, pos: alloc::vec![Vec2::new(t as f64, 0.0); n], cells: None };
+    // Steps every half second from 10 s; the first entry is from before a re-initialisation.
+    let mut history: VecDeque<HistoryEntry> = VecDeque::new();
+    history.push_back(entry(9 * s, 3));
+    for k in 0..8 {
+        history.push_back(entry(10 * s + k * s / 2, 4));
+    }
+    let at = |t: i64, lead_s: f64| reading_entry(&history, t, wifi_lead_ns(lead_s), 4).map(|i| history[i].t);
+    let heard = 10 * s + 6 * s / 10; // 10.6 s
+    assert_eq!(at(heard, 0.0), Some(10 * s + s / 2));
+    assert_eq!(at(heard, 1.0), Some(11 * s + s / 2));
+    assert_eq!(at(heard, PhoneConfig::default().wifi_lead_s), Some(11 * s + s / 2));
+    assert_eq!(at(heard, 0.4), Some(11 * s), "an entry exactly at the time is taken");
+    // Past the latest entry (13.5 s): the latest.
+    assert_eq!(at(heard, 4.0), Some(13 * s + s / 2));
+    assert_eq!(at(13 * s, 1.0), Some(13 * s + s / 2));
+    // Leads out of range.
+    assert_eq!(at(heard, -3.0), at(heard, 0.0));
+    assert_eq!(at(heard, f64::NAN), at(heard, 0.0));
+    assert_eq!(wifi_lead_ns(f64::INFINITY), wifi_lead_ns(MAX_WIFI_LEAD_S));
+    assert_eq!(at(i64::MAX, 1.0), Some(13 * s + s / 2), "no overflow");
+    // Before the re-initialisation's first entry: the entry there holds another cloud.
+    assert_eq!(at(9 * s, 0.0), None);
+    assert_eq!(at(9 * s, 1.0), Some(10 * s));
+    assert_eq!(reading_entry(&VecDeque::new(), heard, 0, 4), None);
+}
