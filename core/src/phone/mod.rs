@@ -1462,7 +1462,7 @@ impl PhoneLocalizer {
                 {
                     self.scan_times.pop_front();
                 }
-                let gap = (self.cfg.throttled_gap_s.clamp(0.0, 30.0) * 1e9) as i64;
+                let gap = seconds_ns(self.cfg.throttled_gap_s, 30.0);
                 if self.scan_times.len() >= 4
                     || self.scan_times.back().is_some_and(|t| scan.t_ns.saturating_sub(*t) < gap)
                 {
@@ -1526,7 +1526,7 @@ impl PhoneLocalizer {
         // Positions of the particles at each reading's time plus the lead (the latest when
         // that is later), by history index.
         let n = self.pf.as_ref().map_or(0, |p| p.len());
-        let lead_ns = wifi_lead_ns(cfg.wifi_lead_s);
+        let lead_ns = seconds_ns(cfg.wifi_lead_s, MAX_WIFI_LEAD_S);
         let hist: Vec<Option<usize>> =
             readings.iter().map(|(_, _, t)| reading_entry(&self.history, *t, lead_ns, n)).collect();
         let mut ll = alloc::vec![0.0f64; n];
@@ -1916,10 +1916,10 @@ fn reading_entry(history: &VecDeque<HistoryEntry>, t: TimeNs, lead_ns: i64, n: u
     history.get(i).filter(|h| h.pos.len() == n).map(|_| i)
 }
 
-/// [`PhoneConfig::wifi_lead_s`] in nanoseconds, within [0, [`MAX_WIFI_LEAD_S`]] (NaN: 0).
-fn wifi_lead_ns(lead_s: f64) -> i64 {
-    let s = if lead_s.is_nan() { 0.0 } else { lead_s.clamp(0.0, MAX_WIFI_LEAD_S) };
-    (s * 1e9) as i64
+/// A duration setting of `s` seconds in nanoseconds, clamped to [0, `max_s`] (NaN: 0, by the
+/// saturating float-to-integer conversion).
+fn seconds_ns(s: f64, max_s: f64) -> i64 {
+    (s.clamp(0.0, max_s) * 1e9) as i64
 }
 
 /// The exponent of a scan of `n` readings whose residuals correlate by `rho`: 1/(1 + (n−1)ρ),

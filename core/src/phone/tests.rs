@@ -790,7 +790,9 @@ fn a_reading_is_scored_a_lead_after_it_was_heard() {
     for k in 0..8 {
         history.push_back(entry(10 * s + k * s / 2, 4));
     }
-    let at = |t: i64, lead_s: f64| reading_entry(&history, t, wifi_lead_ns(lead_s), 4).map(|i| history[i].t);
+    let at = |t: i64, lead_s: f64| {
+        reading_entry(&history, t, seconds_ns(lead_s, MAX_WIFI_LEAD_S), 4).map(|i| history[i].t)
+    };
     let heard = 10 * s + 6 * s / 10; // 10.6 s
     assert_eq!(at(heard, 0.0), Some(10 * s + s / 2));
     assert_eq!(at(heard, 1.0), Some(11 * s + s / 2));
@@ -802,7 +804,7 @@ fn a_reading_is_scored_a_lead_after_it_was_heard() {
     // Leads out of range.
     assert_eq!(at(heard, -3.0), at(heard, 0.0));
     assert_eq!(at(heard, f64::NAN), at(heard, 0.0));
-    assert_eq!(wifi_lead_ns(f64::INFINITY), wifi_lead_ns(MAX_WIFI_LEAD_S));
+    assert_eq!(seconds_ns(f64::INFINITY, MAX_WIFI_LEAD_S), seconds_ns(MAX_WIFI_LEAD_S, MAX_WIFI_LEAD_S));
     assert_eq!(at(i64::MAX, 1.0), Some(13 * s + s / 2), "no overflow");
     // Before the re-initialisation's first entry: the entry there holds another cloud.
     assert_eq!(at(9 * s, 0.0), None);
