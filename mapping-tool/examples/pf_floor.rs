@@ -38,7 +38,9 @@
 //!
 //! runs the demo's simulated office walks of seeds 1..=N instead (`SURVEY_S=x` simulates
 //! x-second surveys instead of the demo's; `COVER=1` prints how much of each test walk lies
-//! more than 2 m from its survey's path).
+//! more than 2 m from its survey's path; `FSEEDS=k` gives each walk's mean over k filter seeds,
+//! the walk's seed + 0, 1000, …, unless a `seed=` setting fixes one; `scripts/office-paired.sh`
+//! pairs two settings walk by walk).
 use lodestone_core::event::SensorEvent;
 use lodestone_core::phone::{PhoneConfig, PhoneMaps, PhoneStats, WifiUse};
 use lodestone_mapping::eval::{StepModel, run_pf, select_step_model, survey_pairs, waypoints_of};
@@ -138,22 +140,32 @@ fn office(args: &[String]) -> anyhow::Result<()> {
         .collect();
     let groups: Vec<Vec<String>> =
         args[3.min(args.len())..].split(|a| a == "--").map(|g| g.to_vec()).collect();
+    let fseeds: u64 = env_value("FSEEDS").unwrap_or(1u64).max(1);
     for g in groups {
         let mut line = String::new();
         for wifi in [WifiUse::All, WifiUse::Off] {
             let mut errs = Vec::new();
             for (seed, ev, model, maps) in &walks {
-                let mut cfg = PhoneConfig { seed: *seed, wifi, ..PhoneConfig::default() };
-                for kv in &g {
-                    apply(&mut cfg, kv);
-                }
                 let wps = waypoints_of(ev);
-                let (est, _) = run_pf(ev, wps.first(), maps, model, cfg);
-                let (pts, _) = lodestone_core::eval::score_at_waypoints(&wps[1..], &est);
-                errs.push(pts.iter().map(|p| p.error_m).sum::<f64>() / pts.len().max(1) as f64);
+                // Each walk's mean over the filter seeds seed, seed + 1000, … (`FSEEDS=k`).
+                let mut sum = 0.0;
+                for f in 0..fseeds {
+                    let mut cfg = PhoneConfig {
+                        seed: seed.wrapping_add(1000u64.wrapping_mul(f)),
+                        wifi,
+                        ..PhoneConfig::default()
+                    };
+                    for kv in &g {
+                        apply(&mut cfg, kv);
+                    }
+                    let (est, _) = run_pf(ev, wps.first(), maps, model, cfg);
+                    let (pts, _) = lodestone_core::eval::score_at_waypoints(&wps[1..], &est);
+                    sum += pts.iter().map(|p| p.error_m).sum::<f64>() / pts.len().max(1) as f64;
+                }
+                errs.push(sum / fseeds as f64);
             }
             let mean = errs.iter().sum::<f64>() / errs.len() as f64;
-            let each: Vec<String> = errs.iter().map(|e| format!("{e:.2}")).collect();
+            let each: Vec<String> = errs.iter().map(|e| format!("{e:.3}")).collect();
             line += &format!("  {:?}: {mean:.2} [{}]", wifi, each.join(" "));
         }
         println!("{:<30}{line}", if g.is_empty() { "default".to_string() } else { g.join(" ") });
