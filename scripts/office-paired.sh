@@ -28,13 +28,14 @@ FSEEDS="${FSEEDS:-2}" target/release/examples/pf_floor office "$n" $a -- $b | gr
     }
   }
   END {
+    if (nw < 2) { print "office-paired.sh: needs at least two walks (N >= 2)" > "/dev/stderr"; exit 1 }
     split("with Wi-Fi,without Wi-Fi", label, ",")
     for (k = 1; k <= 2; k++) {
       sa = sb = sd = sdd = 0
       for (i = 1; i <= nw; i++) {
         d = x[2, k, i] - x[1, k, i]; sa += x[1, k, i]; sb += x[2, k, i]; sd += d; sdd += d * d
       }
-      m = sd / nw; se = sqrt((sdd - nw * m * m) / (nw - 1) / nw)
+      m = sd / nw; var = (sdd - nw * m * m) / (nw - 1) / nw; se = sqrt(var > 0 ? var : 0)
       printf "%s, %d walks: A %.3f m, B %.3f m; B - A %+.3f m, standard error %.3f\n", label[k], nw, sa / nw, sb / nw, m, se
     }
   }'
