@@ -17,25 +17,16 @@ b="${2?usage: office-paired.sh \"A settings\" \"B settings\"}"
 n="${N:-30}"
 cargo build --release -q -p lodestone-mapping --example pf_floor
 # shellcheck disable=SC2086 # the settings are word lists
-FSEEDS="${FSEEDS:-2}" target/release/examples/pf_floor office "$n" $a -- $b | grep -v '^seed ' | awk '
-  # Each line: NAME  All: m [w1 w2 ...]  Off: m [w1 w2 ...]
-  {
-    line = $0; k = 0
-    while (match(line, /\[[^]]*\]/)) {
-      k++; cnt = split(substr(line, RSTART + 1, RLENGTH - 2), v, " ")
-      for (i = 1; i <= cnt; i++) x[NR, k, i] = v[i]
-      nw = cnt; line = substr(line, RSTART + RLENGTH)
-    }
-  }
-  END {
-    if (nw < 2) { print "office-paired.sh: needs at least two walks (N >= 2)" > "/dev/stderr"; exit 1 }
-    split("with Wi-Fi,without Wi-Fi", label, ",")
-    for (k = 1; k <= 2; k++) {
-      sa = sb = sd = sdd = 0
-      for (i = 1; i <= nw; i++) {
-        d = x[2, k, i] - x[1, k, i]; sa += x[1, k, i]; sb += x[2, k, i]; sd += d; sdd += d * d
-      }
-      m = sd / nw; var = (sdd - nw * m * m) / (nw - 1) / nw; se = sqrt(var > 0 ? var : 0)
-      printf "%s, %d walks: A %.3f m, B %.3f m; B - A %+.3f m, standard error %.3f\n", label[k], nw, sa / nw, sb / nw, m, se
-    }
-  }'
+FSEEDS="${FSEEDS:-2}" target/release/examples/pf_floor office "$n" $a -- $b | grep -v '^seed ' | python3 -c '
+import math, re, statistics, sys
+# Two lines, A then B: NAME  All: m [w1 w2 ...]  Off: m [w1 w2 ...]
+rows = [[[float(v) for v in g.split()] for g in re.findall(r"\[([^]]*)\]", line)] for line in sys.stdin]
+if len(rows) != 2 or len(rows[0][0]) < 2:
+    sys.exit("office-paired.sh: needs two settings run on at least two walks (N >= 2)")
+for k, label in enumerate(["with Wi-Fi", "without Wi-Fi"]):
+    a, b = rows[0][k], rows[1][k]
+    d = [y - x for x, y in zip(a, b)]
+    se = statistics.stdev(d) / math.sqrt(len(d))
+    print(f"{label}, {len(d)} walks: A {statistics.mean(a):.3f} m, B {statistics.mean(b):.3f} m; "
+          f"B - A {statistics.mean(d):+.3f} m, standard error {se:.3f}")
+'
