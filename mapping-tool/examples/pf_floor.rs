@@ -29,7 +29,8 @@
 //! walkable grid (the surveys' cells and the plan's open space), and outside the surveys' own
 //! cells, and stops. `PATHLOSS=lo,hi` builds the Wi-Fi maps with
 //! a path-loss mean, its exponent in [lo, hi] (`WifiMapConfig::path_loss_exponent`);
-//! `MEAN_CELL=m` and `BIN_M=m` build them with an m-metre mean grid and survey bin, `LS_MAX=m`
+//! `MEAN_CELL=m` and `BIN_M=m` build them with an m-metre mean grid and survey bin, `MIN_OBS=n`
+//! maps every BSSID with at least n observations (20 by default), `LS_MAX=m`
 //! with the GPs' length scale at most m metres (60 by default), `NOISE_MIN=v` / `LS_MIN=m`
 //! with their noise variance at least v dB² / length scale at least m metres. `TTF=1`
 //! prints each walk's time to fix (`none`: never within 3 m to its end).
@@ -38,7 +39,8 @@
 //!
 //! runs the demo's simulated office walks of seeds 1..=N instead (`SURVEY_S=x` simulates
 //! x-second surveys instead of the demo's; `COVER=1` prints how much of each test walk lies
-//! more than 2 m from its survey's path; `FSEEDS=k` gives each walk's mean over k filter seeds,
+//! more than 2 m from its survey's path; `ORACLE_MAPS=1` builds each walk's maps with its test
+//! walk beside its survey, an oracle; `PDR=1` scores the odometry alone; `FSEEDS=k` gives each walk's mean over k filter seeds,
 //! the walk's seed + 0, 1000, …, unless a `seed=` setting fixes one; `scripts/office-paired.sh`
 //! pairs two settings walk by walk).
 use lodestone_core::event::SensorEvent;
@@ -131,8 +133,14 @@ fn office(args: &[String]) -> anyhow::Result<()> {
             }
             let model = lodestone_mapping::eval::calibrate(std::iter::once(survey.events.as_slice()));
             let build = lodestone_mapping::map::MapBuildOptions { threads: 2, ..Default::default() };
-            let (maps, report) =
-                lodestone_mapping::map::phone_maps(&[survey.events.as_slice()], &plan, &build).expect("maps");
+            // `ORACLE_MAPS=1` (oracle diagnostic, never a result): the maps built with the
+            // test walk beside the survey (the step model stays the survey's).
+            let sources: Vec<&[SensorEvent]> = if std::env::var("ORACLE_MAPS").is_ok() {
+                vec![survey.events.as_slice(), test.events.as_slice()]
+            } else {
+                vec![survey.events.as_slice()]
+            };
+            let (maps, report) = lodestone_mapping::map::phone_maps(&sources, &plan, &build).expect("maps");
             println!("seed {seed}: scan correlation {:?}", report.wifi_scan_correlation);
             let maps = Arc::new(maps);
             (seed, test.events, model, maps)
@@ -158,7 +166,12 @@ fn office(args: &[String]) -> anyhow::Result<()> {
                     for kv in &g {
                         apply(&mut cfg, kv);
                     }
-                    let (est, _) = run_pf(ev, wps.first(), maps, model, cfg);
+                    // `PDR=1`: the odometry alone from the first tap (no maps, no walls).
+                    let est = if std::env::var("PDR").is_ok() {
+                        lodestone_mapping::eval::run_odometry(ev, &wps[0], model).estimates
+                    } else {
+                        run_pf(ev, wps.first(), maps, model, cfg).0
+                    };
                     let (pts, _) = lodestone_core::eval::score_at_waypoints(&wps[1..], &est);
                     sum += pts.iter().map(|p| p.error_m).sum::<f64>() / pts.len().max(1) as f64;
                 }
@@ -308,6 +321,11 @@ fn main() -> anyhow::Result<()> {
     }
     if let Some(v) = env_value::<f64>("LS_MIN") {
         map_cfg.wifi.bounds.length_scale_m.0 = v;
+    }
+    // `MIN_OBS=n` (diagnostic): the Wi-Fi maps take every BSSID with at least n observations
+    // (20 by default).
+    if let Some(v) = env_value("MIN_OBS") {
+        map_cfg.wifi.min_observations = v;
     }
     // `MEAN_CELL=m` / `BIN_M=m` (diagnostics): the Wi-Fi maps' mean grid cell / survey bin.
     if let Some(v) = env_value("MEAN_CELL") {
