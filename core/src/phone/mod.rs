@@ -343,6 +343,14 @@ impl PhoneMaps {
         Some(PhoneMaps::new(plan, wifi_map, mag, Some(walk)).with_scan_correlation(rho))
     }
 
+    /// [`FloorPlan::is_inside`], the same answer: from the clearance grid away from the walls,
+    /// by the plan's own test near them (its cost grows with the outline's vertices; a global
+    /// start tests tens of thousands of candidate points).
+    #[inline]
+    pub fn is_inside(&self, p: Vec2) -> bool {
+        self.clearance.inside(p).unwrap_or_else(|| self.plan.is_inside(p))
+    }
+
     /// The wall tests of a move, skipped when the move is shorter than the sum of its two
     /// end points' clearances: a wall touching the segment at w would be at least c(p) from
     /// p and c(q) from q, and |p − w| + |w − q| = |p − q|. Most steps cost two look-ups; only
@@ -549,6 +557,9 @@ struct Clearance {
     /// within `NEAR_M` of cell `c`; empty `near_start` when the lists were not built.
     near_start: Vec<u32>,
     near: Vec<u32>,
+    /// Per cell, whether its centre lies inside the plan's outline
+    /// ([`FloorPlan::is_inside`], to the bit); empty when the grid was not built.
+    inside: Vec<bool>,
 }
 
 impl Clearance {
@@ -575,6 +586,7 @@ impl Clearance {
                 d: Vec::new(),
                 near_start: Vec::new(),
                 near: Vec::new(),
+                inside: Vec::new(),
             };
         }
         // Each wall lowers the cells within the cap of it (a cell farther from every wall
@@ -589,7 +601,63 @@ impl Clearance {
         // Rounded down a millimetre so that the f32 never exceeds the distance.
         let d = dist.iter().map(|&d| (d - 1e-3).max(0.0) as f32).collect();
         let (near_start, near) = Self::near_lists(plan, b.min, cell, nx, ny);
-        Clearance { origin: b.min, nx, size: (nx as f64, ny as f64), d, near_start, near }
+        let inside = Self::inside_centres(plan, b.min, cell, nx, ny);
+        Clearance { origin: b.min, nx, size: (nx as f64, ny as f64), d, near_start, near, inside }
+    }
+
+    /// Per cell, [`FloorPlan::is_inside`] at its centre, row by row: each ring's crossings of
+    /// the row's line, found as [`point_in_ring`](crate::geometry::point_in_ring) finds them
+    /// (the same half-open rule and the same arithmetic, so the same bits), sorted once, and a
+    /// centre inside a ring when an odd number of them lie to its right. A row costs one pass
+    /// over the rings' edges instead of one per centre.
+    fn inside_centres(plan: &FloorPlan, origin: Vec2, cell: f64, nx: usize, ny: usize) -> Vec<bool> {
+        let mut inside = alloc::vec![false; nx * ny];
+        let (mut crossings, mut ring_in, mut poly_in) =
+            (Vec::new(), alloc::vec![false; nx], alloc::vec![false; nx]);
+        let centre_x = |ix: usize| origin.x + (ix as f64 + 0.5) * cell;
+        for iy in 0..ny {
+            let y = origin.y + (iy as f64 + 0.5) * cell;
+            let row = &mut inside[iy * nx..(iy + 1) * nx];
+            // Whether each centre of the row lies inside `ring` (false for a ring of fewer than
+            // three points, as `point_in_ring` has it).
+            let mut parity = |ring: &[Vec2], out: &mut [bool]| {
+                crossings.clear();
+                if ring.len() >= 3 {
+                    let mut j = ring.len() - 1;
+                    for i in 0..ring.len() {
+                        let (a, b) = (ring[i], ring[j]);
+                        if (a.y > y) != (b.y > y) {
+                            crossings.push(a.x + (y - a.y) / (b.y - a.y) * (b.x - a.x));
+                        }
+                        j = i;
+                    }
+                }
+                crossings.sort_by(f64::total_cmp);
+                // `left`: the crossings not to the right of the centre (x < crossing fails;
+                // the plan's coordinates are finite, so that is crossing ≤ x).
+                let mut left = 0;
+                for (ix, o) in out.iter_mut().enumerate() {
+                    let x = centre_x(ix);
+                    while left < crossings.len() && crossings[left] <= x {
+                        left += 1;
+                    }
+                    *o = (crossings.len() - left) % 2 == 1;
+                }
+            };
+            for poly in &plan.outline {
+                parity(&poly.exterior, &mut poly_in);
+                for hole in &poly.holes {
+                    parity(hole, &mut ring_in);
+                    for (p, h) in poly_in.iter_mut().zip(&ring_in) {
+                        *p = *p && !*h;
+                    }
+                }
+                for (r, p) in row.iter_mut().zip(&poly_in) {
+                    *r = *r || *p;
+                }
+            }
+        }
+        inside
     }
 
     /// Moves up to this long (m) are tested against their start cell's wall list: two
@@ -700,12 +768,28 @@ impl Clearance {
     /// A lower bound of the distance from `p` to the nearest wall (0: unknown).
     #[inline]
     fn at(&self, p: Vec2) -> f64 {
-        let Some(((fx, fy), c)) = self.grid_coords(p) else { return 0.0 };
+        self.at_cell(p).map_or(0.0, |(d, _)| d)
+    }
+
+    /// [`at`](Self::at) and `p`'s cell, when `p` lies on the grid.
+    #[inline]
+    fn at_cell(&self, p: Vec2) -> Option<(f64, usize)> {
+        let ((fx, fy), c) = self.grid_coords(p)?;
         let cell = Self::CELL_M;
         let (dx, dy) = ((fx - 0.5).abs() * cell, (fy - 0.5).abs() * cell);
         // |(dx, dy)| ≤ max + (√2 − 1)·min (within 8 %, no square root): the bound stays a
         // lower bound, and a looser one only sends a move to the exact wall test.
-        self.d[c] as f64 - (dx.max(dy) + 0.414_213_6 * dx.min(dy))
+        Some((self.d[c] as f64 - (dx.max(dy) + 0.414_213_6 * dx.min(dy)), c))
+    }
+
+    /// Whether `p` lies inside the plan's outline, when the grid can tell: where no wall
+    /// lies within `p`'s distance of its cell's centre (a positive [`at`](Self::at)), no
+    /// outline edge separates the two, and `p` is inside exactly when the centre is. `None`
+    /// near the walls, off the grid and for a grid not built.
+    #[inline]
+    fn inside(&self, p: Vec2) -> Option<bool> {
+        let (d, c) = self.at_cell(p)?;
+        if d > 0.0 { self.inside.get(c).copied() } else { None }
     }
 }
 
@@ -1683,10 +1767,14 @@ impl PhoneLocalizer {
         let ((kx0, ky0), (kx1, ky1)) = (lattice_key(b.min, cell), lattice_key(b.max, cell));
         let span = |hi: i64, lo: i64| hi.saturating_sub(lo).saturating_add(1).max(0) as usize;
         let (nx, ny) = (span(kx1, kx0), span(ky1, ky0));
-        // A memo per cell (NaN: not evaluated yet) unless the box is vast.
-        let mut memo =
-            if nx.saturating_mul(ny) <= 1 << 20 { alloc::vec![f64::NAN; nx * ny] } else { Vec::new() };
+        // Each candidate's cell among the distinct cells drawn (`centres`), found through an
+        // index per lattice cell of the box (`u32::MAX`: not drawn yet) unless the box is vast
+        // (then each candidate has a cell of its own).
+        let mut slots =
+            if nx.saturating_mul(ny) <= 1 << 20 { alloc::vec![u32::MAX; nx * ny] } else { Vec::new() };
         let mut cands: Vec<(Vec2, f64)> = Vec::with_capacity(m);
+        let mut cand_cell: Vec<u32> = Vec::with_capacity(m);
+        let mut centres: Vec<Vec2> = Vec::new();
         let mut tries = 0;
         while cands.len() < m && tries < 50 * m {
             tries += 1;
@@ -1694,31 +1782,46 @@ impl PhoneLocalizer {
                 rng.random_range(b.min.x..b.max.x.max(b.min.x + 1e-9)),
                 rng.random_range(b.min.y..b.max.y.max(b.min.y + 1e-9)),
             );
-            if !maps.plan.is_inside(p) || near.is_some_and(|(c, r)| p.distance(c) > r) {
+            if !maps.is_inside(p) || near.is_some_and(|(c, r)| p.distance(c) > r) {
                 continue;
             }
             let (kx, ky) = lattice_key(p, cell);
-            let slot = if memo.is_empty() {
-                usize::MAX
-            } else {
+            let slot = (!slots.is_empty()).then(|| {
                 kx.saturating_sub(kx0).clamp(0, nx as i64 - 1) as usize
                     + ky.saturating_sub(ky0).clamp(0, ny as i64 - 1) as usize * nx
-            };
-            let l = match memo.get(slot) {
-                Some(l) if !l.is_nan() => *l,
+            });
+            let at = match slot.and_then(|i| slots.get(i)) {
+                Some(&c) if c != u32::MAX => c,
                 _ => {
-                    let c = lattice_point((kx, ky), cell, 0.5);
-                    let l = readings_loglik(
-                        readings.iter().map(|(k, z, _)| (maps.wifi.fields()[*k].predict(c), *z)),
-                        &cfg,
-                    );
-                    if let Some(v) = memo.get_mut(slot) {
-                        *v = l;
+                    // (At most `m` ≤ 50 000 cells: the index fits.)
+                    let c = centres.len() as u32;
+                    centres.push(lattice_point((kx, ky), cell, 0.5));
+                    if let Some(v) = slot.and_then(|i| slots.get_mut(i)) {
+                        *v = c;
                     }
-                    l
+                    c
                 }
             };
-            cands.push((p, temper * l));
+            cands.push((p, 0.0));
+            cand_cell.push(at);
+        }
+        // The scan's likelihood at the drawn cells' centres, reading by reading over all of
+        // them (one field's grid at a time, as the Wi-Fi update scores a scan), summed per
+        // cell in the readings' order: the bits of `readings_loglik` at each centre.
+        let mut lattice = Lattice::default();
+        lattice.of(&centres);
+        let mut axes = crate::field::wifi::LatticeAxes::default();
+        let mut sums = alloc::vec![ReadingsLoglik::default(); centres.len()];
+        for (k, z, _) in readings {
+            let mut acc = sums.iter_mut();
+            maps.wifi.fields()[*k].predict_lattice(&lattice.xs, &lattice.ys, &lattice.at, &mut axes, |pr| {
+                if let Some(a) = acc.next() {
+                    a.add(pr, *z, &cfg);
+                }
+            });
+        }
+        for (c, &at) in cands.iter_mut().zip(&cand_cell) {
+            c.1 = temper * sums.get(at as usize).map_or(0.0, |a| a.total(&cfg));
         }
         if cands.is_empty() {
             // No candidate inside the plan (a degenerate plan or search area): nothing to draw.
@@ -1936,13 +2039,9 @@ fn reading_loglik(pr: crate::field::wifi::WifiPrediction, z: f64, cfg: &PhoneCon
     residual_loglik(z - pr.mean_dbm, pr.var_db2 + cfg.wifi_extra_var_db2, pr.p_detect, cfg.wifi_nu)
 }
 
-/// The summed log-likelihood (log p_detect + log t_ν, as each reading's alone) of several
-/// readings at one place (the hot loop of every scan):
-/// Σ ½·log(p²/var) − ½(ν+1)·Σ log(1 + r²/(ν·var)), with the logarithms of products of up to
-/// eight factors, so that eight readings cost two logarithms instead of sixteen.
-/// Factors far from 1 (a degenerate map or setting) take their own logarithms, so products
-/// never underflow or overflow.
-#[inline]
+/// [`ReadingsLoglik`] over one place's readings in one go: the reference the filter's sums
+/// (place by place, in the readings' order) are tested against.
+#[cfg(test)]
 fn readings_loglik(
     readings: impl Iterator<Item = (crate::field::wifi::WifiPrediction, f64)>,
     cfg: &PhoneConfig,
@@ -1954,9 +2053,14 @@ fn readings_loglik(
     acc.total(cfg)
 }
 
-/// [`readings_loglik`] one reading at a time, so that a scan can visit its readings in the
-/// outer loop and the places in the inner one (one field's grid at a time) and still sum
-/// each place's readings in the same order, to the same bits.
+/// The summed log-likelihood (log p_detect + log t_ν, as each reading's alone) of several
+/// readings at one place (the hot loop of every scan), one reading at a time:
+/// Σ ½·log(p²/var) − ½(ν+1)·Σ log(1 + r²/(ν·var)), with the logarithms of products of up to
+/// eight factors, so that eight readings cost two logarithms instead of sixteen.
+/// Factors far from 1 (a degenerate map or setting) take their own logarithms, so products
+/// never underflow or overflow. A scan visits its readings in the outer loop and the places
+/// in the inner one (one field's grid at a time) and still sums each place's readings in the
+/// same order, to the same bits.
 #[derive(Debug, Clone, Copy)]
 struct ReadingsLoglik {
     /// The running products of the detection and tail factors, and how many each holds.

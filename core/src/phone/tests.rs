@@ -422,6 +422,80 @@ fn clearance_is_the_capped_distance_to_the_nearest_wall() {
     assert!(capped > 0, "some of the office lies beyond the cap from every wall");
 }
 
+/// The maps' inside test (the clearance grid's row-by-row crossings away from the walls) gives
+/// the plan's own answer everywhere: on the office and on a turned plan of two outline
+/// polygons, one with a hole, whose edges run at every angle, at random points over the
+/// bounds and beyond them, at cell centres (where a row's line meets vertices) and just beside
+/// the walls.
+#[test]
+fn inside_test_agrees_with_the_plans() {
+    use crate::geometry::Polygon;
+    use rand::SeedableRng;
+    let turn = |pts: &[(f64, f64)]| -> Vec<Vec2> {
+        let (s, c) = libm::sincos(0.3);
+        pts.iter().map(|&(x, y)| Vec2::new(c * x - s * y + 5.0, s * x + c * y + 2.0)).collect()
+    };
+    let ring = |c: (f64, f64), r: f64, n: usize| -> Vec<(f64, f64)> {
+        (0..n)
+            .map(|k| {
+                let a = k as f64 * core::f64::consts::TAU / n as f64;
+                (c.0 + r * libm::cos(a), c.1 + r * libm::sin(a))
+            })
+            .collect()
+    };
+    let holed = Polygon {
+        exterior: turn(&ring((10.0, 10.0), 9.0, 7)),
+        holes: alloc::vec![turn(&ring((10.0, 10.0), 4.0, 5))],
+    };
+    // A second polygon, not turned, whose bottom edge is the plan's lowest point (the grid's
+    // origin, y = 1.25), so that its upper vertices (y = 5.5, 9.5) lie on rows of cell centres
+    // (y = 1.5 + 0.5 k), where a row's line runs through a vertex.
+    let square = Polygon {
+        exterior: [(21.25, 1.25), (30.25, 1.25), (30.25, 9.5), (25.75, 5.5), (21.25, 9.5)]
+            .iter()
+            .map(|&(x, y)| Vec2::new(x, y))
+            .collect(),
+        holes: alloc::vec![],
+    };
+    let two = FloorPlan::new("two".into(), alloc::vec![holed, square], alloc::vec![], alloc::vec![]).unwrap();
+    let office = maps(1);
+    let turned = PhoneMaps::new(two, crate::field::wifi::WifiMap::new(alloc::vec![]), None, None);
+    for m in [&*office, &turned] {
+        assert!(!m.clearance.inside.is_empty(), "the grid is built");
+        let b = m.plan.bounds();
+        let mut rng = FilterRng::seed_from_u64(9);
+        let (mut inside, mut fast) = (0, 0);
+        let c = &m.clearance;
+        let cell = Clearance::CELL_M;
+        for k in 0..100_000 {
+            let p = match k % 4 {
+                // A cell's centre.
+                0 => {
+                    let (ix, iy) = (rng.random_range(0..c.nx), rng.random_range(0..c.size.1 as usize));
+                    Vec2::new(c.origin.x + (ix as f64 + 0.5) * cell, c.origin.y + (iy as f64 + 0.5) * cell)
+                }
+                // Beside a wall, within a few centimetres.
+                1 => {
+                    let w = &m.plan.walls()[rng.random_range(0..m.plan.walls().len())].segment;
+                    let t = rng.random::<f64>();
+                    let on = w.a + (w.b - w.a) * t;
+                    on + Vec2::new(rng.random_range(-0.05..0.05), rng.random_range(-0.05..0.05))
+                }
+                _ => Vec2::new(
+                    rng.random_range(b.min.x - 1.0..b.max.x + 1.0),
+                    rng.random_range(b.min.y - 1.0..b.max.y + 1.0),
+                ),
+            };
+            let want = m.plan.is_inside(p);
+            assert_eq!(m.is_inside(p), want, "{p:?}");
+            inside += usize::from(want);
+            fast += usize::from(c.inside(p).is_some());
+        }
+        // Both answers occur, and most points are answered by the grid.
+        assert!(inside > 5_000 && inside < 95_000 && fast > 50_000, "inside {inside}, from the grid {fast}");
+    }
+}
+
 /// The clearance shortcuts and the per-cell wall lists give the plan's own wall test's answer
 /// (hard hit; soft walls touched) on random moves in the office — short and long ones,
 /// starting anywhere in the bounds, many of them across walls.
