@@ -1820,8 +1820,9 @@ impl PhoneLocalizer {
                 }
             });
         }
+        let per_cell: Vec<f64> = sums.iter().map(|a| a.total(&cfg)).collect();
         for (c, &at) in cands.iter_mut().zip(&cand_cell) {
-            c.1 = temper * sums.get(at as usize).map_or(0.0, |a| a.total(&cfg));
+            c.1 = temper * per_cell.get(at as usize).copied().unwrap_or(0.0);
         }
         if cands.is_empty() {
             // No candidate inside the plan (a degenerate plan or search area): nothing to draw.
