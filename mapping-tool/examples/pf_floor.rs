@@ -40,9 +40,9 @@
 //! runs the demo's simulated office walks of seeds 1..=N instead (`SURVEY_S=x` simulates
 //! x-second surveys instead of the demo's; `COVER=1` prints how much of each test walk lies
 //! more than 2 m from its survey's path; `ORACLE_MAPS=1` builds each walk's maps with its test
-//! walk beside its survey, an oracle; `PDR=1` scores the odometry alone; `FSEEDS=k` gives each walk's mean over k filter seeds,
-//! the walk's seed + 0, 1000, …, unless a `seed=` setting fixes one; `scripts/office-paired.sh`
-//! pairs two settings walk by walk).
+//! walk beside its survey, an oracle; `PDR=1` scores the odometry alone; `FSEEDS=k` gives each
+//! walk's mean over k filter seeds, the walk's seed + 0, 1000, …, unless a `seed=` setting
+//! fixes one; `scripts/office-paired.sh` pairs two settings walk by walk).
 use lodestone_core::event::SensorEvent;
 use lodestone_core::phone::{PhoneConfig, PhoneMaps, PhoneStats, WifiUse};
 use lodestone_mapping::eval::{StepModel, run_pf, select_step_model, survey_pairs, waypoints_of};
@@ -168,7 +168,9 @@ fn office(args: &[String]) -> anyhow::Result<()> {
                     }
                     // `PDR=1`: the odometry alone from the first tap (no maps, no walls).
                     let est = if std::env::var("PDR").is_ok() {
-                        lodestone_mapping::eval::run_odometry(ev, &wps[0], model).estimates
+                        wps.first().map_or_else(Vec::new, |w| {
+                            lodestone_mapping::eval::run_odometry(ev, w, model).estimates
+                        })
                     } else {
                         run_pf(ev, wps.first(), maps, model, cfg).0
                     };
