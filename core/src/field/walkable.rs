@@ -6,7 +6,7 @@
 
 use super::grid::GridSpec;
 use super::survey::SurveyTrack;
-use crate::geometry::{Aabb, FloorPlan, Polygon, Vec2, point_in_ring};
+use crate::geometry::{Aabb, FloorPlan, Polygon, Vec2};
 use alloc::vec;
 use alloc::vec::Vec;
 
@@ -59,8 +59,9 @@ impl WalkableGrid {
     /// Marks every cell whose centre lies inside the plan's outline and outside all of its
     /// areas (shops, rooms, obstacles) as [`WalkableGrid::OPEN`]: the plan's open space, where
     /// people may walk whether or not a survey went there. Cells near a survey path stay
-    /// [`WalkableGrid::SURVEYED`] (a survey through a shop keeps it). Row by row: each ring's
-    /// crossings with the row of cell centres, in the even-odd rule of [`point_in_ring`], so
+    /// [`WalkableGrid::SURVEYED`] (a survey through a shop keeps it). Row by row
+    /// ([`Polygon::fill_row`]: each ring's crossings with the row of cell centres, in the
+    /// even-odd rule of [`point_in_ring`](crate::geometry::point_in_ring)), so
     /// a cell is marked exactly when `plan.is_inside(c)` holds and no area's polygon contains
     /// `c`. A grid whose cells do not match its spec is left as it is.
     pub fn add_open_space(&mut self, plan: &FloorPlan) {
@@ -90,52 +91,13 @@ impl WalkableGrid {
                     if y < lo || y > hi {
                         continue;
                     }
-                    self.fill_row(poly, y, &mut crossings, row);
+                    poly.fill_row(y, self.spec.origin[0], self.spec.cell_m, &mut crossings, row);
                 }
             }
             let base = iy * nx;
             for ix in 0..nx {
                 if inside[ix] && !covered[ix] && self.cells[base + ix] == 0 {
                     self.cells[base + ix] = Self::OPEN;
-                }
-            }
-        }
-    }
-
-    /// Sets `row[ix]` for the cells of the row at height `y` whose centre `poly` contains.
-    fn fill_row(&self, poly: &Polygon, y: f64, crossings: &mut Vec<f64>, row: &mut [bool]) {
-        let ring = &poly.exterior;
-        let n = ring.len();
-        if n < 3 {
-            return;
-        }
-        crossings.clear();
-        // The crossings as `point_in_ring` computes them (same edge order, same formula).
-        let mut j = n - 1;
-        for i in 0..n {
-            let (a, b) = (ring[i], ring[j]);
-            if (a.y > y) != (b.y > y) {
-                crossings.push(a.x + (y - a.y) / (b.y - a.y) * (b.x - a.x));
-            }
-            j = i;
-        }
-        crossings.sort_unstable_by(f64::total_cmp);
-        let (ox, c) = (self.spec.origin[0], self.spec.cell_m);
-        let nx = row.len();
-        // A point is inside when an odd number of crossings lie strictly to its right, that
-        // is (their count being even) when it lies in [x₁, x₂), [x₃, x₄), ….
-        for pair in crossings.chunks_exact(2) {
-            let (x0, x1) = (pair[0], pair[1]);
-            // Candidate cells, one more on either side; the exact test decides.
-            let first = libm::floor((x0 - ox) / c - 0.5).max(0.0);
-            let last = (libm::ceil((x1 - ox) / c - 0.5) + 1.0).min(nx as f64);
-            if first >= last {
-                continue;
-            }
-            for (ix, cell) in row.iter_mut().enumerate().take(last as usize).skip(first as usize) {
-                let cx = ox + (ix as f64 + 0.5) * c;
-                if cx >= x0 && cx < x1 && !poly.holes.iter().any(|h| point_in_ring(h, Vec2::new(cx, y))) {
-                    *cell = true;
                 }
             }
         }

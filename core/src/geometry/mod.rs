@@ -214,6 +214,47 @@ impl Polygon {
         point_in_ring(&self.exterior, p) && !self.holes.iter().any(|h| point_in_ring(h, p))
     }
 
+    /// Sets `row[ix]` for each `ix` whose point (`x0 + (ix + ½)·cell`, `y`) the polygon
+    /// [`contains`](Self::contains) — the same answer, to the bit — leaving the others as they
+    /// are: the exterior's crossings of the row's line as [`point_in_ring`] computes them (same
+    /// edge order, same formula), sorted once, instead of a full ring test per point.
+    /// `crossings` is scratch space.
+    pub fn fill_row(&self, y: f64, x0: f64, cell: f64, crossings: &mut Vec<f64>, row: &mut [bool]) {
+        let ring = &self.exterior;
+        let n = ring.len();
+        if n < 3 {
+            return;
+        }
+        crossings.clear();
+        let mut j = n - 1;
+        for i in 0..n {
+            let (a, b) = (ring[i], ring[j]);
+            if (a.y > y) != (b.y > y) {
+                crossings.push(a.x + (y - a.y) / (b.y - a.y) * (b.x - a.x));
+            }
+            j = i;
+        }
+        crossings.sort_unstable_by(f64::total_cmp);
+        let nx = row.len();
+        // A point is inside when an odd number of crossings lie strictly to its right, that
+        // is (their count being even) when it lies in [x₁, x₂), [x₃, x₄), ….
+        for pair in crossings.chunks_exact(2) {
+            let (lo, hi) = (pair[0], pair[1]);
+            // Candidate cells, one more on either side; the exact test decides.
+            let first = libm::floor((lo - x0) / cell - 0.5).max(0.0);
+            let last = (libm::ceil((hi - x0) / cell - 0.5) + 1.0).min(nx as f64);
+            if first >= last {
+                continue;
+            }
+            for (ix, c) in row.iter_mut().enumerate().take(last as usize).skip(first as usize) {
+                let cx = x0 + (ix as f64 + 0.5) * cell;
+                if cx >= lo && cx < hi && !self.holes.iter().any(|h| point_in_ring(h, Vec2::new(cx, y))) {
+                    *c = true;
+                }
+            }
+        }
+    }
+
     /// All boundary edges (exterior and holes).
     pub fn edges(&self) -> impl Iterator<Item = Segment> + '_ {
         ring_edges(&self.exterior).chain(self.holes.iter().flat_map(|h| ring_edges(h)))

@@ -605,56 +605,16 @@ impl Clearance {
         Clearance { origin: b.min, nx, size: (nx as f64, ny as f64), d, near_start, near, inside }
     }
 
-    /// Per cell, [`FloorPlan::is_inside`] at its centre, row by row: each ring's crossings of
-    /// the row's line, found as [`point_in_ring`](crate::geometry::point_in_ring) finds them
-    /// (the same half-open rule and the same arithmetic, so the same bits), sorted once, and a
-    /// centre inside a ring when an odd number of them lie to its right. A row costs one pass
-    /// over the rings' edges instead of one per centre.
+    /// Per cell, [`FloorPlan::is_inside`] at its centre, to the bit: row by row, each outline
+    /// polygon's [`fill_row`](crate::geometry::Polygon::fill_row) (one pass over its edges per
+    /// row instead of a full ring test per centre), as the walkable grid's open space is found.
     fn inside_centres(plan: &FloorPlan, origin: Vec2, cell: f64, nx: usize, ny: usize) -> Vec<bool> {
         let mut inside = alloc::vec![false; nx * ny];
-        let (mut crossings, mut ring_in, mut poly_in) =
-            (Vec::new(), alloc::vec![false; nx], alloc::vec![false; nx]);
-        let centre_x = |ix: usize| origin.x + (ix as f64 + 0.5) * cell;
-        for iy in 0..ny {
+        let mut crossings = Vec::new();
+        for (iy, row) in inside.chunks_exact_mut(nx.max(1)).enumerate() {
             let y = origin.y + (iy as f64 + 0.5) * cell;
-            let row = &mut inside[iy * nx..(iy + 1) * nx];
-            // Whether each centre of the row lies inside `ring` (false for a ring of fewer than
-            // three points, as `point_in_ring` has it).
-            let mut parity = |ring: &[Vec2], out: &mut [bool]| {
-                crossings.clear();
-                if ring.len() >= 3 {
-                    let mut j = ring.len() - 1;
-                    for i in 0..ring.len() {
-                        let (a, b) = (ring[i], ring[j]);
-                        if (a.y > y) != (b.y > y) {
-                            crossings.push(a.x + (y - a.y) / (b.y - a.y) * (b.x - a.x));
-                        }
-                        j = i;
-                    }
-                }
-                crossings.sort_by(f64::total_cmp);
-                // `left`: the crossings not to the right of the centre (x < crossing fails;
-                // the plan's coordinates are finite, so that is crossing ≤ x).
-                let mut left = 0;
-                for (ix, o) in out.iter_mut().enumerate() {
-                    let x = centre_x(ix);
-                    while left < crossings.len() && crossings[left] <= x {
-                        left += 1;
-                    }
-                    *o = (crossings.len() - left) % 2 == 1;
-                }
-            };
             for poly in &plan.outline {
-                parity(&poly.exterior, &mut poly_in);
-                for hole in &poly.holes {
-                    parity(hole, &mut ring_in);
-                    for (p, h) in poly_in.iter_mut().zip(&ring_in) {
-                        *p = *p && !*h;
-                    }
-                }
-                for (r, p) in row.iter_mut().zip(&poly_in) {
-                    *r = *r || *p;
-                }
+                poly.fill_row(y, origin.x, cell, &mut crossings, row);
             }
         }
         inside
