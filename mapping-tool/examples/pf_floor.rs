@@ -155,6 +155,18 @@ fn office(args: &[String]) -> anyhow::Result<()> {
             let mut errs = Vec::new();
             for (seed, ev, model, maps) in &walks {
                 let wps = waypoints_of(ev);
+                let walk_mean = |est: &[lodestone_core::event::PositionEstimate]| {
+                    let (pts, _) = lodestone_core::eval::score_at_waypoints(&wps[1..], est);
+                    pts.iter().map(|p| p.error_m).sum::<f64>() / pts.len().max(1) as f64
+                };
+                // `PDR=1`: the odometry alone from the first tap (no maps, no walls, no seed).
+                if std::env::var("PDR").is_ok() {
+                    let est = wps.first().map_or_else(Vec::new, |w| {
+                        lodestone_mapping::eval::run_odometry(ev, w, model).estimates
+                    });
+                    errs.push(walk_mean(&est));
+                    continue;
+                }
                 // Each walk's mean over the filter seeds seed, seed + 1000, … (`FSEEDS=k`).
                 let mut sum = 0.0;
                 for f in 0..fseeds {
@@ -166,16 +178,7 @@ fn office(args: &[String]) -> anyhow::Result<()> {
                     for kv in &g {
                         apply(&mut cfg, kv);
                     }
-                    // `PDR=1`: the odometry alone from the first tap (no maps, no walls).
-                    let est = if std::env::var("PDR").is_ok() {
-                        wps.first().map_or_else(Vec::new, |w| {
-                            lodestone_mapping::eval::run_odometry(ev, w, model).estimates
-                        })
-                    } else {
-                        run_pf(ev, wps.first(), maps, model, cfg).0
-                    };
-                    let (pts, _) = lodestone_core::eval::score_at_waypoints(&wps[1..], &est);
-                    sum += pts.iter().map(|p| p.error_m).sum::<f64>() / pts.len().max(1) as f64;
+                    sum += walk_mean(&run_pf(ev, wps.first(), maps, model, cfg).0);
                 }
                 errs.push(sum / fseeds as f64);
             }
