@@ -1153,8 +1153,8 @@ impl PhoneLocalizer {
         let n = self.cfg.particles.max(1);
         let sigma = if sigma_m.is_finite() && sigma_m > 0.0 { sigma_m } else { self.cfg.start_sigma_m };
         let cfg = self.cfg;
-        let plan = &self.maps.plan;
-        let b = plan.bounds();
+        let maps = &self.maps;
+        let b = maps.plan.bounds();
         let near = Vec2::new(p.x.clamp(b.min.x, b.max.x), p.y.clamp(b.min.y, b.max.y));
         let reach = (0.25 * (b.max - b.min).norm()).max(sigma);
         let rng = &mut self.init_rng;
@@ -1172,7 +1172,7 @@ impl PhoneLocalizer {
                         (s, c) = ((s * 1.25).min(reach), near);
                     }
                     q = c + Vec2::new(s * gauss(rng), s * gauss(rng));
-                    if plan.is_inside(q) {
+                    if maps.is_inside(q) {
                         break;
                     }
                 }
@@ -1476,11 +1476,11 @@ impl PhoneLocalizer {
             follow_lineage(&mut self.history, pf.ancestors(), &mut self.spare);
         }
         if resampled && (rh > 0.0 || rm > 0.0) {
-            let plan = &self.maps.plan;
+            let maps = &self.maps;
             pf.predict(|q, r| {
                 q.heading_bias += rh * normal(r);
                 let to = q.p + Vec2::new(rm * normal(r), rm * normal(r));
-                if plan.is_inside(to) {
+                if maps.is_inside(to) {
                     q.p = to;
                 }
                 0.0
