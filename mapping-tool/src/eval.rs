@@ -286,8 +286,8 @@ pub fn run_odometry(events: &[SensorEvent], start: &Waypoint, model: &StepModel)
         }
         track.steps.push(step);
         let d = cal.apply(Vec2::new(
-            step.length_m * step.heading_world_rad.cos(),
-            step.length_m * step.heading_world_rad.sin(),
+            step.length_m * lodestone_core::math::cos(step.heading_world_rad),
+            step.length_m * lodestone_core::math::sin(step.heading_world_rad),
         ));
         pos = pos + d;
         travelled += step.length_m * cal.scale;
@@ -416,8 +416,8 @@ pub fn displacement_pairs(events: &[SensorEvent], model: &StepModel) -> Vec<Disp
                 Vec2::default(),
                 |acc, s| {
                     acc + Vec2::new(
-                        s.length_m * s.heading_world_rad.cos(),
-                        s.length_m * s.heading_world_rad.sin(),
+                        s.length_m * lodestone_core::math::cos(s.heading_world_rad),
+                        s.length_m * lodestone_core::math::sin(s.heading_world_rad),
                     )
                 },
             );
