@@ -9,8 +9,7 @@
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use lodestone_core::bundle::{MapBundle, Provenance};
 use lodestone_core::event::SensorEvent;
-use lodestone_core::gait::GaitConfig;
-use lodestone_core::gait::calibration::Calibration;
+use lodestone_core::gait::track::StepModel;
 use lodestone_core::geometry::Vec2;
 use lodestone_core::phone::{PhoneConfig, PhoneLocalizer, PhoneMaps};
 use lodestone_core::sim::office::office_plan;
@@ -33,8 +32,7 @@ fn benches(c: &mut Criterion) {
         let mut loc = PhoneLocalizer::new(
             Arc::clone(&maps),
             PhoneConfig { steps_per_update, ..PhoneConfig::default() },
-            GaitConfig::default(),
-            Calibration::IDENTITY,
+            &StepModel::DEFAULT,
         );
         loc.set_position(0, Vec2::new(20.0, 11.5), 1.0);
         loc
@@ -150,8 +148,7 @@ fn benches(c: &mut Criterion) {
                 PhoneLocalizer::new(
                     Arc::clone(&maps),
                     PhoneConfig { global: true, ..PhoneConfig::default() },
-                    GaitConfig::default(),
-                    Calibration::IDENTITY,
+                    &StepModel::DEFAULT,
                 )
             };
             b.iter_batched_ref(

@@ -183,6 +183,16 @@ pub struct Waypoint {
     pub floor: Option<i32>,
 }
 
+/// The `/truth/waypoint` events of a log, in log order.
+pub fn waypoints_of(events: &[SensorEvent]) -> Vec<Waypoint> {
+    events.iter().filter_map(|e| if let SensorEvent::Waypoint(w) = e { Some(*w) } else { None }).collect()
+}
+
+/// The `/truth/pose` events of a log, in log order.
+pub fn truth_poses_of(events: &[SensorEvent]) -> Vec<TruthPose> {
+    events.iter().filter_map(|e| if let SensorEvent::TruthPose(p) = e { Some(*p) } else { None }).collect()
+}
+
 /// Dense ground truth from a simulator: torso position and walking heading, and optionally
 /// the device orientation `world_from_device` as (w, x, y, z).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -28,6 +28,7 @@ pub mod bundle;
 pub mod conveyor;
 pub mod eval;
 pub mod event;
+pub mod exec;
 pub mod field;
 pub mod filter;
 pub mod gait;

@@ -70,6 +70,25 @@ pub fn device_y_heading(q: [f64; 4]) -> Option<f64> {
 }
 
 impl BaselinePdr {
+    /// Dead reckoning over a recorded walk from `start`: one estimate at the start, then one
+    /// per step. Samples before the start only set the heading.
+    pub fn replay(
+        events: &[SensorEvent],
+        start: &crate::event::Waypoint,
+    ) -> alloc::vec::Vec<PositionEstimate> {
+        let mut pdr = BaselinePdr::new(Vec2::new(start.x_m, start.y_m), BaselinePdrConfig::default());
+        let mut out = alloc::vec![pdr.estimate(start.t_ns)];
+        for ev in events {
+            if ev.t_ns() < start.t_ns && !matches!(ev, SensorEvent::RotationVector(_)) {
+                continue;
+            }
+            if let Some(e) = pdr.push(ev) {
+                out.push(e);
+            }
+        }
+        out
+    }
+
     pub fn new(start: Vec2, cfg: BaselinePdrConfig) -> Self {
         BaselinePdr {
             cfg,

@@ -17,13 +17,19 @@ fn office_bundle() -> Vec<u8> {
         &lodestone_core::sim::SimConfig { seconds: 120.0, seed: 3, ..Default::default() },
     )
     .unwrap();
-    let (wifi, magnetic, walkable, _) =
-        lodestone_mapping::map::build_all(&[survey.events.as_slice()], &plan, &Default::default()).unwrap();
+    let maps = lodestone_core::bundle::build::build_maps(
+        &[survey.events.as_slice()],
+        &plan,
+        &Default::default(),
+        &lodestone_core::exec::Threads::all_cores(),
+        &lodestone_core::exec::Silent,
+    )
+    .unwrap();
     lodestone_core::bundle::MapBundle {
         plan,
-        wifi,
-        magnetic,
-        walkable: Some(walkable),
+        wifi: maps.wifi,
+        magnetic: maps.magnetic,
+        walkable: Some(maps.walkable),
         provenance: Default::default(),
     }
     .encode()

@@ -1,5 +1,5 @@
 //! `MapBuilder`: a floor's map bundle from survey logs, on the device — the same code as
-//! `lodestone map build` (`lodestone_mapping::map::build_bundle`).
+//! `lodestone map build` (`lodestone_core::bundle::build::build_bundle`).
 
 use crate::error::LodestoneError;
 use std::path::PathBuf;
@@ -37,10 +37,25 @@ impl MapBuilder {
 
     /// The bundle's bytes (`.lsmap`).
     pub fn build(&self) -> Result<Vec<u8>, LodestoneError> {
+        use lodestone_core::bundle::build::{Origin, build_bundle};
         let logs = self.logs.lock().unwrap_or_else(|e| e.into_inner()).clone();
-        let opts = lodestone_mapping::map::MapBuildOptions::default();
-        let (bundle, _) = lodestone_mapping::map::build_bundle(self.plan.clone(), &logs, &opts)
-            .map_err(|e| LodestoneError::InvalidInput { reason: format!("{e:#}") })?;
+        let mut events = Vec::with_capacity(logs.len());
+        for p in &logs {
+            // A truncated survey gives what precedes the cut; a corrupt one is refused.
+            let (log, _) = lodestone_core::log::read_log_recovering(p)
+                .map_err(|e| LodestoneError::InvalidInput { reason: format!("{}: {e}", p.display()) })?;
+            events.push(log.events);
+        }
+        let refs: Vec<&[lodestone_core::event::SensorEvent]> = events.iter().map(|e| e.as_slice()).collect();
+        let (bundle, _) = build_bundle(
+            self.plan.clone(),
+            &refs,
+            Origin::of_files(&logs),
+            &Default::default(),
+            &lodestone_core::exec::Threads::all_cores(),
+            &lodestone_core::exec::Silent,
+        )
+        .map_err(|e| LodestoneError::InvalidInput { reason: e.to_string() })?;
         Ok(bundle.encode())
     }
 }

@@ -11,17 +11,18 @@ use lodestone_core::event::{
     MacAddress, PositionEstimate, PressureSample, SensorEvent, TimeNs, UncalibratedSample, Vec3Sample,
     WifiEntry, WifiScan,
 };
-use lodestone_core::gait::GaitConfig;
-use lodestone_core::gait::calibration::Calibration;
+use lodestone_core::gait::track::StepModel;
 use lodestone_core::geometry::Vec2;
 use lodestone_core::phone::ordered::OrderedLocalizer;
-use lodestone_core::phone::{PhoneConfig, PhoneLocalizer, PhoneMaps, WifiUse};
+use lodestone_core::phone::{PhoneConfig, PhoneLocalizer, PhoneMaps};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicI64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, OnceLock, Weak};
 
-/// How Wi-Fi scans are used.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, uniffi::Enum)]
+pub use lodestone_core::phone::WifiMode;
+
+/// Which Wi-Fi scans the session uses (core's [`WifiMode`], mirrored for the bindings).
+#[uniffi::remote(Enum)]
 pub enum WifiMode {
     /// Every scan.
     All,
@@ -63,11 +64,7 @@ impl SessionConfig {
         Ok(PhoneConfig {
             particles: self.particles as usize,
             seed: self.seed,
-            wifi: match self.wifi {
-                WifiMode::All => WifiUse::All,
-                WifiMode::Throttled => WifiUse::Throttled,
-                WifiMode::Off => WifiUse::Off,
-            },
+            wifi: self.wifi,
             global: self.global_start,
             ..PhoneConfig::default()
         })
@@ -240,8 +237,7 @@ struct State {
     loc: OrderedLocalizer,
     maps: Arc<PhoneMaps>,
     cfg: PhoneConfig,
-    gait: GaitConfig,
-    cal: Calibration,
+    model: StepModel,
     last_t: [Option<TimeNs>; STREAMS],
     stats: SessionStats,
     /// Consecutive non-empty scans without a mapped BSSID.
@@ -256,7 +252,7 @@ struct State {
 
 impl State {
     fn fresh(&mut self) {
-        self.loc = ordered(PhoneLocalizer::new(Arc::clone(&self.maps), self.cfg, self.gait, self.cal));
+        self.loc = ordered(PhoneLocalizer::new(Arc::clone(&self.maps), self.cfg, &self.model));
         self.last_t = [None; STREAMS];
         self.unmapped_run = 0;
         self.offset = 0;
@@ -488,15 +484,14 @@ impl PositioningSession {
     pub fn new(map_bundle: Vec<u8>, config: SessionConfig) -> Result<Arc<Self>, LodestoneError> {
         let cfg = config.to_core()?;
         let bundle = MapBundle::decode(&map_bundle)?;
-        let (gait, cal) = lodestone_core::phone::step_model_of(bundle.provenance.step_model);
+        let model = bundle.provenance.step_model.unwrap_or_default();
         let maps = Arc::new(PhoneMaps::from_bundle(bundle));
-        let loc = ordered(PhoneLocalizer::new(Arc::clone(&maps), cfg, gait, cal));
+        let loc = ordered(PhoneLocalizer::new(Arc::clone(&maps), cfg, &model));
         let state = State {
             loc,
             maps,
             cfg,
-            gait,
-            cal,
+            model,
             last_t: [None; STREAMS],
             stats: SessionStats::default(),
             unmapped_run: 0,

@@ -81,16 +81,21 @@ pub fn office_bundle() -> Result<Vec<u8>, LodestoneError> {
     let plan = office_plan();
     let survey = simulate(&plan, &SimConfig { seconds: 240.0, seed: 3, ..SimConfig::default() })
         .map_err(|e| LodestoneError::Internal { reason: e.to_string() })?;
-    let (wifi, magnetic, walkable, report) =
-        lodestone_mapping::map::build_all(&[survey.events.as_slice()], &plan, &Default::default())
-            .map_err(|e| LodestoneError::Internal { reason: e.to_string() })?;
+    let maps = lodestone_core::bundle::build::build_maps(
+        &[survey.events.as_slice()],
+        &plan,
+        &Default::default(),
+        &lodestone_core::exec::Threads::all_cores(),
+        &lodestone_core::exec::Silent,
+    )
+    .map_err(|e| LodestoneError::Internal { reason: e.to_string() })?;
     let bundle = lodestone_core::bundle::MapBundle {
         plan,
-        wifi,
-        magnetic,
-        walkable: Some(walkable),
+        wifi: maps.wifi,
+        magnetic: maps.magnetic,
+        walkable: Some(maps.walkable),
         provenance: lodestone_core::bundle::Provenance {
-            wifi_scan_correlation: report.wifi_scan_correlation,
+            wifi_scan_correlation: maps.report.wifi_scan_correlation,
             ..Default::default()
         },
     };

@@ -2,10 +2,10 @@
 //! rates of the 3-D and 2-D particle filters over particle counts and process noises, the UKF
 //! and the EKF, the offline optimizer against dead reckoning, and disturbance mapping.
 
-use crate::import::par_map;
 use lodestone_core::conveyor::filters::{Kind, Outcome, Prepared, prepare, run_kalman, run_pf};
 use lodestone_core::conveyor::sim::{DriveConfig, drive};
 use lodestone_core::conveyor::{Track, offline};
+use lodestone_core::exec::{Executor, Threads};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -124,11 +124,11 @@ pub fn bench(runs: usize, threads: usize) -> ConveyorBench {
             disturbance_truth: d.disturbance.map(|x| x.1),
         }
     };
-    let data: Vec<Run> = par_map(&seeds, threads, make);
-    let sweep_data: Vec<Run> = par_map(&sweep_seeds, threads, make);
+    let data: Vec<Run> = Threads(threads).map(&seeds, &make);
+    let sweep_data: Vec<Run> = Threads(threads).map(&sweep_seeds, &make);
     let timed = |f: &(dyn Fn(&Run, u64) -> Outcome + Sync), runs: &[Run]| -> Vec<(Outcome, f64)> {
         let idx: Vec<usize> = (0..runs.len()).collect();
-        par_map(&idx, threads, |&i| {
+        Threads(threads).map(&idx, &|&i| {
             let t = Instant::now();
             let o = f(&runs[i], i as u64);
             (o, t.elapsed().as_secs_f64())
@@ -187,7 +187,7 @@ pub fn bench(runs: usize, threads: usize) -> ConveyorBench {
         filter: "pf2d, 100 particles",
         detected: mapped.len(),
     };
-    let fits: Vec<(f64, f64)> = par_map(&data, threads, |r| {
+    let fits: Vec<(f64, f64)> = Threads(threads).map(&data, &|r| {
         let f = offline::fit(&track, &r.prepared, 5);
         ((f.final_travelled_m - r.truth_final).abs(), (f.dead_reckoning_m - r.truth_final).abs())
     });

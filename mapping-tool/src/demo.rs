@@ -1,12 +1,18 @@
 //! `lodestone demo`: the whole pipeline on the built-in office, from simulation to plots.
 
-use crate::eval::{Summary, calibrate, run_odometry, run_pdr, truth_poses_of, waypoints_of};
+use crate::eval::Summary;
 use crate::plot::{BASELINE, ESTIMATE, Layer, Style, TRUE_PATH, TRUTH, plot_layers};
 use crate::simulate::{sim_meta, write_events};
 use anyhow::{Result, bail};
+use lodestone_core::bundle::build::{MapBuildOptions, build_maps};
 use lodestone_core::eval::score_at_waypoints;
-use lodestone_core::event::{SensorEvent, TruthPose, Waypoint};
+use lodestone_core::event::{SensorEvent, TruthPose, Waypoint, truth_poses_of, waypoints_of};
+use lodestone_core::exec::{Silent, Threads};
+use lodestone_core::gait::track::{StepModel, dead_reckoning, fit_step_model};
 use lodestone_core::geometry::Vec2;
+use lodestone_core::pdr::BaselinePdr;
+use lodestone_core::phone::replay::replay;
+use lodestone_core::phone::{PhoneConfig, WifiMode};
 use lodestone_core::sim::office::office_plan;
 use lodestone_core::sim::phone::Carry;
 use lodestone_core::sim::{SimConfig, simulate};
@@ -63,17 +69,19 @@ pub fn run_demo(out: &Path, seed: u64) -> Result<DemoReport> {
     let Some(first) = test_taps.first() else { bail!("the test walk has no taps") };
     // Dead reckoning starts from the first tap, like a tracked walk. The gait odometry's
     // stride scale and heading offset are calibrated on the survey walk's taps.
-    let model = calibrate(std::iter::once(survey.events.as_slice()));
-    let estimates = run_odometry(&test.events, first, &model).estimates;
-    let baseline = run_pdr(&test.events, first);
+    let surveys = [survey.events.as_slice()];
+    let exec = Threads(2);
+    let model = fit_step_model(&surveys, &exec).unwrap_or(StepModel::DEFAULT);
+    let estimates = dead_reckoning(&test.events, first, &model).estimates;
+    let baseline = BaselinePdr::replay(&test.events, first);
     // The full pipeline: maps from the survey, the particle filter on the test walk (with
     // and without Wi-Fi).
-    let build = crate::map::MapBuildOptions { threads: 2, ..Default::default() };
-    let maps = std::sync::Arc::new(crate::map::phone_maps(&[survey.events.as_slice()], &plan, &build)?.0);
-    let pf_cfg = lodestone_core::phone::PhoneConfig { seed, ..Default::default() };
-    let (pf, _) = crate::eval::run_pf(&test.events, Some(first), &maps, &model, pf_cfg);
-    let off = lodestone_core::phone::PhoneConfig { wifi: lodestone_core::phone::WifiUse::Off, ..pf_cfg };
-    let (pf_off, _) = crate::eval::run_pf(&test.events, Some(first), &maps, &model, off);
+    let built = build_maps(&surveys, &plan, &MapBuildOptions::default(), &exec, &Silent)?;
+    let maps = std::sync::Arc::new(built.into_phone_maps(plan.clone()));
+    let pf_cfg = PhoneConfig { seed, ..Default::default() };
+    let pf = replay(&test.events, Some(first), &maps, &model, pf_cfg, &[]).estimates;
+    let off = PhoneConfig { wifi: WifiMode::Off, ..pf_cfg };
+    let pf_off = replay(&test.events, Some(first), &maps, &model, off, &[]).estimates;
     for (name, est) in [
         ("estimates-pf.mcap", &pf),
         ("estimates-pf-no-wifi.mcap", &pf_off),

@@ -1,17 +1,26 @@
 //! `lodestone eval` and `lodestone eval-floor` (DESIGN.md, "Evaluation protocol").
 
+use crate::progress::Bars;
 use anyhow::{Context, Result, bail};
+use lodestone_core::bundle::build::{MapBuildOptions, build_maps};
 use lodestone_core::eval::{ErrorStats, ScoredPoint, after_fix, score_at_waypoints, time_to_fix_s};
-use lodestone_core::event::{PositionEstimate, SensorEvent, TimeNs, TruthPose, Waypoint, WifiScan};
-use lodestone_core::gait::calibration::{Calibration, DisplacementPair, fit_similarity};
-use lodestone_core::gait::{GaitConfig, GaitOdometry, StepEvent};
+use lodestone_core::event::{
+    PositionEstimate, SensorEvent, TimeNs, Waypoint, WifiScan, truth_poses_of, waypoints_of,
+};
+use lodestone_core::exec::{Executor, Threads};
+use lodestone_core::gait::calibration::DisplacementPair;
+use lodestone_core::gait::track::{
+    StepModel, dead_reckoning, fit_step_model, select_step_model, survey_pairs,
+};
 use lodestone_core::geometry::{FloorPlan, Vec2};
 use lodestone_core::ilc;
 use lodestone_core::log::read_log;
-use lodestone_core::orientation::OrientationConfig;
-use lodestone_core::pdr::{BaselinePdr, BaselinePdrConfig};
+use lodestone_core::pdr::BaselinePdr;
+use lodestone_core::phone::replay::replay;
+use lodestone_core::phone::{PhoneMaps, WifiMode};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Error threshold that defines a fix (m).
 pub const FIX_THRESHOLD_M: f64 = 3.0;
@@ -38,18 +47,6 @@ pub enum Start {
     Waypoint,
     /// With no position.
     Unknown,
-}
-
-/// Which Wi-Fi scans the localizer may use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Wifi {
-    /// Every scan.
-    All,
-    /// At most 4 scans per 2 minutes (Android 9+ foreground limit).
-    Throttled,
-    /// No Wi-Fi.
-    Off,
 }
 
 /// Statistics of a set of scored points, with nulls when there are none.
@@ -93,16 +90,6 @@ pub struct LogEval {
     /// Against the dense truth (`/truth/pose`), when the log has it (simulated logs).
     pub dense: Option<Summary>,
     pub points: Vec<ScoredPoint>,
-}
-
-/// The `/truth/waypoint` events of a log, in log order.
-pub fn waypoints_of(events: &[SensorEvent]) -> Vec<Waypoint> {
-    events.iter().filter_map(|e| if let SensorEvent::Waypoint(w) = e { Some(*w) } else { None }).collect()
-}
-
-/// The `/truth/pose` events of a log, in log order.
-pub fn truth_poses_of(events: &[SensorEvent]) -> Vec<TruthPose> {
-    events.iter().filter_map(|e| if let SensorEvent::TruthPose(p) = e { Some(*p) } else { None }).collect()
 }
 
 fn estimates_of(events: &[SensorEvent]) -> Vec<PositionEstimate> {
@@ -151,7 +138,7 @@ pub struct FloorEvalOptions {
     pub test_every: usize,
     pub method: Method,
     pub start: Start,
-    pub wifi: Wifi,
+    pub wifi: WifiMode,
     pub seed: u64,
     pub threads: usize,
     /// Particles of `--method pf`.
@@ -213,7 +200,7 @@ pub struct FloorEval {
     pub floor: String,
     pub method: Method,
     pub start: Start,
-    pub wifi: Wifi,
+    pub wifi: WifiMode,
     pub seed: u64,
     pub test_every: usize,
     /// Test walks evaluated.
@@ -232,79 +219,34 @@ pub struct FloorEval {
     pub mean_after_fix_m: Option<f64>,
     /// CPU seconds spent localizing (import and map building excluded).
     pub cpu_s: f64,
-    /// Calibration fitted on the survey walks (method pdr).
-    pub calibration: Option<CalibrationReport>,
+    /// Step model fitted on the survey walks (methods pdr and pf), as `cadence_weight`,
+    /// `stride_scale`, `heading_offset_deg`, `pairs`, `rms_residual_m`.
+    #[serde(serialize_with = "step_model_report")]
+    pub calibration: Option<StepModel>,
     /// Median |our walking heading − OS rotation vector heading| over all steps (method pdr).
     pub os_heading_diff_median_deg: Option<f64>,
     pub skipped_traces: Vec<SkippedTrace>,
     pub per_trace: Vec<TraceEval>,
 }
 
-/// The survey calibration as reported.
-#[derive(Debug, Clone, Serialize)]
-pub struct CalibrationReport {
-    /// Step-length model chosen on the surveys (0 constant stride … 1 walk ratio).
-    pub cadence_weight: f64,
-    pub stride_scale: f64,
-    pub heading_offset_deg: f64,
-    pub pairs: usize,
-    pub rms_residual_m: f64,
-}
-
-/// Dead reckoning with the gait odometry from `start`, corrected by `cal`. Returns the
-/// estimates (one at the start, then one per step) and the steps themselves (uncorrected).
-pub fn run_odometry(events: &[SensorEvent], start: &Waypoint, model: &StepModel) -> OdometryTrack {
-    let cal = &model.calibration;
-    let gait = GaitConfig { cadence_weight: model.cadence_weight, ..GaitConfig::default() };
-    let mut odo = GaitOdometry::new(gait, OrientationConfig::default());
-    let mut pos = Vec2::new(start.x_m, start.y_m);
-    let mut track = OdometryTrack {
-        estimates: vec![PositionEstimate {
-            t_ns: start.t_ns,
-            x_m: pos.x,
-            y_m: pos.y,
-            floor: None,
-            heading_world_rad: None,
-            accuracy_m: 1.0,
-            confidence: 0.0,
-        }],
-        steps: Vec::new(),
-        os_heading_diff_rad: Vec::new(),
-    };
-    let mut os_heading = None;
-    let mut travelled = 0.0;
-    for ev in events {
-        if let SensorEvent::RotationVector(r) = ev {
-            os_heading = lodestone_core::pdr::device_y_heading(r.quaternion_wxyz());
-        }
-        let Some(step) = odo.push(ev) else { continue };
-        if step.t_ns <= start.t_ns {
-            continue;
-        }
-        if let Some(h) = os_heading {
-            track.os_heading_diff_rad.push(lodestone_core::math::wrap_angle(step.heading_world_rad - h));
-        }
-        track.steps.push(step);
-        let d = cal.apply(Vec2::new(
-            step.length_m * lodestone_core::math::cos(step.heading_world_rad),
-            step.length_m * lodestone_core::math::sin(step.heading_world_rad),
-        ));
-        pos = pos + d;
-        travelled += step.length_m * cal.scale;
-        track.estimates.push(PositionEstimate {
-            t_ns: step.t_ns,
-            x_m: pos.x,
-            y_m: pos.y,
-            floor: None,
-            heading_world_rad: Some(lodestone_core::math::wrap_angle(
-                step.heading_world_rad + cal.heading_offset_rad,
-            )),
-            // Dead reckoning drifts: a few percent of the distance walked.
-            accuracy_m: 1.0 + 0.05 * travelled,
-            confidence: step.confidence,
-        });
+/// A fitted step model in `eval-floor`'s JSON: the heading offset in degrees.
+fn step_model_report<S: serde::Serializer>(m: &Option<StepModel>, s: S) -> Result<S::Ok, S::Error> {
+    #[derive(Serialize)]
+    struct Report {
+        cadence_weight: f64,
+        stride_scale: f64,
+        heading_offset_deg: f64,
+        pairs: usize,
+        rms_residual_m: f64,
     }
-    track
+    m.map(|m| Report {
+        cadence_weight: m.cadence_weight,
+        stride_scale: m.stride_scale,
+        heading_offset_deg: m.heading_offset_rad.to_degrees(),
+        pairs: m.pairs,
+        rms_residual_m: m.rms_residual_m,
+    })
+    .serialize(s)
 }
 
 /// Calls `f` with each Wi-Fi scan of each walk (in log order), the walk's taps, and the time
@@ -321,125 +263,6 @@ pub fn each_wifi_scan(walks: &[Vec<SensorEvent>], mut f: impl FnMut(&[Waypoint],
             f(&wps, sc, since);
         }
     }
-}
-
-/// Per leg of at least `min_leg_m` between consecutive taps of a walk: the direction of the
-/// odometry's displacement over the leg minus the taps' direction (rad, wrapped) and the
-/// odometry's displacement (m). Odometry from the first tap with `model`; legs before the first
-/// estimate are left out. A diagnostic of the walk's heading error, never an evaluation.
-pub fn leg_heading_errors(events: &[SensorEvent], model: &StepModel, min_leg_m: f64) -> Vec<(f64, f64)> {
-    let wps = waypoints_of(events);
-    let Some(first) = wps.first() else { return Vec::new() };
-    let od = run_odometry(events, first, model).estimates;
-    let at = |t: TimeNs| {
-        let k = od.partition_point(|e| e.t_ns <= t);
-        (k > 0).then(|| (od[k - 1].x_m, od[k - 1].y_m))
-    };
-    let mut out = Vec::new();
-    for w in wps.windows(2) {
-        let (dx, dy) = (w[1].x_m - w[0].x_m, w[1].y_m - w[0].y_m);
-        if dx.hypot(dy) < min_leg_m {
-            continue;
-        }
-        let (Some(a), Some(b)) = (at(w[0].t_ns), at(w[1].t_ns)) else { continue };
-        let (ox, oy) = (b.0 - a.0, b.1 - a.1);
-        out.push((lodestone_core::math::wrap_angle(oy.atan2(ox) - dy.atan2(dx)), ox.hypot(oy)));
-    }
-    out
-}
-
-/// What [`run_odometry`] produced.
-#[derive(Debug, Clone, Default)]
-pub struct OdometryTrack {
-    pub estimates: Vec<PositionEstimate>,
-    pub steps: Vec<StepEvent>,
-    /// Per step: our walking heading minus the OS rotation vector's device-y heading.
-    pub os_heading_diff_rad: Vec<f64>,
-}
-
-/// The step-length model and the calibration fitted for it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepModel {
-    pub cadence_weight: f64,
-    pub calibration: Calibration,
-}
-
-impl StepModel {
-    /// The uncalibrated walk-ratio model.
-    pub const DEFAULT: StepModel = StepModel { cadence_weight: 1.0, calibration: Calibration::IDENTITY };
-}
-
-/// Step-length models tried by [`calibrate`] (cadence weights α).
-pub const CADENCE_WEIGHTS: [f64; 3] = [0.0, 0.5, 1.0];
-
-/// Fits the step model on survey walks: for each cadence weight, the similarity (stride scale,
-/// heading offset) from tap-to-tap displacements; keeps the weight with the smallest robust
-/// residual. Only the surveys are used.
-pub fn calibrate<'a>(surveys: impl Iterator<Item = &'a [SensorEvent]>) -> StepModel {
-    let per_survey: Vec<Vec<Vec<DisplacementPair>>> = surveys.map(survey_pairs).collect();
-    select_step_model(&per_survey).unwrap_or(StepModel::DEFAULT)
-}
-
-/// One survey's displacement pairs for each of [`CADENCE_WEIGHTS`].
-pub fn survey_pairs(events: &[SensorEvent]) -> Vec<Vec<DisplacementPair>> {
-    CADENCE_WEIGHTS
-        .iter()
-        .map(|&a| {
-            displacement_pairs(events, &StepModel { cadence_weight: a, calibration: Calibration::IDENTITY })
-        })
-        .collect()
-}
-
-/// The step model with the smallest robust residual over all surveys' pairs (indexed
-/// `[survey][cadence weight]`); `None` when no weight has any usable pair.
-pub fn select_step_model(per_survey: &[Vec<Vec<DisplacementPair>>]) -> Option<StepModel> {
-    CADENCE_WEIGHTS
-        .iter()
-        .enumerate()
-        .filter_map(|(i, &a)| {
-            let pairs: Vec<DisplacementPair> =
-                per_survey.iter().flat_map(|s| s.get(i).into_iter().flatten().copied()).collect();
-            fit_similarity(&pairs, 3.0).map(|calibration| StepModel { cadence_weight: a, calibration })
-        })
-        .min_by(|x, y| x.calibration.rms_residual_m.total_cmp(&y.calibration.rms_residual_m))
-}
-
-/// Odometry-versus-truth displacement pairs between consecutive waypoints of one walk.
-pub fn displacement_pairs(events: &[SensorEvent], model: &StepModel) -> Vec<DisplacementPair> {
-    let wps = waypoints_of(events);
-    let Some(first) = wps.first() else { return Vec::new() };
-    let uncalibrated = StepModel { cadence_weight: model.cadence_weight, calibration: Calibration::IDENTITY };
-    let track = run_odometry(events, first, &uncalibrated);
-    wps.windows(2)
-        .map(|w| {
-            let odometry = track.steps.iter().filter(|s| s.t_ns > w[0].t_ns && s.t_ns <= w[1].t_ns).fold(
-                Vec2::default(),
-                |acc, s| {
-                    acc + Vec2::new(
-                        s.length_m * lodestone_core::math::cos(s.heading_world_rad),
-                        s.length_m * lodestone_core::math::sin(s.heading_world_rad),
-                    )
-                },
-            );
-            DisplacementPair { odometry, truth: Vec2::new(w[1].x_m - w[0].x_m, w[1].y_m - w[0].y_m) }
-        })
-        .collect()
-}
-
-/// Dead reckoning from the first waypoint: the placeholder baseline.
-pub fn run_pdr(events: &[SensorEvent], start: &Waypoint) -> Vec<PositionEstimate> {
-    let mut pdr = BaselinePdr::new(Vec2::new(start.x_m, start.y_m), BaselinePdrConfig::default());
-    let mut out = vec![pdr.estimate(start.t_ns)];
-    for ev in events {
-        // Before the start only the heading may be learned.
-        if ev.t_ns() < start.t_ns && !matches!(ev, SensorEvent::RotationVector(_)) {
-            continue;
-        }
-        if let Some(e) = pdr.push(ev) {
-            out.push(e);
-        }
-    }
-    out
 }
 
 fn median_time_to_fix(times: &[Option<f64>]) -> Option<f64> {
@@ -464,7 +287,7 @@ pub fn load_floor_split(
     let paths = ilc::list_traces(floor_dir)?;
     let (tests, surveys) = split_traces(&paths, k.max(1));
     let load = |ps: &[&PathBuf]| -> Vec<Vec<SensorEvent>> {
-        crate::import::par_map(ps, threads, |p| ilc::read_trace(p).map(|t| t.events).unwrap_or_default())
+        Threads(threads).map(ps, &|p| ilc::read_trace(p).map(|t| t.events).unwrap_or_default())
     };
     Ok((floor, load(&tests), load(&surveys)))
 }
@@ -493,44 +316,42 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
         bail!("{} has no traces in path_data_files/", opts.floor_dir.display());
     }
     let (tests, surveys) = split_traces(&paths, opts.test_every);
+    let exec = Threads(opts.threads);
     let mut maps = None;
     let model = match opts.method {
         Method::Pf => {
             // Maps and step model from the surveys only.
             let pb = crate::progress::bar(surveys.len() as u64, "reading");
-            let events: Vec<Vec<SensorEvent>> = crate::import::par_map(&surveys, opts.threads, |p| {
+            let events: Vec<Vec<SensorEvent>> = exec.map(&surveys, &|p| {
                 let e = ilc::read_trace(p).map(|t| t.events).unwrap_or_default();
                 pb.inc(1);
                 e
             });
             pb.finish_and_clear();
-            let per_survey: Vec<Vec<Vec<DisplacementPair>>> =
-                crate::import::par_map(&events, opts.threads, |e| survey_pairs(e));
             let refs: Vec<&[SensorEvent]> = events.iter().map(|e| e.as_slice()).collect();
-            let build = crate::map::MapBuildOptions { threads: opts.threads, ..Default::default() };
-            maps = Some(std::sync::Arc::new(crate::map::phone_maps(&refs, &floor.plan, &build)?.0));
-            Some(select_step_model(&per_survey).unwrap_or(StepModel::DEFAULT))
+            let model = fit_step_model(&refs, &exec);
+            let built = build_maps(&refs, &floor.plan, &MapBuildOptions::default(), &exec, &Bars::default())?;
+            maps = Some(Arc::new(built.into_phone_maps(floor.plan.clone())));
+            Some(model.unwrap_or(StepModel::DEFAULT))
         }
         Method::Pdr => {
             let pb = crate::progress::bar(surveys.len() as u64, "calibrating");
-            // Pairs per survey and per cadence weight, computed in parallel.
-            let per_survey: Vec<Vec<Vec<DisplacementPair>>> =
-                crate::import::par_map(&surveys, opts.threads, |p| {
-                    // An unreadable survey contributes nothing (test walks report their errors).
-                    let pairs = ilc::read_trace(p).map(|t| survey_pairs(&t.events)).unwrap_or_default();
-                    pb.inc(1);
-                    pairs
-                });
+            // Pairs per survey and per cadence weight; an unreadable survey contributes
+            // nothing (test walks report their errors).
+            let per_survey: Vec<Vec<Vec<DisplacementPair>>> = exec.map(&surveys, &|p| {
+                let pairs = ilc::read_trace(p).map(|t| survey_pairs(&t.events)).unwrap_or_default();
+                pb.inc(1);
+                pairs
+            });
             pb.finish_and_clear();
-            let best = select_step_model(&per_survey);
             // Without surveys there is nothing to learn from: no correction.
-            Some(best.unwrap_or(StepModel::DEFAULT))
+            Some(select_step_model(&per_survey).unwrap_or(StepModel::DEFAULT))
         }
         Method::Baseline => None,
     };
     let step_model = model.unwrap_or(StepModel::DEFAULT);
     let pb = crate::progress::bar(tests.len() as u64, "localizing");
-    let results = crate::import::par_map(&tests, opts.threads, |p| {
+    let results = exec.map(&tests, &|p| {
         let r = evaluate_trace(p, opts, &step_model, maps.as_ref());
         pb.inc(1);
         r
@@ -565,13 +386,7 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
             Summary::of(&after).mean_m
         },
         cpu_s: per_trace.iter().map(|t| t.cpu_s).sum(),
-        calibration: model.map(|m| CalibrationReport {
-            cadence_weight: m.cadence_weight,
-            stride_scale: m.calibration.scale,
-            heading_offset_deg: m.calibration.heading_offset_rad.to_degrees(),
-            pairs: m.calibration.pairs,
-            rms_residual_m: m.calibration.rms_residual_m,
-        }),
+        calibration: model,
         os_heading_diff_median_deg: {
             let mut d: Vec<f64> = per_trace
                 .iter()
@@ -586,88 +401,13 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
     Ok((report, floor.plan))
 }
 
-/// The particle filter over one walk: started at `start` (tracking) or globally.
-pub fn run_pf(
-    events: &[SensorEvent],
-    start: Option<&Waypoint>,
-    maps: &std::sync::Arc<lodestone_core::phone::PhoneMaps>,
-    model: &StepModel,
-    cfg: lodestone_core::phone::PhoneConfig,
-) -> (Vec<PositionEstimate>, lodestone_core::phone::PhoneStats) {
-    let (e, s, _) = run_pf_with_clouds(events, start, maps, model, cfg, &[]);
-    (e, s)
-}
-
-/// [`run_pf`], also keeping (up to 300 of) the particle positions at each of `snapshot_ns`.
-pub fn run_pf_with_clouds(
-    events: &[SensorEvent],
-    start: Option<&Waypoint>,
-    maps: &std::sync::Arc<lodestone_core::phone::PhoneMaps>,
-    model: &StepModel,
-    cfg: lodestone_core::phone::PhoneConfig,
-    snapshot_ns: &[TimeNs],
-) -> (Vec<PositionEstimate>, lodestone_core::phone::PhoneStats, Vec<Vec<Vec2>>) {
-    use lodestone_core::phone::PhoneLocalizer;
-    let mut clouds = Vec::new();
-    let mut next_snap = 0;
-    let gait = GaitConfig { cadence_weight: model.cadence_weight, ..GaitConfig::default() };
-    let cfg = lodestone_core::phone::PhoneConfig { global: start.is_none(), ..cfg };
-    let mut loc = PhoneLocalizer::new(std::sync::Arc::clone(maps), cfg, gait, model.calibration);
-    let mut out = Vec::new();
-    let mut started = start.is_none();
-    // The order the SDK's time-ordering stage releases samples in (time, then stream), so
-    // that a replay through the SDK gives these estimates bit for bit.
-    // A log in time order (as the importers and the simulator write them) needs only its runs
-    // of equal times put in stream order (a sort of the whole log took 5 % of the replay's
-    // time).
-    let mut ordered: Vec<usize> = (0..events.len()).collect();
-    if events.is_sorted_by_key(SensorEvent::t_ns) {
-        for run in ordered.chunk_by_mut(|&a, &b| events[a].t_ns() == events[b].t_ns()) {
-            run.sort_by_key(|&i| lodestone_core::phone::ordered::sort_key(&events[i]));
-        }
-    } else {
-        ordered.sort_by_key(|&i| lodestone_core::phone::ordered::sort_key(&events[i]));
-    }
-    for ev in ordered.into_iter().map(|i| &events[i]) {
-        while next_snap < snapshot_ns.len() && ev.t_ns() > snapshot_ns[next_snap] {
-            let ps = loc.particles();
-            let stride = (ps.len() / 300).max(1);
-            clouds.push(ps.iter().step_by(stride).map(|q| q.p).collect());
-            next_snap += 1;
-        }
-        if !started
-            && let Some(s) = start
-            && ev.t_ns() > s.t_ns
-        {
-            loc.set_position(s.t_ns, Vec2::new(s.x_m, s.y_m), cfg.start_sigma_m);
-            started = true;
-            out.extend(loc.estimate());
-        }
-        if let Some(e) = loc.push(ev)
-            && started
-        {
-            out.push(e);
-        }
-    }
-    if !started && let Some(s) = start {
-        loc.set_position(s.t_ns, Vec2::new(s.x_m, s.y_m), cfg.start_sigma_m);
-        out.extend(loc.estimate());
-    }
-    (out, loc.stats(), clouds)
-}
-
 /// The localizer's settings for `eval-floor`'s options.
 pub fn pf_config(opts: &FloorEvalOptions) -> lodestone_core::phone::PhoneConfig {
-    use lodestone_core::phone::{PhoneConfig, WifiUse};
-    PhoneConfig {
+    lodestone_core::phone::PhoneConfig {
         particles: opts.particles.max(1),
         seed: opts.seed,
-        wifi: match opts.wifi {
-            Wifi::All => WifiUse::All,
-            Wifi::Throttled => WifiUse::Throttled,
-            Wifi::Off => WifiUse::Off,
-        },
-        ..PhoneConfig::default()
+        wifi: opts.wifi,
+        ..lodestone_core::phone::PhoneConfig::default()
     }
 }
 
@@ -675,7 +415,7 @@ fn evaluate_trace(
     path: &Path,
     opts: &FloorEvalOptions,
     model: &StepModel,
-    maps: Option<&std::sync::Arc<lodestone_core::phone::PhoneMaps>>,
+    maps: Option<&Arc<PhoneMaps>>,
 ) -> Result<TraceEval> {
     let trace = ilc::read_trace(path)?;
     let waypoints = trace.waypoints();
@@ -685,17 +425,17 @@ fn evaluate_trace(
     let mut clouds = Vec::new();
     let (estimates, os_heading_diff_rad) = match opts.method {
         Method::Pdr => {
-            let t = run_odometry(&trace.events, first, model);
+            let t = dead_reckoning(&trace.events, first, model);
             (t.estimates, t.os_heading_diff_rad)
         }
-        Method::Baseline => (run_pdr(&trace.events, first), Vec::new()),
+        Method::Baseline => (BaselinePdr::replay(&trace.events, first), Vec::new()),
         Method::Pf => {
             let Some(maps) = maps else { bail!("no maps for the particle filter") };
             let start = (opts.start == Start::Waypoint).then_some(first);
             let times: Vec<TimeNs> = waypoints.iter().map(|w| w.t_ns).collect();
-            let (est, _, c) = run_pf_with_clouds(&trace.events, start, maps, model, pf_config(opts), &times);
-            clouds = c;
-            (est, Vec::new())
+            let r = replay(&trace.events, start, maps, model, pf_config(opts), &times);
+            clouds = r.clouds;
+            (r.estimates, Vec::new())
         }
     };
     let cpu_s = cpu.elapsed().as_secs_f64();

@@ -2,7 +2,7 @@
 //! simulated SPL runs (ambiguous features, audience false positives with a heavy phase,
 //! kidnappings, biased biped odometry).
 
-use crate::import::par_map;
+use lodestone_core::exec::{Executor, Threads};
 use lodestone_core::humanoid::mht::{MhtConfig, MhtUkf};
 use lodestone_core::humanoid::pf::ParticleLocalizer;
 use lodestone_core::humanoid::sim::{Frame, RunConfig, run};
@@ -135,9 +135,9 @@ pub fn bench(runs: usize, threads: usize) -> HumanoidBench {
     let cfg = RunConfig::default();
     let seeds: Vec<u64> = (0..runs.max(1) as u64).collect();
     let sims: Vec<(Pose, Vec<Frame>)> =
-        par_map(&seeds, threads, |&s| run(&field, &RunConfig { seed: s, ..cfg }));
+        Threads(threads).map(&seeds, &|&s| run(&field, &RunConfig { seed: s, ..cfg }));
     let run_mht = |cfg: MhtConfig, with_lines: bool| -> Vec<(Vec<Frame>, Trace)> {
-        par_map(&sims, threads, |(start, fr)| {
+        Threads(threads).map(&sims, &|(start, fr)| {
             let mut f = MhtUkf::new(field.clone(), cfg, *start);
             let t = track(fr, |x| {
                 f.step_with_lines(&x.odometry, &x.percepts, if with_lines { &x.lines } else { &[] });
@@ -161,7 +161,7 @@ pub fn bench(runs: usize, threads: usize) -> HumanoidBench {
         ),
         summarise("mht-ukf, no lines", &run_mht(d, false), cfg.frame_hz),
     ];
-    let pf: Vec<(Vec<Frame>, Trace)> = par_map(&sims, threads, |(start, fr)| {
+    let pf: Vec<(Vec<Frame>, Trace)> = Threads(threads).map(&sims, &|(start, fr)| {
         let mut f = ParticleLocalizer::new(field.clone(), PF_PARTICLES, *start, 7);
         let t = track(fr, |x| {
             f.step_with_lines(&x.odometry, &x.percepts, &x.lines);
@@ -177,12 +177,13 @@ pub fn bench(runs: usize, threads: usize) -> HumanoidBench {
         sensor_models: sensor_models(&field, &seeds, threads),
         ball: BallRow {
             mean_err_m: {
-                let e: Vec<f64> = par_map(&sims, threads, |(_, fr)| {
-                    lodestone_core::humanoid::ball::evaluate(fr, cfg.frame_hz, fr.len() as u64)
-                })
-                .into_iter()
-                .flatten()
-                .collect();
+                let e: Vec<f64> = Threads(threads)
+                    .map(&sims, &|(_, fr)| {
+                        lodestone_core::humanoid::ball::evaluate(fr, cfg.frame_hz, fr.len() as u64)
+                    })
+                    .into_iter()
+                    .flatten()
+                    .collect();
                 (!e.is_empty()).then(|| e.iter().sum::<f64>() / e.len() as f64)
             },
         },
@@ -201,7 +202,7 @@ fn sensor_models(field: &Field, seeds: &[u64], threads: usize) -> Vec<SensorMode
         ..RunConfig::default()
     };
     let sims: Vec<(Pose, Vec<Frame>)> =
-        par_map(seeds, threads, |&s| run(field, &RunConfig { seed: s, ..clean }));
+        Threads(threads).map(seeds, &|&s| run(field, &RunConfig { seed: s, ..clean }));
     let mut rows = Vec::new();
     for (coords, cname) in [
         (Coords::Cartesian, "cartesian"),
@@ -210,7 +211,7 @@ fn sensor_models(field: &Field, seeds: &[u64], threads: usize) -> Vec<SensorMode
     ] {
         for (ukf, fname) in [(false, "ekf"), (true, "ukf")] {
             let per_run: Vec<Vec<f64>> =
-                par_map(&sims, threads, |(start, fr)| track(field, *start, fr, coords, ukf));
+                Threads(threads).map(&sims, &|(start, fr)| track(field, *start, fr, coords, ukf));
             let lost_runs = per_run.iter().filter(|v| v.last().is_some_and(|e| *e > 1.0)).count();
             let mut e: Vec<f64> = per_run.into_iter().flat_map(|v| v.into_iter().skip(75)).collect();
             let mean = e.iter().sum::<f64>() / e.len().max(1) as f64;

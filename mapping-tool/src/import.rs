@@ -2,34 +2,12 @@
 
 use anyhow::{Context, Result};
 use lodestone_core::event::SensorEvent;
+use lodestone_core::exec::{Executor, Threads};
 use lodestone_core::ilc::{self, IlcTrace, IssueKind};
 use lodestone_core::log::{LogWriter, LogWriterOptions};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-/// Applies `f` to every item on `threads` worker threads; results keep the input order.
-pub fn par_map<T: Sync, R: Send>(items: &[T], threads: usize, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
-    let next = AtomicUsize::new(0);
-    let out: Mutex<Vec<Option<R>>> = Mutex::new((0..items.len()).map(|_| None).collect());
-    std::thread::scope(|s| {
-        for _ in 0..threads.clamp(1, items.len().max(1)) {
-            s.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(item) = items.get(i) else { break };
-                    let r = f(item);
-                    if let Ok(mut o) = out.lock() {
-                        o[i] = Some(r);
-                    }
-                }
-            });
-        }
-    });
-    out.into_inner().unwrap_or_default().into_iter().flatten().collect()
-}
 
 /// Worker threads to use: the machine's cores.
 pub fn default_threads() -> usize {
@@ -135,7 +113,7 @@ pub fn import_ilc_floor(floor_dir: &Path, out: &Path) -> Result<ImportReport> {
     let floorplan = out.join("floorplan.geojson");
     lodestone_core::geojson::write_floorplan(&floorplan, &floor.plan)?;
     let pb = crate::progress::bar(paths.len() as u64, "importing");
-    let results = par_map(&paths, default_threads(), |p| {
+    let results = Threads(default_threads()).map(&paths, &|p| {
         let id = ilc::trace_id(p);
         let r = (|| -> Result<(TraceReport, BTreeMap<String, u64>)> {
             let t = ilc::read_trace(p)?;

@@ -3,10 +3,11 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use lodestone_core::field::survey::Positioning;
+use lodestone_core::phone::WifiMode;
 use lodestone_core::sim::SimConfig;
-use lodestone_mapping::eval::{self, FloorEvalOptions, Method, Start, Wifi};
+use lodestone_mapping::eval::{self, FloorEvalOptions, Method, Start};
 use lodestone_mapping::simulate::{self, CarryArg};
-use lodestone_mapping::{demo, import, map, plot};
+use lodestone_mapping::{demo, import, locate, map, plot};
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
@@ -97,8 +98,8 @@ enum Command {
         out: PathBuf,
         #[arg(long, value_enum, default_value_t = Start::Waypoint)]
         start: Start,
-        #[arg(long, value_enum, default_value_t = Wifi::All)]
-        wifi: Wifi,
+        #[arg(long, default_value = "all", value_parser = wifi_parser())]
+        wifi: WifiMode,
         #[arg(long, default_value_t = 1000)]
         particles: usize,
         #[arg(long, default_value_t = 0)]
@@ -132,8 +133,8 @@ enum Command {
         method: Method,
         #[arg(long, value_enum, default_value_t = Start::Waypoint)]
         start: Start,
-        #[arg(long, value_enum, default_value_t = Wifi::All)]
-        wifi: Wifi,
+        #[arg(long, default_value = "all", value_parser = wifi_parser())]
+        wifi: WifiMode,
         #[arg(long, default_value_t = 0)]
         seed: u64,
         #[arg(long)]
@@ -248,16 +249,16 @@ fn main() -> Result<()> {
             json,
             surveys,
         }) => {
-            let opts = map::MapBuildOptions {
+            let opts = lodestone_core::bundle::build::MapBuildOptions {
                 positioning: match positions {
                     PositioningArg::Odometry => Positioning::Odometry,
                     PositioningArg::Linear => Positioning::Linear,
                 },
                 wifi: lodestone_core::field::wifi::WifiMapConfig { min_observations, ..Default::default() },
-                threads: threads.unwrap_or_else(import::default_threads),
                 ..Default::default()
             };
-            let (r, bytes) = map::map_build(&floorplan, &out, &surveys, &opts)?;
+            let threads = threads.unwrap_or_else(import::default_threads);
+            let (r, bytes) = map::map_build(&floorplan, &out, &surveys, &opts, threads)?;
             map::print_build(&r, &out, bytes);
             if let Some(j) = json {
                 write_json(&j, &r)?;
@@ -274,11 +275,11 @@ fn main() -> Result<()> {
                 threads: 1,
                 particles,
             };
-            let lo = map::LocateOptions {
+            let lo = locate::LocateOptions {
                 start_at_waypoint: start == Start::Waypoint,
                 config: eval::pf_config(&opts),
             };
-            let r = map::locate(&bundle, &log, &out, &lo)?;
+            let r = locate::locate(&bundle, &log, &out, &lo)?;
             println!(
                 "located {} estimates over {} steps, {} Wi-Fi scans used ({} throttled, {} unknown BSSIDs), \
                  {} recoveries; {:.3} s CPU -> {}",
@@ -428,4 +429,15 @@ fn main() -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `--wifi`'s values, with their help.
+fn wifi_parser() -> impl clap::builder::TypedValueParser<Value = WifiMode> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    PossibleValuesParser::new([
+        PossibleValue::new("all").help("Every scan"),
+        PossibleValue::new("throttled").help("At most 4 scans per 2 minutes (Android 9+ foreground limit)"),
+        PossibleValue::new("off").help("No Wi-Fi"),
+    ])
+    .map(|s| s.parse::<WifiMode>().unwrap_or_default())
 }

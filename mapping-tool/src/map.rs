@@ -1,322 +1,17 @@
 //! `lodestone map build | plot | eval`: signal maps from survey logs, and how good they are.
 
-use crate::import::par_map;
+use crate::progress::Bars;
 use anyhow::{Context, Result, bail};
-use lodestone_core::bundle::{MapBundle, Provenance, StepModelRecord};
-use lodestone_core::event::{Bssid, SensorEvent};
-use lodestone_core::field::magnetic::{
-    MagneticMap, MagneticMapConfig, build_magnetic_map, positioned_readings,
-};
-use lodestone_core::field::survey::{self, Positioning, SurveyTrack, position_survey_with};
-use lodestone_core::field::walkable::WalkableGrid;
-use lodestone_core::field::wifi::{WifiMap, WifiMapConfig, WifiSurvey, build_field};
-use lodestone_core::geometry::{FloorPlan, Vec2};
-use serde::Serialize;
+use lodestone_core::bundle::MapBundle;
+use lodestone_core::bundle::build::{BuildReport, MapBuildOptions, Origin, build_bundle, position_surveys};
+use lodestone_core::event::SensorEvent;
+use lodestone_core::exec::{Silent, Threads};
+use lodestone_core::field::scoring::{MapEval, eval_maps};
+use lodestone_core::field::survey::Positioning;
+use lodestone_core::field::wifi::WifiSurvey;
+use lodestone_core::geometry::Vec2;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// Options of a map build.
-#[derive(Debug, Clone)]
-pub struct MapBuildOptions {
-    pub positioning: Positioning,
-    pub wifi: WifiMapConfig,
-    pub magnetic: MagneticMapConfig,
-    pub threads: usize,
-}
-
-impl Default for MapBuildOptions {
-    fn default() -> Self {
-        MapBuildOptions {
-            positioning: Positioning::Odometry,
-            wifi: WifiMapConfig::default(),
-            magnetic: MagneticMapConfig::default(),
-            threads: crate::import::default_threads(),
-        }
-    }
-}
-
-/// What a build did.
-#[derive(Debug, Clone, Serialize)]
-pub struct BuildReport {
-    pub surveys: usize,
-    /// Surveys without two waypoints (not positionable).
-    pub surveys_unusable: usize,
-    pub legs_odometry: usize,
-    pub legs_linear: usize,
-    pub bssids_seen: usize,
-    pub bssids_kept: usize,
-    pub bssids_failed: usize,
-    pub wifi_observations: usize,
-    pub wifi_scans: usize,
-    pub mag_samples: u64,
-    /// Equicorrelation of one scan's RSSI residuals against the map
-    /// (`lodestone_core::field::wifi::scan_correlation`); `None` with too few scans.
-    pub wifi_scan_correlation: Option<f64>,
-    pub seconds: f64,
-}
-
-/// Positions every survey (in parallel; walks too short for their own heading offset
-/// against the floor's, [`lodestone_core::field::survey::position_surveys`]).
-pub fn position_surveys(
-    surveys: &[&[SensorEvent]],
-    mode: Positioning,
-    threads: usize,
-) -> Vec<Option<SurveyTrack>> {
-    position_surveys_shown(surveys, mode, threads, &indicatif::ProgressBar::hidden())
-}
-
-/// [`position_surveys`], counting each positioned walk on `pb`.
-fn position_surveys_shown(
-    surveys: &[&[SensorEvent]],
-    mode: Positioning,
-    threads: usize,
-    pb: &indicatif::ProgressBar,
-) -> Vec<Option<SurveyTrack>> {
-    survey::position_surveys(surveys.len(), |walks, fallback| {
-        let some: Vec<&[SensorEvent]> = walks.iter().map(|&i| surveys[i]).collect();
-        if walks.len() < surveys.len() {
-            // The second pass, over the short walks.
-            pb.inc_length(walks.len() as u64);
-        }
-        par_map(&some, threads, |ev| {
-            let t = position_survey_with(ev, mode, fallback);
-            pb.inc(1);
-            t
-        })
-    })
-}
-
-/// Builds the Wi-Fi and magnetic maps of a floor from survey walks (each with ≥ 2 waypoints).
-pub fn build_maps(
-    surveys: &[&[SensorEvent]],
-    plan: &FloorPlan,
-    opts: &MapBuildOptions,
-) -> Result<(WifiMap, Option<MagneticMap>, BuildReport)> {
-    let (w, m, _, r) = build_all(surveys, plan, opts)?;
-    Ok((w, m, r))
-}
-
-/// [`build_maps`] plus the walkable-area grid (cells within 2 m of a survey path).
-pub fn build_all(
-    surveys: &[&[SensorEvent]],
-    plan: &FloorPlan,
-    opts: &MapBuildOptions,
-) -> Result<(WifiMap, Option<MagneticMap>, WalkableGrid, BuildReport)> {
-    let t0 = Instant::now();
-    let pb = crate::progress::bar(surveys.len() as u64, "positioning");
-    let tracks = position_surveys_shown(surveys, opts.positioning, opts.threads, &pb);
-    pb.finish_and_clear();
-    let wifi = WifiSurvey::from_logs(surveys, &tracks);
-    let usable: Vec<&SurveyTrack> = tracks.iter().flatten().collect();
-    if usable.is_empty() {
-        bail!("no survey log has two waypoints: nothing to position the samples with");
-    }
-    let bounds = plan.bounds();
-    let candidates = wifi.candidates(opts.wifi.min_observations);
-    let pb = crate::progress::bar(candidates.len() as u64 + 1, "wifi maps");
-    let fields = par_map(&candidates, opts.threads, |b: &Bssid| {
-        let f = build_field(&wifi, *b, &bounds, &opts.wifi);
-        pb.inc(1);
-        f
-    });
-    let failed = fields.iter().filter(|f| f.is_err()).count();
-    let wifi_map = WifiMap::new(fields.into_iter().flatten().collect());
-    let wifi_scan_correlation = lodestone_core::field::wifi::scan_correlation(
-        &wifi_map,
-        &wifi,
-        lodestone_core::phone::PhoneConfig::default().wifi_extra_var_db2,
-    );
-    pb.set_message("magnetic map");
-    let readings = positioned_readings(&usable);
-    let magnetic = build_magnetic_map(&readings, &bounds, &opts.magnetic).ok();
-    let walkable = WalkableGrid::from_tracks(&usable, &bounds, 1.0, 2.0);
-    pb.finish_and_clear();
-    let report = BuildReport {
-        surveys: surveys.len(),
-        surveys_unusable: tracks.iter().filter(|t| t.is_none()).count(),
-        legs_odometry: usable.iter().map(|t| t.legs_odometry).sum(),
-        legs_linear: usable.iter().map(|t| t.legs_linear).sum(),
-        bssids_seen: wifi.observations.len(),
-        bssids_kept: wifi_map.fields().len(),
-        bssids_failed: failed,
-        wifi_observations: wifi.observations.values().map(|v| v.len()).sum(),
-        wifi_scans: wifi.scans.len(),
-        mag_samples: readings.len() as u64,
-        wifi_scan_correlation,
-        seconds: t0.elapsed().as_secs_f64(),
-    };
-    Ok((wifi_map, magnetic, walkable, report))
-}
-
-/// [`build_all`]'s maps as the localizer takes them, with the scan correlation the surveys
-/// measured.
-pub fn phone_maps(
-    surveys: &[&[SensorEvent]],
-    plan: &FloorPlan,
-    opts: &MapBuildOptions,
-) -> Result<(lodestone_core::phone::PhoneMaps, BuildReport)> {
-    let (wifi, magnetic, walkable, report) = build_all(surveys, plan, opts)?;
-    let maps = lodestone_core::phone::PhoneMaps::new(plan.clone(), wifi, magnetic, Some(walkable))
-        .with_scan_correlation(report.wifi_scan_correlation);
-    Ok((maps, report))
-}
-
-/// `map eval` results. The first six fields are the contract; the rest are extensions.
-#[derive(Debug, Clone, Serialize)]
-pub struct MapEval {
-    /// Scored test observations (of BSSIDs that have a map).
-    pub observations: usize,
-    pub rssi_rmse_db: Option<f64>,
-    /// Share of observations within ±2σ of the prediction (σ² = latent + noise variance).
-    pub rssi_within_2sigma: Option<f64>,
-    /// The same RMSE for the nearest survey observation of the BSSID (`None` without surveys).
-    pub nn_rssi_rmse_db: Option<f64>,
-    /// RMSE of the field magnitude (µT): the fingerprint that needs no heading.
-    pub mag_rmse_ut: Option<f64>,
-    /// The same for a constant field (the survey mean).
-    pub const_mag_rmse_ut: Option<f64>,
-    /// Test observations of BSSIDs without a map (not scored).
-    pub unmapped_observations: usize,
-    pub mag_samples: usize,
-    /// RMSE per world-frame component (east, north, up; µT), map and constant field.
-    pub mag_component_rmse_ut: Option<[f64; 3]>,
-    pub const_mag_component_rmse_ut: Option<[f64; 3]>,
-    /// Mean absolute error of the declination (deg) where the horizontal field exceeds 5 µT,
-    /// map and constant field.
-    pub declination_mae_deg: Option<f64>,
-    pub const_declination_mae_deg: Option<f64>,
-    pub test_logs: usize,
-}
-
-fn rmse(sq: &[f64]) -> Option<f64> {
-    (!sq.is_empty()).then(|| (sq.iter().sum::<f64>() / sq.len() as f64).sqrt())
-}
-
-/// Nearest survey observation of each BSSID (the baseline), by brute force on a coarse grid
-/// of buckets.
-type Buckets = std::collections::HashMap<(Bssid, i64, i64), Vec<([f64; 2], f64)>>;
-
-struct Nearest {
-    cell: f64,
-    buckets: Buckets,
-}
-
-impl Nearest {
-    fn new(wifi: &WifiSurvey) -> Nearest {
-        let cell = 10.0;
-        let mut buckets = Buckets::default();
-        for (b, obs) in &wifi.observations {
-            for o in obs {
-                let k = (*b, (o.0[0] / cell).floor() as i64, (o.0[1] / cell).floor() as i64);
-                buckets.entry(k).or_default().push(*o);
-            }
-        }
-        Nearest { cell, buckets }
-    }
-
-    fn query(&self, b: Bssid, p: [f64; 2]) -> Option<f64> {
-        let (cx, cy) = ((p[0] / self.cell).floor() as i64, (p[1] / self.cell).floor() as i64);
-        let mut best: Option<(f64, f64)> = None;
-        for r in 0..40i64 {
-            for dx in -r..=r {
-                for dy in -r..=r {
-                    if dx.abs() != r && dy.abs() != r {
-                        continue;
-                    }
-                    if let Some(v) = self.buckets.get(&(b, cx + dx, cy + dy)) {
-                        for (q, z) in v {
-                            let d = (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2);
-                            if best.is_none_or(|bb| d < bb.0) {
-                                best = Some((d, *z));
-                            }
-                        }
-                    }
-                }
-            }
-            // Anything in a further ring is at least r·cell away.
-            if let Some((d, z)) = best
-                && d.sqrt() <= r as f64 * self.cell
-            {
-                return Some(z);
-            }
-        }
-        best.map(|b| b.1)
-    }
-}
-
-/// Scores maps on test logs: every positioned Wi-Fi observation of a mapped BSSID and every
-/// positioned magnetometer reading. `survey` supplies the nearest-neighbour baseline.
-pub fn eval_maps(
-    wifi_map: &WifiMap,
-    magnetic: Option<&MagneticMap>,
-    survey_wifi: Option<&WifiSurvey>,
-    tests: &[&[SensorEvent]],
-    threads: usize,
-) -> MapEval {
-    let tracks = position_surveys(tests, Positioning::Odometry, threads);
-    let test_wifi = WifiSurvey::from_logs(tests, &tracks);
-    let nn = survey_wifi.map(Nearest::new);
-    let (mut wsq, mut nn_sq, mut inside, mut unmapped) = (Vec::new(), Vec::new(), 0usize, 0usize);
-    for (b, obs) in &test_wifi.observations {
-        let Some(f) = wifi_map.field(*b) else {
-            unmapped += obs.len();
-            continue;
-        };
-        for (p, z) in obs {
-            let pred = f.predict(Vec2::new(p[0], p[1]));
-            let e = z - pred.mean_dbm;
-            wsq.push(e * e);
-            if e.abs() <= 2.0 * pred.var_db2.sqrt() {
-                inside += 1;
-            }
-            if let Some(v) = nn.as_ref().and_then(|n| n.query(*b, *p)) {
-                nn_sq.push((z - v).powi(2));
-            }
-        }
-    }
-    let usable: Vec<&SurveyTrack> = tracks.iter().flatten().collect();
-    let readings = positioned_readings(&usable);
-    let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
-    let (mut dec, mut cdec) = (Vec::new(), Vec::new());
-    let mut sq: [Vec<f64>; 4] = Default::default();
-    let mut csq: [Vec<f64>; 4] = Default::default();
-    if let Some(m) = magnetic {
-        let consts: [f64; 4] = std::array::from_fn(|c| m.components[c].mean_ut);
-        for (p, v) in &readings {
-            let pred = m.predict(Vec2::new(p[0], p[1]));
-            let vm = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-            for c in 0..4 {
-                let (z, zp) = if c < 3 { (v[c], pred.field_ut[c]) } else { (vm, pred.magnitude_ut) };
-                sq[c].push((z - zp).powi(2));
-                csq[c].push((z - consts[c]).powi(2));
-            }
-            if (v[0] * v[0] + v[1] * v[1]).sqrt() > 5.0 {
-                let truth = v[0].atan2(v[1]);
-                let (d, _) = pred.declination();
-                dec.push(lodestone_core::math::wrap_angle(d - truth).abs().to_degrees());
-                cdec.push(
-                    lodestone_core::math::wrap_angle(consts[0].atan2(consts[1]) - truth).abs().to_degrees(),
-                );
-            }
-        }
-    }
-    let comps = |s: &[Vec<f64>; 4]| -> Option<[f64; 3]> { Some([rmse(&s[0])?, rmse(&s[1])?, rmse(&s[2])?]) };
-    MapEval {
-        observations: wsq.len(),
-        rssi_rmse_db: rmse(&wsq),
-        rssi_within_2sigma: (!wsq.is_empty()).then(|| inside as f64 / wsq.len() as f64),
-        nn_rssi_rmse_db: rmse(&nn_sq),
-        mag_rmse_ut: rmse(&sq[3]),
-        const_mag_rmse_ut: rmse(&csq[3]),
-        unmapped_observations: unmapped,
-        mag_samples: readings.len(),
-        mag_component_rmse_ut: comps(&sq),
-        const_mag_component_rmse_ut: comps(&csq),
-        declination_mae_deg: mean(&dec),
-        const_declination_mae_deg: mean(&cdec),
-        test_logs: tests.len(),
-    }
-}
 
 /// Reads MCAP logs (recovering what precedes a truncation; a corrupt log is an error).
 pub fn read_logs(paths: &[PathBuf]) -> Result<Vec<Vec<SensorEvent>>> {
@@ -337,65 +32,32 @@ pub fn read_logs(paths: &[PathBuf]) -> Result<Vec<Vec<SensorEvent>>> {
         .collect()
 }
 
-/// `lodestone map build`.
+/// `lodestone map build`: the bundle of the floor `plan_path` from the survey logs, written
+/// to `out`. Returns the build's report and the bundle's size (bytes).
 pub fn map_build(
     plan_path: &Path,
     out: &Path,
     logs: &[PathBuf],
     opts: &MapBuildOptions,
+    threads: usize,
 ) -> Result<(BuildReport, u64)> {
     let text =
         std::fs::read_to_string(plan_path).with_context(|| format!("reading {}", plan_path.display()))?;
     let plan = lodestone_core::geojson::floorplan_from_geojson(&text)
         .with_context(|| format!("parsing {}", plan_path.display()))?;
-    let (bundle, report) = build_bundle(plan, logs, opts)?;
-    let bytes = bundle.encode();
-    std::fs::write(out, &bytes).with_context(|| format!("writing {}", out.display()))?;
-    Ok((report, bytes.len() as u64))
-}
-
-/// The bundle of a floor from its survey logs: maps, walkable grid, the step model fitted on
-/// the surveys' taps, provenance. What `map build` writes and the phone SDK's `MapBuilder`
-/// returns.
-pub fn build_bundle(
-    plan: FloorPlan,
-    logs: &[PathBuf],
-    opts: &MapBuildOptions,
-) -> Result<(MapBundle, BuildReport)> {
     if logs.is_empty() {
         bail!("map build needs at least one survey log");
     }
+    let t0 = Instant::now();
     let events = read_logs(logs)?;
     let refs: Vec<&[SensorEvent]> = events.iter().map(|e| e.as_slice()).collect();
-    let (wifi, magnetic, walkable, report) = build_all(&refs, &plan, opts)?;
-    let per_survey: Vec<_> = par_map(&refs, opts.threads, |e| crate::eval::survey_pairs(e));
-    let step_model = crate::eval::select_step_model(&per_survey).map(|m| StepModelRecord {
-        cadence_weight: m.cadence_weight,
-        stride_scale: m.calibration.scale,
-        heading_offset_rad: m.calibration.heading_offset_rad,
-    });
-    let bundle = MapBundle {
-        plan,
-        wifi,
-        magnetic,
-        walkable: Some(walkable),
-        provenance: Provenance {
-            // Absolute paths, so that `map eval` can find the surveys for its baseline.
-            surveys: logs
-                .iter()
-                .map(|p| {
-                    std::fs::canonicalize(p).unwrap_or_else(|_| p.clone()).to_string_lossy().into_owned()
-                })
-                .collect(),
-            created_unix_s: std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0, |d| d.as_secs()),
-            tool: format!("lodestone {}", lodestone_core::VERSION),
-            step_model,
-            wifi_scan_correlation: report.wifi_scan_correlation,
-        },
-    };
-    Ok((bundle, report))
+    // Absolute paths, so that `map eval` can find the surveys for its baseline.
+    let origin = Origin::of_files(logs);
+    let (bundle, mut report) = build_bundle(plan, &refs, origin, opts, &Threads(threads), &Bars::default())?;
+    report.seconds = t0.elapsed().as_secs_f64();
+    let bytes = bundle.encode();
+    std::fs::write(out, &bytes).with_context(|| format!("writing {}", out.display()))?;
+    Ok((report, bytes.len() as u64))
 }
 
 pub fn print_build(r: &BuildReport, out: &Path, bytes: u64) {
@@ -476,7 +138,7 @@ pub fn map_eval(
         wifi_survey_of(&refs, threads)
     });
     let refs: Vec<&[SensorEvent]> = test_events.iter().map(|e| e.as_slice()).collect();
-    Ok(eval_maps(&bundle.wifi, bundle.magnetic.as_ref(), survey_wifi.as_ref(), &refs, threads))
+    Ok(eval_maps(&bundle.wifi, bundle.magnetic.as_ref(), survey_wifi.as_ref(), &refs, &Threads(threads)))
 }
 
 fn heatmap(
@@ -491,7 +153,7 @@ fn heatmap(
 
 /// The Wi-Fi observations and scans of positioned logs (every log with two taps).
 pub fn wifi_survey_of(logs: &[&[SensorEvent]], threads: usize) -> WifiSurvey {
-    WifiSurvey::from_logs(logs, &position_surveys(logs, Positioning::Odometry, threads))
+    WifiSurvey::from_logs(logs, &position_surveys(logs, Positioning::Odometry, &Threads(threads), &Silent))
 }
 
 /// `lodestone map plot`: SVG heat maps of mean and standard deviation (and detection
@@ -627,78 +289,4 @@ pub fn map_plot(bundle_path: &Path, out: &Path, bssids: &[String]) -> Result<Vec
         }
     }
     Ok(written)
-}
-
-/// Options of `lodestone locate`.
-#[derive(Debug, Clone)]
-pub struct LocateOptions {
-    /// Start at the log's first waypoint (tracking) instead of globally.
-    pub start_at_waypoint: bool,
-    pub config: lodestone_core::phone::PhoneConfig,
-}
-
-/// What `locate` did.
-#[derive(Debug, Clone, Serialize)]
-pub struct LocateReport {
-    pub estimates: usize,
-    pub steps: u64,
-    pub scans_used: u64,
-    pub scans_throttled: u64,
-    pub unknown_bssids: u64,
-    /// Times every particle died and the filter re-initialised around its last estimate.
-    pub recoveries: u64,
-    pub injections: u64,
-    pub cpu_s: f64,
-}
-
-/// `lodestone locate`: runs the particle filter over a log with a map bundle and writes the
-/// estimates (`/estimate/pose`) to an MCAP log.
-pub fn locate(bundle_path: &Path, log_path: &Path, out: &Path, opts: &LocateOptions) -> Result<LocateReport> {
-    let bundle = read_bundle(bundle_path)?;
-    let (log, err) = lodestone_core::log::read_log_recovering(log_path)
-        .with_context(|| format!("reading {}", log_path.display()))?;
-    if let Some(e) = err {
-        eprintln!("warning: {}: {e} (using the {} messages before it)", log_path.display(), log.events.len());
-    }
-    let waypoints = crate::eval::waypoints_of(&log.events);
-    let start = if opts.start_at_waypoint {
-        Some(*waypoints.first().ok_or_else(|| {
-            anyhow::anyhow!("--start waypoint: {} has no /truth/waypoint", log_path.display())
-        })?)
-    } else {
-        None
-    };
-    // The same step model the phone SDK builds from a bundle.
-    let (gait, calibration) = lodestone_core::phone::step_model_of(bundle.provenance.step_model);
-    let model = crate::eval::StepModel { cadence_weight: gait.cadence_weight, calibration };
-    let maps = std::sync::Arc::new(lodestone_core::phone::PhoneMaps::from_bundle(bundle));
-    let cpu = cpu_time::ThreadTime::now();
-    let (estimates, stats) = crate::eval::run_pf(&log.events, start.as_ref(), &maps, &model, opts.config);
-    let cpu_s = cpu.elapsed().as_secs_f64();
-    // The estimates keep the sensor log's time base and floor.
-    let meta = match &log.meta {
-        Some(m) => {
-            let mut e = lodestone_core::log::LogMeta::new(m.device.clone(), "lodestone locate", m.time_base);
-            e.floor_id = m.floor_id.clone();
-            e
-        }
-        None => lodestone_core::log::LogMeta::new(
-            "unknown",
-            "lodestone locate",
-            lodestone_core::log::TimeBase::Simulation,
-        ),
-    };
-    let events: Vec<SensorEvent> = estimates.iter().map(|e| SensorEvent::Estimate(*e)).collect();
-    lodestone_core::log::write_log(out, &meta, &events)
-        .with_context(|| format!("writing {}", out.display()))?;
-    Ok(LocateReport {
-        estimates: estimates.len(),
-        steps: stats.steps,
-        scans_used: stats.scans_used,
-        scans_throttled: stats.scans_throttled,
-        unknown_bssids: stats.unknown_bssids,
-        recoveries: stats.recoveries,
-        injections: stats.injections,
-        cpu_s,
-    })
 }

@@ -39,7 +39,7 @@ fn import_then_eval_a_log() {
         .iter()
         .filter_map(|e| if let SensorEvent::Waypoint(w) = e { Some(*w) } else { None })
         .collect();
-    let ests: Vec<SensorEvent> = lodestone_mapping::eval::run_pdr(&log.events, &wps[0])
+    let ests: Vec<SensorEvent> = lodestone_core::pdr::BaselinePdr::replay(&log.events, &wps[0])
         .into_iter()
         .map(|mut e| {
             e.y_m += 1.0;

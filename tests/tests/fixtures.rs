@@ -3,7 +3,8 @@
 use lodestone_core::event::SensorEvent;
 use lodestone_core::ilc;
 use lodestone_core::log::read_log;
-use lodestone_mapping::eval::{FloorEvalOptions, Method, Start, Wifi, eval_floor};
+use lodestone_core::phone::WifiMode;
+use lodestone_mapping::eval::{FloorEvalOptions, Method, Start, eval_floor};
 use lodestone_mapping::import::import_ilc_floor;
 use lodestone_tests::{assert_same_events, fixture, python_topic_counts, rust_topic_counts};
 use std::io::Write;
@@ -45,7 +46,7 @@ fn eval_floor_on_the_exact_fixture_walks_is_accurate() {
         test_every: 1,
         method: Method::Baseline,
         start: Start::Waypoint,
-        wifi: Wifi::Off,
+        wifi: WifiMode::Off,
         seed: 1,
         threads: 1,
         particles: 1000,

@@ -2,7 +2,8 @@
 
 use lodestone_core::geometry::Vec2;
 use lodestone_core::ilc;
-use lodestone_mapping::eval::{FloorEvalOptions, Method, Start, Wifi, eval_floor};
+use lodestone_core::phone::WifiMode;
+use lodestone_mapping::eval::{FloorEvalOptions, Method, Start, eval_floor};
 use lodestone_mapping::import::import_ilc_floor;
 use lodestone_tests::{ilc_floor_or_skip, python_topic_counts, rust_topic_counts};
 
@@ -14,7 +15,7 @@ fn protocol(floor_dir: std::path::PathBuf, method: Method) -> FloorEvalOptions {
         test_every: 5,
         method,
         start: Start::Waypoint,
-        wifi: Wifi::All,
+        wifi: WifiMode::All,
         seed: 0,
         threads: 2,
         particles: 1000,
@@ -136,9 +137,9 @@ fn maps_from_survey_traces_beat_the_baselines_on_test_traces() {
     let tests: Vec<_> = tests.into_iter().map(|(_, p)| p).collect();
     let surveys: Vec<_> = surveys.into_iter().map(|(_, p)| p).collect();
     let bundle = tmp.path().join("f1.lsmap");
-    let opts = lodestone_mapping::map::MapBuildOptions { threads: 2, ..Default::default() };
+    let opts = lodestone_core::bundle::build::MapBuildOptions::default();
     let (build, bytes) =
-        lodestone_mapping::map::map_build(&tmp.path().join("floorplan.geojson"), &bundle, &surveys, &opts)
+        lodestone_mapping::map::map_build(&tmp.path().join("floorplan.geojson"), &bundle, &surveys, &opts, 2)
             .unwrap();
     // Measured: 1,548 BSSIDs kept of 2,380, 2.7 MB.
     assert!(build.bssids_kept > 1000 && build.bssids_failed == 0, "{build:?}");
@@ -197,35 +198,50 @@ fn eval_floor_pf_runs_with_a_regression_margin() {
 /// 6.89 / 6.92 / 6.93 m (ratios 1.44–1.53). The test walks are never read.
 #[test]
 fn wifi_helps_or_holds_on_a_thinly_surveyed_floor() {
-    use lodestone_core::phone::{PhoneConfig, WifiUse};
-    use lodestone_mapping::eval::{StepModel, run_pf, select_step_model, survey_pairs, waypoints_of};
+    use lodestone_core::event::waypoints_of;
+    use lodestone_core::exec::{Silent, Threads};
+    use lodestone_core::gait::track::{StepModel, fit_step_model};
+    use lodestone_core::phone::PhoneConfig;
+    use lodestone_core::phone::replay::replay;
     let Some(floor_dir) = ilc_floor_or_skip("wifi_helps_or_holds_on_a_thinly_surveyed_floor") else { return };
     let (floor, _tests, surveys) = lodestone_mapping::eval::load_floor_split(&floor_dir, 5, 2).unwrap();
     let (held_out, rest): (Vec<_>, Vec<_>) = surveys.iter().enumerate().partition(|(i, _)| i % 5 == 0);
     let maps_from: Vec<&[lodestone_core::event::SensorEvent]> =
         rest.iter().step_by(4).map(|(_, e)| e.as_slice()).collect();
     assert_eq!((held_out.len(), maps_from.len()), (17, 17));
-    let opts = lodestone_mapping::map::MapBuildOptions { threads: 2, ..Default::default() };
-    let (maps, _) = lodestone_mapping::map::phone_maps(&maps_from, &floor.plan, &opts).unwrap();
-    let maps = std::sync::Arc::new(maps);
-    let pairs: Vec<_> = maps_from.iter().map(|e| survey_pairs(e)).collect();
-    let model = select_step_model(&pairs).unwrap_or(StepModel::DEFAULT);
+    let built = lodestone_core::bundle::build::build_maps(
+        &maps_from,
+        &floor.plan,
+        &Default::default(),
+        &Threads(2),
+        &Silent,
+    )
+    .unwrap();
+    let maps = std::sync::Arc::new(built.into_phone_maps(floor.plan.clone()));
+    let model = fit_step_model(&maps_from, &Threads(2)).unwrap_or(StepModel::DEFAULT);
     // The mean error over the held-out walks' taps after the first (the start).
     // Each held-out walk with its taps (walks with fewer than two taps score nothing).
     let walks: Vec<_> =
         held_out.iter().map(|(_, ev)| (ev, waypoints_of(ev))).filter(|(_, wps)| wps.len() >= 2).collect();
-    let mean_error = |wifi: WifiUse| {
+    let mean_error = |wifi: WifiMode| {
         let errors: Vec<f64> = walks
             .iter()
             .flat_map(|(ev, wps)| {
-                let (est, _) =
-                    run_pf(ev, wps.first(), &maps, &model, PhoneConfig { wifi, ..PhoneConfig::default() });
+                let est = replay(
+                    ev,
+                    wps.first(),
+                    &maps,
+                    &model,
+                    PhoneConfig { wifi, ..PhoneConfig::default() },
+                    &[],
+                )
+                .estimates;
                 lodestone_core::eval::score_at_waypoints(&wps[1..], &est).0.into_iter().map(|p| p.error_m)
             })
             .collect();
         errors.iter().sum::<f64>() / errors.len() as f64
     };
-    let (with, without) = (mean_error(WifiUse::All), mean_error(WifiUse::Off));
+    let (with, without) = (mean_error(WifiMode::All), mean_error(WifiMode::Off));
     assert!(with < 1.2 * without, "thin maps: {with:.2} m with Wi-Fi against {without:.2} m without");
 }
 
@@ -239,7 +255,7 @@ fn wifi_helps_or_holds_on_a_thinly_surveyed_floor() {
 /// 8.61 m mean and 17.7 m p90 at seed 0, and this test fails.
 #[test]
 fn a_floor_plan_turned_against_north_is_calibrated_and_tracked() {
-    use lodestone_mapping::eval::{select_step_model, survey_pairs};
+    use lodestone_core::gait::track::{select_step_model, survey_pairs};
     let Some(floor_dir) = ilc_floor_or_skip("a_floor_plan_turned_against_north_is_calibrated_and_tracked")
     else {
         return;
@@ -250,10 +266,10 @@ fn a_floor_plan_turned_against_north_is_calibrated_and_tracked() {
     // The unturned floor's calibration, from the same surveys.
     let (_, _, surveys) = lodestone_mapping::eval::load_floor_split(&floor_dir, 5, 2).unwrap();
     let pairs: Vec<_> = surveys.iter().map(|e| survey_pairs(e)).collect();
-    let flat = select_step_model(&pairs).unwrap().calibration.heading_offset_rad.to_degrees();
+    let flat = select_step_model(&pairs).unwrap().heading_offset_rad.to_degrees();
     let (r, _) = eval_floor(&protocol(turned, Method::Pf)).unwrap();
     assert_eq!(r.traces, 22);
-    let offset = r.calibration.as_ref().unwrap().heading_offset_deg;
+    let offset = r.calibration.as_ref().unwrap().heading_offset_rad.to_degrees();
     assert!(
         (offset - flat - 50.0).abs() < 1.0,
         "heading offset {offset:.1}° on the turned floor, {flat:.1}° unturned"

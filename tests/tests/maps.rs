@@ -3,11 +3,12 @@
 //! command-line functions.
 
 use lodestone_core::bundle::MapBundle;
+use lodestone_core::bundle::build::build_maps;
 use lodestone_core::event::SensorEvent;
+use lodestone_core::exec::{Silent, Threads};
 use lodestone_core::geometry::Vec2;
 use lodestone_core::sim::office::office_plan;
 use lodestone_core::sim::{SimConfig, simulate};
-use lodestone_mapping::map::{MapBuildOptions, build_maps};
 
 /// RMSE of the learned mean against the true (noise-free) RSSI, over positions within 2 m of
 /// the survey path where the AP is audible; and the same for a constant (the field's mean).
@@ -16,9 +17,9 @@ fn simulated_survey_maps_recover_the_true_rssi_field() {
     let plan = office_plan();
     let cfg = SimConfig { seconds: 360.0, seed: 11, ..SimConfig::default() };
     let out = simulate(&plan, &cfg).unwrap();
-    let (wifi, magnetic, report) =
-        build_maps(&[out.events.as_slice()], &plan, &MapBuildOptions { threads: 2, ..Default::default() })
-            .unwrap();
+    let built =
+        build_maps(&[out.events.as_slice()], &plan, &Default::default(), &Threads(2), &Silent).unwrap();
+    let (wifi, magnetic, report) = (built.wifi, built.magnetic, built.report);
     assert!(report.legs_odometry > report.legs_linear, "{report:?}");
     assert!(
         wifi.fields().len() >= out.wifi.aps.len() / 2,

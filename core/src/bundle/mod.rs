@@ -31,6 +31,8 @@
 //! fixed limits) before anything is allocated; unknown sections are skipped (forward
 //! compatibility within a version); a wrong version is refused.
 
+pub mod build;
+
 use crate::event::MacAddress;
 use crate::field::gp::SeHyper;
 use crate::field::grid::{GridSpec, Quant, QuantGrid};
@@ -82,18 +84,10 @@ pub struct Provenance {
     /// The step-length model and calibration fitted on the survey taps (cadence weight,
     /// stride scale, heading offset of the floor against magnetic north), for localizers that
     /// have no survey of their own.
-    pub step_model: Option<StepModelRecord>,
+    pub step_model: Option<crate::gait::track::StepModel>,
     /// The equicorrelation of one scan's RSSI residuals measured on the surveys
     /// (`field::wifi::scan_correlation`): the localizer's scan weight.
     pub wifi_scan_correlation: Option<f64>,
-}
-
-/// A fitted step model as stored in a bundle.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-pub struct StepModelRecord {
-    pub cadence_weight: f64,
-    pub stride_scale: f64,
-    pub heading_offset_rad: f64,
 }
 
 /// A decoded bundle.

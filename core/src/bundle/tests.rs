@@ -73,10 +73,12 @@ pub(crate) fn sample_bundle() -> MapBundle {
             surveys: vec!["a.mcap".into()],
             created_unix_s: 1,
             tool: "test".into(),
-            step_model: Some(StepModelRecord {
+            step_model: Some(crate::gait::track::StepModel {
                 cadence_weight: 0.5,
                 stride_scale: 1.02,
                 heading_offset_rad: 0.05,
+                pairs: 12,
+                rms_residual_m: 0.8,
             }),
             wifi_scan_correlation: Some(0.18),
         },

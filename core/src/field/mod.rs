@@ -13,6 +13,7 @@ pub mod gp;
 pub mod grid;
 pub mod magnetic;
 pub mod pathloss;
+pub mod scoring;
 pub mod survey;
 pub mod walkable;
 pub mod wifi;

@@ -14,9 +14,10 @@ use alloc::vec::Vec;
 use nalgebra::Vector3;
 
 /// How survey positions between taps are made.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Positioning {
     /// Odometry anchored at both taps, linear where the odometry is unreliable.
+    #[default]
     Odometry,
     /// Linear interpolation between taps in time.
     Linear,

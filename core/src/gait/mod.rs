@@ -48,6 +48,7 @@
 pub mod calibration;
 pub mod sdft;
 pub mod simcheck;
+pub mod track;
 
 use crate::event::{SensorEvent, TimeNs};
 use crate::orientation::{G, OrientationConfig, OrientationFilter};

@@ -39,8 +39,9 @@ use crate::field::grid::Quant;
 use crate::field::magnetic::MagneticMap;
 use crate::field::wifi::WifiMap;
 use crate::filter::particle::{FilterRng, ParticleConfig, ParticleFilter, gauss, normal, normal_pair};
+use crate::gait::GaitOdometry;
 use crate::gait::calibration::Calibration;
-use crate::gait::{GaitConfig, GaitOdometry};
+use crate::gait::track::StepModel;
 use crate::geometry::{FloorPlan, Vec2};
 use crate::orientation::OrientationConfig;
 use alloc::collections::{BTreeMap, VecDeque};
@@ -48,22 +49,59 @@ use alloc::sync::Arc;
 use alloc::vec::Vec;
 use rand::RngExt;
 
-/// How Wi-Fi scans are used.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum WifiUse {
+/// Which Wi-Fi scans the localizer uses. Written `all`, `throttled`, `off` (serde, `FromStr`,
+/// `Display`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WifiMode {
+    /// Every scan.
+    #[default]
     All,
     /// At most 4 scans per 2 minutes (Android 9+ foreground limit), each at least
     /// [`PhoneConfig::throttled_gap_s`] after the last one used.
     Throttled,
+    /// No Wi-Fi: odometry, walls and the magnetic map only.
     Off,
 }
+
+impl WifiMode {
+    /// Every mode, in the order of their names.
+    pub const ALL: [WifiMode; 3] = [WifiMode::All, WifiMode::Throttled, WifiMode::Off];
+
+    /// The mode's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            WifiMode::All => "all",
+            WifiMode::Throttled => "throttled",
+            WifiMode::Off => "off",
+        }
+    }
+}
+
+impl core::fmt::Display for WifiMode {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl core::str::FromStr for WifiMode {
+    type Err = UnknownName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        WifiMode::ALL.into_iter().find(|m| m.name() == s).ok_or(UnknownName)
+    }
+}
+
+/// A name that is none of a setting's values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("unknown value")]
+pub struct UnknownName;
 
 /// Tuning of the localizer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PhoneConfig {
     pub particles: usize,
     pub seed: u64,
-    pub wifi: WifiUse,
+    pub wifi: WifiMode,
     /// Per-step heading noise (rad).
     pub heading_noise_rad: f64,
     /// Per-step relative step-length noise.
@@ -157,7 +195,7 @@ pub struct PhoneConfig {
     /// cross-validation over the surveys (CV 3.207 against 3.212 m per step, 3.33 m at 4)
     /// for a fifth fewer instructions.
     pub steps_per_update: usize,
-    /// [`WifiUse::Throttled`]: a scan is used only this long (s, at most 30) after the last
+    /// [`WifiMode::Throttled`]: a scan is used only this long (s, at most 30) after the last
     /// one used, so that the four scans two minutes allow spread over the walk instead of
     /// coming one after the other (0: the first four). Scans a few seconds apart are heard at
     /// nearly one place and share the map's errors there. 10 s was chosen by paired
@@ -203,7 +241,7 @@ impl Default for PhoneConfig {
         PhoneConfig {
             particles: 1000,
             seed: 0,
-            wifi: WifiUse::All,
+            wifi: WifiMode::All,
             heading_noise_rad: 0.08,
             length_noise: 0.08,
             xy_noise_m: 0.05,
@@ -320,27 +358,19 @@ impl PhoneMaps {
             .with_scan_correlation(b.provenance.wifi_scan_correlation)
     }
 
-    /// Maps learned from survey walks with the default settings, in one thread (the mapping
-    /// tool builds the same in parallel): Wi-Fi fields, the magnetic map and the walkable
-    /// grid. `None` when no survey has two waypoints.
+    /// Maps learned from survey walks with the default settings, in one thread: Wi-Fi
+    /// fields, the magnetic map and the walkable grid ([`crate::bundle::build::build_maps`]).
+    /// `None` when no survey has two waypoints.
     pub fn from_surveys(plan: FloorPlan, surveys: &[&[SensorEvent]]) -> Option<PhoneMaps> {
-        use crate::field::{magnetic, survey, walkable, wifi};
-        let tracks = survey::position_surveys(surveys.len(), |walks, fallback| {
-            let mode = survey::Positioning::Odometry;
-            walks.iter().map(|&i| survey::position_survey_with(surveys[i], mode, fallback)).collect()
-        });
-        let refs: Vec<&survey::SurveyTrack> = tracks.iter().flatten().collect();
-        if refs.is_empty() {
-            return None;
-        }
-        let w = wifi::WifiSurvey::from_logs(surveys, &tracks);
-        let b = plan.bounds();
-        let (wifi_map, _) = wifi::build_map(&w, &b, &wifi::WifiMapConfig::default());
-        let mag =
-            magnetic::build_magnetic_map(&magnetic::positioned_readings(&refs), &b, &Default::default()).ok();
-        let walk = walkable::WalkableGrid::from_tracks(&refs, &b, 1.0, 2.0);
-        let rho = wifi::scan_correlation(&wifi_map, &w, PhoneConfig::default().wifi_extra_var_db2);
-        Some(PhoneMaps::new(plan, wifi_map, mag, Some(walk)).with_scan_correlation(rho))
+        use crate::bundle::build::{MapBuildOptions, build_maps};
+        let built = build_maps(
+            surveys,
+            &plan,
+            &MapBuildOptions::default(),
+            &crate::exec::Sequential,
+            &crate::exec::Silent,
+        );
+        built.ok().map(|m| m.into_phone_maps(plan))
     }
 
     /// [`FloorPlan::is_inside`], the same answer: from the clearance grid away from the walls,
@@ -1101,10 +1131,11 @@ fn forget_past(history: &mut VecDeque<HistoryEntry>, replaced: &[u32], now: &[Pa
 const HISTORY_NS: TimeNs = 20_000_000_000;
 
 impl PhoneLocalizer {
-    /// A localizer with the step model `gait` (cadence weight, stride scale) and the survey
-    /// calibration `cal` (scale and heading offset applied to every step).
-    pub fn new(maps: Arc<PhoneMaps>, cfg: PhoneConfig, gait: GaitConfig, cal: Calibration) -> Self {
+    /// A localizer with the step model `model` (cadence weight of the step length; stride
+    /// scale and heading offset applied to every step).
+    pub fn new(maps: Arc<PhoneMaps>, cfg: PhoneConfig, model: &StepModel) -> Self {
         use rand::SeedableRng;
+        let (gait, cal) = (model.gait(), model.calibration());
         let direction_prior = DirectionPrior::new(&cfg, &maps.wall_directions);
         PhoneLocalizer {
             cfg,
@@ -1500,8 +1531,8 @@ impl PhoneLocalizer {
         let fresh_since = self.prev_scan_t.unwrap_or(scan.t_ns.saturating_sub(5_000_000_000));
         self.prev_scan_t = Some(scan.t_ns);
         match self.cfg.wifi {
-            WifiUse::Off => return None,
-            WifiUse::Throttled => {
+            WifiMode::Off => return None,
+            WifiMode::Throttled => {
                 while self.scan_times.front().is_some_and(|t| scan.t_ns.saturating_sub(*t) >= 120_000_000_000)
                 {
                     self.scan_times.pop_front();
@@ -1515,7 +1546,7 @@ impl PhoneLocalizer {
                 }
                 self.scan_times.push_back(scan.t_ns);
             }
-            WifiUse::All => {}
+            WifiMode::All => {}
         }
         let maps = Arc::clone(&self.maps);
         // Fresh readings of mapped BSSIDs: (field index, rssi, last_seen).
@@ -1954,22 +1985,6 @@ impl PhoneLocalizer {
     }
 }
 
-/// Gait configuration and calibration from a bundle's stored step model (defaults without):
-/// what `lodestone locate` and the phone SDK both build their localizer with.
-pub fn step_model_of(m: Option<crate::bundle::StepModelRecord>) -> (GaitConfig, Calibration) {
-    match m {
-        Some(m) => (
-            GaitConfig { cadence_weight: m.cadence_weight, ..GaitConfig::default() },
-            Calibration {
-                scale: m.stride_scale,
-                heading_offset_rad: m.heading_offset_rad,
-                ..Calibration::IDENTITY
-            },
-        ),
-        None => (GaitConfig::default(), Calibration::IDENTITY),
-    }
-}
-
 /// The history entry a reading heard at `t` is scored at: the last one at or before
 /// `t + lead_ns` (the latest when all are before; the first when all are after), `None` when
 /// the history is empty or that entry holds another number of particles than `n` (it is from
@@ -2081,6 +2096,7 @@ fn residual_loglik(r: f64, var: f64, p_detect: f64, nu: f64) -> f64 {
 }
 
 pub mod ordered;
+pub mod replay;
 
 #[cfg(test)]
 mod tests;

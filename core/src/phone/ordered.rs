@@ -193,12 +193,7 @@ mod tests {
             None,
             None,
         ));
-        PhoneLocalizer::new(
-            maps,
-            Default::default(),
-            Default::default(),
-            crate::gait::calibration::Calibration::IDENTITY,
-        )
+        PhoneLocalizer::new(maps, Default::default(), &Default::default())
     }
 
     #[test]

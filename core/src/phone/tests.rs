@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::eval::score_at_waypoints;
+use crate::gait::track::StepModel;
 use crate::sim::office::office_plan;
 use crate::sim::{SimConfig, simulate};
 
@@ -14,7 +15,7 @@ fn maps(seed: u64) -> Arc<PhoneMaps> {
 
 /// A localizer on `maps` with the default step model and no survey calibration.
 fn localizer(maps: &Arc<PhoneMaps>, cfg: PhoneConfig) -> PhoneLocalizer {
-    PhoneLocalizer::new(Arc::clone(maps), cfg, GaitConfig::default(), Calibration::IDENTITY)
+    PhoneLocalizer::new(Arc::clone(maps), cfg, &StepModel::DEFAULT)
 }
 
 fn run(
@@ -71,7 +72,7 @@ fn office_walk_errors_stay_bounded_with_and_without_wifi() {
     let m = maps(1);
     let (with, _) = run(&m, 1001, 1, PhoneConfig { seed: 1, ..PhoneConfig::default() }, true);
     let (without, _) =
-        run(&m, 1001, 1, PhoneConfig { seed: 1, wifi: WifiUse::Off, ..PhoneConfig::default() }, true);
+        run(&m, 1001, 1, PhoneConfig { seed: 1, wifi: WifiMode::Off, ..PhoneConfig::default() }, true);
     assert!(with < 2.0 && without < 2.0, "{with:.2} / {without:.2} m");
 }
 
@@ -87,7 +88,7 @@ fn global_start_converges_from_wifi() {
 /// The times (s) of the scans a throttled localizer uses out of one every 2 s for 300 s.
 fn throttled_scan_times(m: &Arc<PhoneMaps>, gap_s: f64) -> Vec<i64> {
     use crate::event::WifiEntry;
-    let cfg = PhoneConfig { wifi: WifiUse::Throttled, throttled_gap_s: gap_s, ..PhoneConfig::default() };
+    let cfg = PhoneConfig { wifi: WifiMode::Throttled, throttled_gap_s: gap_s, ..PhoneConfig::default() };
     let mut loc = localizer(m, cfg);
     loc.set_position(0, Vec2::new(20.0, 11.5), 0.5);
     let f = &m.wifi.fields()[0];

@@ -15,11 +15,11 @@
 #
 # About a minute on 2 cores for site1/F1 (two folds at a time, maps built once per fold).
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 a="${1?usage: cv-paired.sh \"A settings\" \"B settings\"}"
 b="${2?usage: cv-paired.sh \"A settings\" \"B settings\"}"
 seeds="${SEEDS:-0 1 2 3 4 5}"
-source scripts/cv-common.sh
+source labs/scripts/cv-common.sh
 # runs BIN FOLD SETTINGS...: binary BIN on fold FOLD, each of the settings at each seed in
 # turn (one group each, `--` between groups).
 runs() {

@@ -44,8 +44,11 @@
 //! walk's mean over k filter seeds, the walk's seed + 0, 1000, …, unless a `seed=` setting
 //! fixes one; `scripts/office-paired.sh` pairs two settings walk by walk).
 use lodestone_core::event::SensorEvent;
-use lodestone_core::phone::{PhoneConfig, PhoneMaps, PhoneStats, WifiUse};
-use lodestone_mapping::eval::{StepModel, run_pf, select_step_model, survey_pairs, waypoints_of};
+use lodestone_core::event::waypoints_of;
+use lodestone_core::exec::{Executor, Threads};
+use lodestone_core::gait::track::{StepModel, select_step_model, survey_pairs};
+use lodestone_core::phone::{PhoneConfig, PhoneMaps, PhoneStats, WifiMode};
+use lodestone_labs::run_pf;
 use std::sync::Arc;
 
 fn apply(cfg: &mut PhoneConfig, kv: &str) {
@@ -55,9 +58,9 @@ fn apply(cfg: &mut PhoneConfig, kv: &str) {
         "particles" => cfg.particles = f as usize,
         "wifi" => {
             cfg.wifi = match v {
-                "off" => WifiUse::Off,
-                "throttled" => WifiUse::Throttled,
-                _ => WifiUse::All,
+                "off" => WifiMode::Off,
+                "throttled" => WifiMode::Throttled,
+                _ => WifiMode::All,
             }
         }
         "heading" => cfg.heading_noise_rad = f,
@@ -119,9 +122,9 @@ fn office(args: &[String]) -> anyhow::Result<()> {
             if std::env::var("COVER").is_ok() {
                 // The share of the test walk (truth every 0.5 s) farther than 2 m from the
                 // survey's path (truth every 0.1 s): where the maps had no data.
-                let sv = lodestone_mapping::eval::truth_poses_of(&survey.events);
+                let sv = lodestone_core::event::truth_poses_of(&survey.events);
                 let tv: Vec<_> =
-                    lodestone_mapping::eval::truth_poses_of(&test.events).into_iter().step_by(50).collect();
+                    lodestone_core::event::truth_poses_of(&test.events).into_iter().step_by(50).collect();
                 let far = tv
                     .iter()
                     .filter(|p| sv.iter().step_by(10).all(|q| (p.x_m - q.x_m).hypot(p.y_m - q.y_m) > 2.0))
@@ -131,8 +134,12 @@ fn office(args: &[String]) -> anyhow::Result<()> {
                     100.0 * far as f64 / tv.len().max(1) as f64
                 );
             }
-            let model = lodestone_mapping::eval::calibrate(std::iter::once(survey.events.as_slice()));
-            let build = lodestone_mapping::map::MapBuildOptions { threads: 2, ..Default::default() };
+            let model = lodestone_core::gait::track::fit_step_model(
+                &[survey.events.as_slice()],
+                &lodestone_core::exec::Sequential,
+            )
+            .unwrap_or_default();
+            let build = lodestone_core::bundle::build::MapBuildOptions::default();
             // `ORACLE_MAPS=1` (oracle diagnostic, never a result): the maps built with the
             // test walk beside the survey (the step model stays the survey's).
             let sources: Vec<&[SensorEvent]> = if std::env::var("ORACLE_MAPS").is_ok() {
@@ -140,7 +147,7 @@ fn office(args: &[String]) -> anyhow::Result<()> {
             } else {
                 vec![survey.events.as_slice()]
             };
-            let (maps, report) = lodestone_mapping::map::phone_maps(&sources, &plan, &build).expect("maps");
+            let (maps, report) = lodestone_labs::phone_maps(&sources, &plan, &build, 2).expect("maps");
             println!("seed {seed}: scan correlation {:?}", report.wifi_scan_correlation);
             let maps = Arc::new(maps);
             (seed, test.events, model, maps)
@@ -151,7 +158,7 @@ fn office(args: &[String]) -> anyhow::Result<()> {
     let fseeds: u64 = env_value("FSEEDS").unwrap_or(1u64).max(1);
     for g in groups {
         let mut line = String::new();
-        for wifi in [WifiUse::All, WifiUse::Off] {
+        for wifi in [WifiMode::All, WifiMode::Off] {
             let mut errs = Vec::new();
             for (seed, ev, model, maps) in &walks {
                 let wps = waypoints_of(ev);
@@ -162,7 +169,7 @@ fn office(args: &[String]) -> anyhow::Result<()> {
                 // `PDR=1`: the odometry alone from the first tap (no maps, no walls, no seed).
                 if std::env::var("PDR").is_ok() {
                     let est = wps.first().map_or_else(Vec::new, |w| {
-                        lodestone_mapping::eval::run_odometry(ev, w, model).estimates
+                        lodestone_core::gait::track::dead_reckoning(ev, w, model).estimates
                     });
                     errs.push(walk_mean(&est));
                     continue;
@@ -305,11 +312,11 @@ fn main() -> anyhow::Result<()> {
         sv.len(),
         if validate { "validation split of the surveys" } else { "test walks" }
     );
-    let per: Vec<_> = lodestone_mapping::import::par_map(&sv, threads, |e| survey_pairs(e));
+    let per: Vec<_> = Threads(threads).map(&sv, &|e| survey_pairs(e));
     let model = select_step_model(&per).unwrap_or(StepModel::DEFAULT);
     let refs: Vec<&[SensorEvent]> = sv.iter().map(|v| v.as_slice()).collect();
     // `PATHLOSS=lo,hi` (diagnostic): Wi-Fi maps with a path-loss mean, exponent in [lo, hi].
-    let mut map_cfg = lodestone_mapping::map::MapBuildOptions::default();
+    let mut map_cfg = lodestone_core::bundle::build::MapBuildOptions::default();
     if let Ok(v) = std::env::var("PATHLOSS") {
         let n: Vec<f64> = v.split(',').filter_map(|x| x.parse().ok()).collect();
         anyhow::ensure!(n.len() == 2 && n[0] <= n[1], "PATHLOSS=lo,hi, got {v:?}");
@@ -340,13 +347,13 @@ fn main() -> anyhow::Result<()> {
         map_cfg.wifi.bin_m = v;
     }
     let (mut wifi, mut magnetic, walkable, report) =
-        lodestone_mapping::map::build_all(&refs, &floor.plan, &map_cfg)?;
+        lodestone_labs::build_all(&refs, &floor.plan, &map_cfg, threads)?;
     // `ORACLE_MAPS=w|m|wm` (oracle diagnostic, never a result): the Wi-Fi (w) and/or magnetic
     // (m) maps built with the scored walks among their surveys — how much the maps' errors at
     // the scored walks' places cost (the step model, path prior and ρ stay the surveys').
     if let Ok(which) = std::env::var("ORACLE_MAPS") {
         let all: Vec<&[SensorEvent]> = sv.iter().chain(tv.iter()).map(|v| v.as_slice()).collect();
-        let (w, m, _, _) = lodestone_mapping::map::build_all(&all, &floor.plan, &map_cfg)?;
+        let (w, m, _, _) = lodestone_labs::build_all(&all, &floor.plan, &map_cfg, threads)?;
         if which.contains('w') {
             wifi = w;
         }
@@ -426,19 +433,19 @@ fn main() -> anyhow::Result<()> {
         let mut results: Vec<(Vec<f64>, PhoneStats, f64, Option<f64>)> = Vec::new();
         for _ in 0..repeat {
             let t0 = cpu_time::ProcessTime::now();
-            results = lodestone_mapping::import::par_map(&tv, threads, |ev| {
+            results = Threads(threads).map(&tv, &|ev| {
                 let wps = waypoints_of(ev);
                 let start = if cfg.global { None } else { wps.first() };
                 let mut model = model;
                 if std::env::var("ORACLE").is_ok() {
                     // Diagnostic only: the walk's true heading offset from its own taps.
                     let (mut ss, mut cc) = (0.0, 0.0);
-                    for (d, _) in lodestone_mapping::eval::leg_heading_errors(ev, &model, 4.0) {
+                    for (d, _) in lodestone_labs::leg_heading_errors(ev, &model, 4.0) {
                         ss += d.sin();
                         cc += d.cos();
                     }
                     if ss != 0.0 || cc != 0.0 {
-                        model.calibration.heading_offset_rad -= ss.atan2(cc);
+                        model.heading_offset_rad -= ss.atan2(cc);
                     }
                 }
                 // With `CLOUD=1`, the same run also keeps the cloud at each tap.
@@ -448,7 +455,7 @@ fn main() -> anyhow::Result<()> {
                     Vec::new()
                 };
                 let (est, stats, clouds) =
-                    lodestone_mapping::eval::run_pf_with_clouds(ev, start, &maps, &model, cfg, &snaps);
+                    lodestone_labs::run_pf_with_clouds(ev, start, &maps, &model, cfg, &snaps);
                 // `SHIFT_S=x` scores the estimate x seconds after each tap (diagnostic of the
                 // odometry's timing; never causal, never a result).
                 let shift_ns =
@@ -498,7 +505,7 @@ fn main() -> anyhow::Result<()> {
                     // Diagnostic: each tap's error along and across the leg that ends there
                     // (of the odometry alone with `PDR=1`).
                     let pts = if std::env::var("PDR").is_ok() {
-                        let od = lodestone_mapping::eval::run_odometry(ev, &wps[0], &model).estimates;
+                        let od = lodestone_core::gait::track::dead_reckoning(ev, &wps[0], &model).estimates;
                         lodestone_core::eval::score_at_waypoints(&shifted, &od).0
                     } else {
                         pts.clone()
@@ -525,7 +532,7 @@ fn main() -> anyhow::Result<()> {
                 let dur =
                     (ev.last().map_or(0, |e| e.t_ns()) - ev.first().map_or(0, |e| e.t_ns())) as f64 * 1e-9;
                 if std::env::var("PDR").is_ok() {
-                    let od = lodestone_mapping::eval::run_odometry(ev, &wps[0], &model).estimates;
+                    let od = lodestone_core::gait::track::dead_reckoning(ev, &wps[0], &model).estimates;
                     let (pp, _) = lodestone_core::eval::score_at_waypoints(&shifted, &od);
                     return (pp.iter().map(|p| p.error_m).collect(), stats, dur, None);
                 }
@@ -544,7 +551,7 @@ fn main() -> anyhow::Result<()> {
         if std::env::var("PER_WALK").is_ok() {
             for (i, (r, ev)) in results.iter().zip(&tv).enumerate() {
                 let wps = waypoints_of(ev);
-                let pdr = lodestone_mapping::eval::run_odometry(ev, &wps[0], &model).estimates;
+                let pdr = lodestone_core::gait::track::dead_reckoning(ev, &wps[0], &model).estimates;
                 let (pp, _) = lodestone_core::eval::score_at_waypoints(&wps[1..], &pdr);
                 let f = |v: &[f64]| v.iter().map(|e| format!("{e:.1}")).collect::<Vec<_>>().join(" ");
                 println!(

@@ -8,7 +8,7 @@
 //!     cargo run --release -p lodestone-mapping --example diag_shadow -- ../shared/data/ilc/site1/F1
 use lodestone_core::event::{SensorEvent, Waypoint};
 use lodestone_core::geometry::Vec2;
-use lodestone_mapping::eval::each_wifi_scan;
+use lodestone_labs::each_wifi_scan;
 
 /// Position and walking direction at `t` on the straight legs between the taps.
 fn truth_at(wps: &[Waypoint], t: i64) -> Option<(Vec2, f64)> {
@@ -71,7 +71,7 @@ fn main() -> anyhow::Result<()> {
         if i % 5 == fold { v.push(e) } else { s.push(e) }
     }
     let refs: Vec<&[SensorEvent]> = s.iter().map(|v| v.as_slice()).collect();
-    let (wifi, _, _, _) = lodestone_mapping::map::build_all(&refs, &floor.plan, &Default::default())?;
+    let (wifi, _, _, _) = lodestone_labs::build_all(&refs, &floor.plan, &Default::default(), threads)?;
     let b = floor.plan.bounds();
     let mut nodes = vec![];
     let mut y = b.min.y + 1.0;

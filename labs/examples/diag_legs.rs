@@ -11,8 +11,8 @@
 //! mean cadence with its true speed (legs ≥ 4 m): positive if the cadence carries speed, and
 //! how the walkers move around a tap: the median spread of the accelerometer magnitude over
 //! half-second windows at offsets from each tap (the walks' first and last taps left out).
-use lodestone_core::gait::calibration::Calibration;
-use lodestone_mapping::eval::{StepModel, run_odometry, waypoints_of};
+use lodestone_core::event::waypoints_of;
+use lodestone_core::gait::track::{StepModel, dead_reckoning as run_odometry};
 
 /// One leg: truth distance (m), odometry path length (m), duration (s), mean cadence (Hz).
 struct Leg {
@@ -32,7 +32,7 @@ fn main() -> anyhow::Result<()> {
     let dir = std::path::PathBuf::from(std::env::args().nth(1).expect("floor dir"));
     let threads = lodestone_mapping::import::default_threads();
     let (_floor, _test, surveys) = lodestone_mapping::eval::load_floor_split(&dir, 5, threads)?;
-    let model = StepModel { cadence_weight: 0.0, calibration: Calibration::IDENTITY };
+    let model = StepModel { cadence_weight: 0.0, ..StepModel::DEFAULT };
     let mut residuals: Vec<(f64, f64)> = Vec::new();
     let mut cadence_speed: Vec<(f64, f64)> = Vec::new();
     // Offsets (half seconds) from a tap: the spreads seen there.

@@ -12,7 +12,7 @@
 #
 # About 45 s per round on site1/F1. A benchmark, not a test: CI does not run it.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 rev="${1:?usage: cpu-ab-filter.sh REV [ROUNDS] [settings...]}"
 rounds="${2:-4}"
 shift $(( $# >= 2 ? 2 : 1 ))
@@ -20,7 +20,7 @@ floor="${FLOOR:-../shared/data/ilc/site1/F1}"
 repeat="${REPEAT:-15}"
 [ -d "$floor" ] || { echo "no floor directory at $floor (the public dataset is not here)" >&2; exit 1; }
 (( $(nproc) >= 2 )) && command -v taskset > /dev/null || { echo "needs two cores and taskset" >&2; exit 1; }
-source scripts/ab-build.sh
+source labs/scripts/ab-build.sh
 ab_build "$rev" --example pf_floor
 run() {  # run VERSION CORE [settings...]
   local v="$1" core="$2"

@@ -13,8 +13,8 @@
 #
 # About 2.5 minutes on 2 cores for site1/F1 (two folds at a time, maps built once per fold).
 set -euo pipefail
-cd "$(dirname "$0")/.."
-source scripts/cv-common.sh
+cd "$(dirname "$0")/../.."
+source labs/scripts/cv-common.sh
 for f in 0 1 2 3 4; do
   FOLD=$f "$bin" "$floor" validate seed=0 "$@" -- seed=1 "$@" -- seed=2 "$@" > "$tmp/fold$f" &
   if (( f % 2 == 1 )); then wait; fi

@@ -1,7 +1,7 @@
 //! Diagnostic: how peaked are walking directions on a floor? Histograms (mod 180°, 10° bins) of
 //! the survey legs' true directions (tap to tap, legs ≥ 4 m, length-weighted), the test walks'
 //! legs, and the plan's wall directions.
-use lodestone_mapping::eval::waypoints_of;
+use lodestone_core::event::waypoints_of;
 
 fn hist(items: &[(f64, f64)]) -> Vec<f64> {
     let mut h = vec![0.0; 18];
@@ -44,13 +44,13 @@ fn main() -> anyhow::Result<()> {
     // Odometry leg direction minus the taps' direction, per leg ≥ 4 m with ≥ 2 m of odometry,
     // over the survey and test walks (the step model calibrated on all surveys: a
     // diagnostic, not an evaluation).
-    let per: Vec<_> = surveys.iter().map(|e| lodestone_mapping::eval::survey_pairs(e)).collect();
-    let model = lodestone_mapping::eval::select_step_model(&per)
-        .unwrap_or(lodestone_mapping::eval::StepModel::DEFAULT);
+    let per: Vec<_> = surveys.iter().map(|e| lodestone_core::gait::track::survey_pairs(e)).collect();
+    let model = lodestone_core::gait::track::select_step_model(&per)
+        .unwrap_or(lodestone_core::gait::track::StepModel::DEFAULT);
     let diffs: Vec<f64> = surveys
         .iter()
         .chain(test.iter())
-        .flat_map(|ev| lodestone_mapping::eval::leg_heading_errors(ev, &model, 4.0))
+        .flat_map(|ev| lodestone_labs::leg_heading_errors(ev, &model, 4.0))
         .filter(|&(_, odometry_m)| odometry_m >= 2.0)
         .map(|(d, _)| d.to_degrees())
         .collect();

@@ -16,11 +16,12 @@
 //! out, Gaussian), MINR / TOPK (drop weak readings / keep the K strongest), LOCAL (only cells
 //! within this many metres of the truth: the posterior as a tracking filter sees it),
 //! SURVEY_KEEP=m (maps from every m-th of the other surveys only).
+use lodestone_core::event::waypoints_of;
 use lodestone_core::event::{SensorEvent, Waypoint};
 use lodestone_core::field::survey::Positioning;
 use lodestone_core::field::wifi::{WifiSurvey, scan_correlation};
 use lodestone_core::geometry::Vec2;
-use lodestone_mapping::eval::{each_wifi_scan, waypoints_of};
+use lodestone_labs::each_wifi_scan;
 /// The position at `t` on the straight legs between the taps (`None` outside them).
 fn truth_at(wps: &[Waypoint], t: i64) -> Option<Vec2> {
     let k = wps.partition_point(|w| w.t_ns <= t);
@@ -46,7 +47,7 @@ fn main() -> anyhow::Result<()> {
         s = s.into_iter().step_by(m.max(1)).collect();
     }
     let refs: Vec<&[SensorEvent]> = s.iter().map(|v| v.as_slice()).collect();
-    let (wifi, _, _, _) = lodestone_mapping::map::build_all(&refs, &floor.plan, &Default::default())?;
+    let (wifi, _, _, _) = lodestone_labs::build_all(&refs, &floor.plan, &Default::default(), threads)?;
     let (mut all, mut walk_means, mut after_walk, mut after_scan) = (vec![], vec![], vec![], vec![]);
     for ev in &v {
         let wps = waypoints_of(ev);
@@ -262,12 +263,18 @@ fn main() -> anyhow::Result<()> {
     // them): against the held-out map, and in sample against a map of every survey.
     let survey_of = |walks: &[Vec<SensorEvent>]| {
         let refs: Vec<&[SensorEvent]> = walks.iter().map(|w| w.as_slice()).collect();
-        let tracks = lodestone_mapping::map::position_surveys(&refs, Positioning::Odometry, threads);
+        let tracks = lodestone_core::bundle::build::position_surveys(
+            &refs,
+            Positioning::Odometry,
+            &lodestone_core::exec::Threads(threads),
+            &lodestone_core::exec::Silent,
+        );
         WifiSurvey::from_logs(&refs, &tracks)
     };
     let (held_out, rest) = (survey_of(&v), survey_of(&s));
     let all_refs: Vec<&[SensorEvent]> = s.iter().chain(&v).map(|w| w.as_slice()).collect();
-    let (wifi_all, _, _, _) = lodestone_mapping::map::build_all(&all_refs, &floor.plan, &Default::default())?;
+    let (wifi_all, _, _, _) =
+        lodestone_labs::build_all(&all_refs, &floor.plan, &Default::default(), threads)?;
     let f = |r: Option<f64>| r.map_or("-".to_string(), |r| format!("{r:.3}"));
     println!(
         "scan correlation rho: held out {}, the map's own surveys {}; with a map of every survey: in sample {} (the same walks), {} (the map's other walks)",

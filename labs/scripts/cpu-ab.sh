@@ -12,13 +12,13 @@
 # About 25 s per run on site1/F1 (most of it building the maps): 5 minutes at six runs each.
 # A benchmark, not a test: CI does not run it.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 rev="${1:?usage: cpu-ab.sh REV [RUNS] [WIFI]}"
 runs="${2:-6}"
 wifi="${3:-all}"
 floor="${FLOOR:-../shared/data/ilc/site1/F1}"
 [ -d "$floor" ] || { echo "no floor directory at $floor (the public dataset is not here)" >&2; exit 1; }
-source scripts/ab-build.sh
+source labs/scripts/ab-build.sh
 ab_build "$rev" --bin lodestone
 for i in $(seq 1 "$runs"); do
   for v in old new; do

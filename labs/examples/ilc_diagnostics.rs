@@ -6,8 +6,8 @@
 //!
 //! (`TRACE=<id>` picks the trace of `yaw_vs_os_on_one_trace`, `MAGN=<rad>` its magnetic noise.)
 
+use lodestone_core::gait::track::{StepModel, dead_reckoning as run_odometry};
 use lodestone_core::ilc;
-use lodestone_mapping::eval::{StepModel, run_odometry};
 
 fn heading_vs_os_histogram() {
     let Some(floor) = lodestone_tests::ilc_floor_or_skip("heading_vs_os_histogram") else { return };
@@ -125,7 +125,7 @@ fn yaw_vs_os_on_one_trace() {
 }
 
 fn distance_consistency() {
-    use lodestone_mapping::eval::run_pdr;
+    let run_pdr = lodestone_core::pdr::BaselinePdr::replay;
     let Some(floor) = lodestone_tests::ilc_floor_or_skip("distance") else { return };
     let (mut ours, mut base) = (Vec::new(), Vec::new());
     for p in ilc::list_traces(&floor).unwrap() {
@@ -162,7 +162,7 @@ fn distance_consistency() {
 }
 
 fn step_counts_per_trace() {
-    use lodestone_mapping::eval::run_pdr;
+    let run_pdr = lodestone_core::pdr::BaselinePdr::replay;
     let Some(floor) = lodestone_tests::ilc_floor_or_skip("steps") else { return };
     for p in ilc::list_traces(&floor).unwrap().iter().step_by(4) {
         let t = ilc::read_trace(p).unwrap();

@@ -11,11 +11,11 @@
 #
 # About a minute at the defaults (N=30 walks, FSEEDS=2). A diagnostic, not a test.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 a="${1?usage: office-paired.sh \"A settings\" \"B settings\"}"
 b="${2?usage: office-paired.sh \"A settings\" \"B settings\"}"
 n="${N:-30}"
-cargo build --release -q -p lodestone-mapping --example pf_floor
+cargo build --release -q -p lodestone-labs --example pf_floor
 # shellcheck disable=SC2086 # the settings are word lists
 FSEEDS="${FSEEDS:-2}" target/release/examples/pf_floor office "$n" $a -- $b | grep -v '^seed ' | python3 -c '
 import math, re, statistics, sys

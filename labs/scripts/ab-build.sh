@@ -8,8 +8,8 @@ ab_build() {
   trap 'git worktree remove --force "$tmp/old" 2>/dev/null || true; rm -rf "$tmp"' EXIT
   git worktree add -q --detach "$tmp/old" "$rev"
   echo "building $rev and the working tree" >&2
-  (cd "$tmp/old" && CARGO_TARGET_DIR="$tmp/target-old" cargo build --release -q -p lodestone-mapping "$kind" "$name")
-  cargo build --release -q -p lodestone-mapping "$kind" "$name"
+  (cd "$tmp/old" && CARGO_TARGET_DIR="$tmp/target-old" cargo build --release -q -p "$([ "$kind" = --example ] && echo lodestone-labs || echo lodestone-mapping)" "$kind" "$name")
+  cargo build --release -q -p "$([ "$kind" = --example ] && echo lodestone-labs || echo lodestone-mapping)" "$kind" "$name"
   dir=$([ "$kind" = --example ] && echo release/examples || echo release)
   cp "$tmp/target-old/$dir/$name" "$tmp/$name-old"
   cp "target/$dir/$name" "$tmp/$name-new"

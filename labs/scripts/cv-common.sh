@@ -4,7 +4,7 @@
 # directory, removed on exit).
 floor="${FLOOR:-../shared/data/ilc/site1/F1}"
 [ -d "$floor" ] || { echo "no floor directory at $floor (the public dataset is not here)" >&2; exit 1; }
-cargo build --release -q -p lodestone-mapping --example pf_floor
+cargo build --release -q -p lodestone-labs --example pf_floor
 bin=target/release/examples/pf_floor
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT

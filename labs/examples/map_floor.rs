@@ -2,10 +2,12 @@
 //! (the `eval-floor` split), printing timings, bundle size and map accuracy:
 //!
 //!     cargo run --release -p lodestone-mapping --example map_floor -- ../shared/data/ilc/site1/F1 [linear]
+use lodestone_core::bundle::build::MapBuildOptions;
 use lodestone_core::bundle::{MapBundle, Provenance};
 use lodestone_core::event::SensorEvent;
+use lodestone_core::field::scoring::eval_maps;
 use lodestone_core::field::survey::Positioning;
-use lodestone_mapping::map::{MapBuildOptions, build_maps, eval_maps, print_eval};
+use lodestone_mapping::map::print_eval;
 use std::time::Instant;
 
 fn main() -> anyhow::Result<()> {
@@ -22,7 +24,7 @@ fn main() -> anyhow::Result<()> {
     println!("read {} surveys + {} tests in {:.1} s", sv.len(), tv.len(), t0.elapsed().as_secs_f64());
     let opts = MapBuildOptions { positioning, ..MapBuildOptions::default() };
     let refs: Vec<&[SensorEvent]> = sv.iter().map(|v| v.as_slice()).collect();
-    let (wifi, mag, report) = build_maps(&refs, &floor.plan, &opts)?;
+    let (wifi, mag, _, report) = lodestone_labs::build_all(&refs, &floor.plan, &opts, threads)?;
     println!("{report:?}");
     let bundle = MapBundle {
         plan: floor.plan.clone(),
@@ -35,14 +37,25 @@ fn main() -> anyhow::Result<()> {
     let bytes = bundle.encode();
     println!("bundle {:.2} MB (encode {:.2} s)", bytes.len() as f64 / 1e6, t1.elapsed().as_secs_f64());
     let mut survey_wifi = lodestone_core::field::wifi::WifiSurvey::default();
-    let tracks = lodestone_mapping::map::position_surveys(&refs, positioning, threads);
+    let tracks = lodestone_core::bundle::build::position_surveys(
+        &refs,
+        positioning,
+        &lodestone_core::exec::Threads(threads),
+        &lodestone_core::exec::Silent,
+    );
     for (e, t) in refs.iter().zip(&tracks) {
         if let Some(t) = t {
             survey_wifi.add_log(e, t);
         }
     }
     let trefs: Vec<&[SensorEvent]> = tv.iter().map(|v| v.as_slice()).collect();
-    let r = eval_maps(&bundle.wifi, bundle.magnetic.as_ref(), Some(&survey_wifi), &trefs, threads);
+    let r = eval_maps(
+        &bundle.wifi,
+        bundle.magnetic.as_ref(),
+        Some(&survey_wifi),
+        &trefs,
+        &lodestone_core::exec::Threads(threads),
+    );
     print_eval(&r);
     println!("{}", serde_json::to_string(&r)?);
     println!("total {:.1} s", t0.elapsed().as_secs_f64());

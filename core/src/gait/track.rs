@@ -1,0 +1,206 @@
+//! Dead reckoning over a recorded walk, and the step model fitted on survey walks.
+//!
+//! [`StepModel`] is one floor's (or one walker's) step-length model and calibration: the
+//! cadence weight of the step length, the stride scale and the heading offset of the floor
+//! against magnetic north. It is fitted on survey walks ([`fit_step_model`]), stored in the map
+//! bundle, and read by the localizer, the command line's dead reckoning and the SDK.
+
+use super::calibration::{Calibration, DisplacementPair, fit_similarity};
+use super::{GaitConfig, GaitOdometry, StepEvent};
+use crate::event::{PositionEstimate, SensorEvent, Waypoint, waypoints_of};
+use crate::geometry::Vec2;
+use crate::orientation::OrientationConfig;
+use alloc::vec::Vec;
+use serde::{Deserialize, Serialize};
+
+/// The step-length model and its calibration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepModel {
+    /// How much the step length follows the cadence ([`GaitConfig::cadence_weight`]: 0 a
+    /// constant stride … 1 the walk ratio).
+    pub cadence_weight: f64,
+    /// Factor on every step length (1: the gait model's own stride).
+    pub stride_scale: f64,
+    /// Added to every step heading (rad): magnetic declination plus the plan's rotation
+    /// against magnetic north.
+    pub heading_offset_rad: f64,
+    /// Tap-to-tap displacement pairs the fit used (0: not fitted).
+    #[serde(default)]
+    pub pairs: usize,
+    /// Root-mean-square residual of the fit (m; 0: not fitted).
+    #[serde(default)]
+    pub rms_residual_m: f64,
+}
+
+impl StepModel {
+    /// The uncalibrated walk-ratio model.
+    pub const DEFAULT: StepModel = StepModel {
+        cadence_weight: 1.0,
+        stride_scale: 1.0,
+        heading_offset_rad: 0.0,
+        pairs: 0,
+        rms_residual_m: 0.0,
+    };
+
+    /// The model of cadence weight `cadence_weight` with the fitted similarity `fit`.
+    pub fn from_fit(cadence_weight: f64, fit: &Calibration) -> StepModel {
+        StepModel {
+            cadence_weight,
+            stride_scale: fit.scale,
+            heading_offset_rad: fit.heading_offset_rad,
+            pairs: fit.pairs,
+            rms_residual_m: fit.rms_residual_m,
+        }
+    }
+
+    /// The stride scale and heading offset as a similarity applied to displacements.
+    pub fn calibration(&self) -> Calibration {
+        Calibration {
+            scale: self.stride_scale,
+            heading_offset_rad: self.heading_offset_rad,
+            pairs: self.pairs,
+            rms_residual_m: self.rms_residual_m,
+        }
+    }
+
+    /// The gait odometry's settings for this model (the defaults but the cadence weight).
+    pub fn gait(&self) -> GaitConfig {
+        GaitConfig { cadence_weight: self.cadence_weight, ..GaitConfig::default() }
+    }
+
+    /// The same cadence weight, uncalibrated.
+    fn uncalibrated(&self) -> StepModel {
+        StepModel { cadence_weight: self.cadence_weight, ..StepModel::DEFAULT }
+    }
+}
+
+impl Default for StepModel {
+    fn default() -> Self {
+        StepModel::DEFAULT
+    }
+}
+
+/// Step-length models tried by [`fit_step_model`] (cadence weights).
+pub const CADENCE_WEIGHTS: [f64; 3] = [0.0, 0.5, 1.0];
+
+/// Robust scale of the similarity fit's residuals (m, [`fit_similarity`]'s Cauchy weights).
+const FIT_SCALE_M: f64 = 3.0;
+
+/// What [`dead_reckoning`] produced.
+#[derive(Debug, Clone, Default)]
+pub struct OdometryTrack {
+    /// One at the start, then one per step.
+    pub estimates: Vec<PositionEstimate>,
+    /// The steps themselves, before the calibration.
+    pub steps: Vec<StepEvent>,
+    /// Per step: the walking heading minus the OS rotation vector's device-y heading (rad).
+    pub os_heading_diff_rad: Vec<f64>,
+}
+
+/// Dead reckoning with the gait odometry from `start` (position known), every step corrected
+/// by `model`'s calibration. Steps up to the start's time only train the odometry.
+pub fn dead_reckoning(events: &[SensorEvent], start: &Waypoint, model: &StepModel) -> OdometryTrack {
+    let cal = model.calibration();
+    let mut odo = GaitOdometry::new(model.gait(), OrientationConfig::default());
+    let mut pos = Vec2::new(start.x_m, start.y_m);
+    let mut track = OdometryTrack {
+        estimates: alloc::vec![PositionEstimate {
+            t_ns: start.t_ns,
+            x_m: pos.x,
+            y_m: pos.y,
+            floor: None,
+            heading_world_rad: None,
+            accuracy_m: 1.0,
+            confidence: 0.0,
+        }],
+        steps: Vec::new(),
+        os_heading_diff_rad: Vec::new(),
+    };
+    let mut os_heading = None;
+    let mut travelled = 0.0;
+    for ev in events {
+        if let SensorEvent::RotationVector(r) = ev {
+            os_heading = crate::pdr::device_y_heading(r.quaternion_wxyz());
+        }
+        let Some(step) = odo.push(ev) else { continue };
+        if step.t_ns <= start.t_ns {
+            continue;
+        }
+        if let Some(h) = os_heading {
+            track.os_heading_diff_rad.push(crate::math::wrap_angle(step.heading_world_rad - h));
+        }
+        track.steps.push(step);
+        let d = cal.apply(step_vector(&step));
+        pos = pos + d;
+        travelled += step.length_m * cal.scale;
+        track.estimates.push(PositionEstimate {
+            t_ns: step.t_ns,
+            x_m: pos.x,
+            y_m: pos.y,
+            floor: None,
+            heading_world_rad: Some(crate::math::wrap_angle(step.heading_world_rad + cal.heading_offset_rad)),
+            // Dead reckoning drifts: a few percent of the distance walked.
+            accuracy_m: 1.0 + 0.05 * travelled,
+            confidence: step.confidence,
+        });
+    }
+    track
+}
+
+/// A step's displacement (m, world frame, uncalibrated).
+fn step_vector(s: &StepEvent) -> Vec2 {
+    Vec2::new(
+        s.length_m * crate::math::cos(s.heading_world_rad),
+        s.length_m * crate::math::sin(s.heading_world_rad),
+    )
+}
+
+/// Odometry-versus-truth displacement pairs between consecutive waypoints of one walk, with
+/// `model`'s cadence weight and no calibration.
+pub fn displacement_pairs(events: &[SensorEvent], model: &StepModel) -> Vec<DisplacementPair> {
+    let wps = waypoints_of(events);
+    let Some(first) = wps.first() else { return Vec::new() };
+    let track = dead_reckoning(events, first, &model.uncalibrated());
+    wps.windows(2)
+        .map(|w| {
+            let odometry = track
+                .steps
+                .iter()
+                .filter(|s| s.t_ns > w[0].t_ns && s.t_ns <= w[1].t_ns)
+                .fold(Vec2::default(), |acc, s| acc + step_vector(s));
+            DisplacementPair { odometry, truth: Vec2::new(w[1].x_m - w[0].x_m, w[1].y_m - w[0].y_m) }
+        })
+        .collect()
+}
+
+/// One survey's displacement pairs for each of [`CADENCE_WEIGHTS`].
+pub fn survey_pairs(events: &[SensorEvent]) -> Vec<Vec<DisplacementPair>> {
+    CADENCE_WEIGHTS
+        .iter()
+        .map(|&a| displacement_pairs(events, &StepModel { cadence_weight: a, ..StepModel::DEFAULT }))
+        .collect()
+}
+
+/// The step model with the smallest robust residual over all surveys' pairs (indexed
+/// `[survey][cadence weight]`, as [`survey_pairs`] gives them); `None` when no weight has a
+/// usable pair.
+pub fn select_step_model(per_survey: &[Vec<Vec<DisplacementPair>>]) -> Option<StepModel> {
+    CADENCE_WEIGHTS
+        .iter()
+        .enumerate()
+        .filter_map(|(i, &a)| {
+            let pairs: Vec<DisplacementPair> =
+                per_survey.iter().flat_map(|s| s.get(i).into_iter().flatten().copied()).collect();
+            fit_similarity(&pairs, FIT_SCALE_M).map(|fit| StepModel::from_fit(a, &fit))
+        })
+        .min_by(|x, y| x.rms_residual_m.total_cmp(&y.rms_residual_m))
+}
+
+/// Fits the step model on survey walks (each with its taps): for each cadence weight the
+/// similarity (stride scale, heading offset) of the tap-to-tap displacements, keeping the
+/// weight with the smallest robust residual. `None` when no survey has two taps with a step
+/// between them.
+pub fn fit_step_model<E: crate::exec::Executor>(surveys: &[&[SensorEvent]], exec: &E) -> Option<StepModel> {
+    let per_survey = exec.map(surveys, &|e| survey_pairs(e));
+    select_step_model(&per_survey)
+}

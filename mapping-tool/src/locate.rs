@@ -1,0 +1,84 @@
+//! `lodestone locate`: a log localized with a map bundle, the estimates written to a log.
+
+use crate::map::read_bundle;
+use anyhow::{Context, Result};
+use lodestone_core::event::{SensorEvent, waypoints_of};
+use lodestone_core::phone::PhoneMaps;
+use lodestone_core::phone::replay::{Replay, replay};
+use serde::Serialize;
+use std::path::Path;
+use std::sync::Arc;
+
+/// Options of `lodestone locate`.
+#[derive(Debug, Clone)]
+pub struct LocateOptions {
+    /// Start at the log's first waypoint (tracking) instead of globally.
+    pub start_at_waypoint: bool,
+    pub config: lodestone_core::phone::PhoneConfig,
+}
+
+/// What `locate` did.
+#[derive(Debug, Clone, Serialize)]
+pub struct LocateReport {
+    pub estimates: usize,
+    pub steps: u64,
+    pub scans_used: u64,
+    pub scans_throttled: u64,
+    pub unknown_bssids: u64,
+    /// Times every particle died and the filter re-initialised around its last estimate.
+    pub recoveries: u64,
+    pub injections: u64,
+    pub cpu_s: f64,
+}
+
+/// `lodestone locate`: runs the particle filter over a log with a map bundle and writes the
+/// estimates (`/estimate/pose`) to an MCAP log.
+pub fn locate(bundle_path: &Path, log_path: &Path, out: &Path, opts: &LocateOptions) -> Result<LocateReport> {
+    let bundle = read_bundle(bundle_path)?;
+    let (log, err) = lodestone_core::log::read_log_recovering(log_path)
+        .with_context(|| format!("reading {}", log_path.display()))?;
+    if let Some(e) = err {
+        eprintln!("warning: {}: {e} (using the {} messages before it)", log_path.display(), log.events.len());
+    }
+    let waypoints = waypoints_of(&log.events);
+    let start = if opts.start_at_waypoint {
+        Some(*waypoints.first().ok_or_else(|| {
+            anyhow::anyhow!("--start waypoint: {} has no /truth/waypoint", log_path.display())
+        })?)
+    } else {
+        None
+    };
+    // The step model the phone SDK builds its localizer with from a bundle.
+    let model = bundle.provenance.step_model.unwrap_or_default();
+    let maps = Arc::new(PhoneMaps::from_bundle(bundle));
+    let cpu = cpu_time::ThreadTime::now();
+    let Replay { estimates, stats, .. } =
+        replay(&log.events, start.as_ref(), &maps, &model, opts.config, &[]);
+    let cpu_s = cpu.elapsed().as_secs_f64();
+    // The estimates keep the sensor log's time base and floor.
+    let meta = match &log.meta {
+        Some(m) => {
+            let mut e = lodestone_core::log::LogMeta::new(m.device.clone(), "lodestone locate", m.time_base);
+            e.floor_id = m.floor_id.clone();
+            e
+        }
+        None => lodestone_core::log::LogMeta::new(
+            "unknown",
+            "lodestone locate",
+            lodestone_core::log::TimeBase::Simulation,
+        ),
+    };
+    let events: Vec<SensorEvent> = estimates.iter().map(|e| SensorEvent::Estimate(*e)).collect();
+    lodestone_core::log::write_log(out, &meta, &events)
+        .with_context(|| format!("writing {}", out.display()))?;
+    Ok(LocateReport {
+        estimates: estimates.len(),
+        steps: stats.steps,
+        scans_used: stats.scans_used,
+        scans_throttled: stats.scans_throttled,
+        unknown_bssids: stats.unknown_bssids,
+        recoveries: stats.recoveries,
+        injections: stats.injections,
+        cpu_s,
+    })
+}
