@@ -51,57 +51,15 @@ use lodestone_core::phone::{PhoneConfig, PhoneMaps, PhoneStats, WifiMode};
 use lodestone_labs::run_pf;
 use std::sync::Arc;
 
+/// Sets one `NAME=VALUE` of the localizer's settings: NAME a field of `PhoneConfig` (as in a
+/// `--config` file), VALUE JSON (a bare word is taken as a string). Unknown names and values
+/// of the wrong type stop the study with the reason.
 fn apply(cfg: &mut PhoneConfig, kv: &str) {
     let (k, v) = kv.split_once('=').expect("NAME=VALUE");
-    let f: f64 = v.parse().unwrap_or(0.0);
-    match k {
-        "particles" => cfg.particles = f as usize,
-        "wifi" => {
-            cfg.wifi = match v {
-                "off" => WifiMode::Off,
-                "throttled" => WifiMode::Throttled,
-                _ => WifiMode::All,
-            }
-        }
-        "heading" => cfg.heading_noise_rad = f,
-        "length" => cfg.length_noise = f,
-        "xy" => cfg.xy_noise_m = f,
-        "bias_walk" => cfg.bias_walk_rad = f,
-        "bias_init" => cfg.bias_init_rad = f,
-        "scale_walk" => cfg.scale_walk = f,
-        "scale_init" => cfg.scale_init = f,
-        "soft" => cfg.soft_wall_penalty = f,
-        "offpath" => cfg.off_path_penalty = f,
-        "openpath" => cfg.open_space_penalty = f,
-        "nu" => cfg.wifi_nu = f,
-        "extra" => cfg.wifi_extra_var_db2 = f,
-        "rho" => cfg.wifi_correlation = Some(f),
-        "nondet" => cfg.use_nondetections = f != 0.0,
-        "decl" => cfg.declination_gain = f,
-        "mag" => cfg.magnitude_temper = f,
-        "global" => cfg.global = f != 0.0,
-        "inject" => cfg.inject_when_tracking = f != 0.0,
-        "inject_r" => cfg.injection_radius_m = f,
-        "settle" => cfg.global_settle_confidence = f,
-        "inject_at" => cfg.injection_threshold = f,
-        "rough_h" => cfg.roughen_heading_rad = f,
-        "rough_m" => cfg.roughen_m = f,
-        "radius" => cfg.cluster_radius_m = f,
-        "seed" => cfg.seed = f as u64,
-        "wcell" => cfg.wifi_cell_m = f,
-        "bilinear" => cfg.wifi_bilinear = f != 0.0,
-        "dir_w" => cfg.direction_weight = f,
-        "dir_sigma" => cfg.direction_kernel_rad = f,
-        "dir_t" => cfg.direction_temper = f,
-        "straight_tol" => cfg.straight_tolerance_rad = f,
-        "straight_n" => cfg.straight_window = f as usize,
-        "steps" => cfg.steps_per_update = f as usize,
-        "tilt" => cfg.tilt_noise = f,
-        "gap" => cfg.throttled_gap_s = f,
-        "start_sigma" => cfg.start_sigma_m = f,
-        "lead" => cfg.wifi_lead_s = f,
-        _ => panic!("unknown setting {k}"),
-    }
+    let mut json = serde_json::to_value(*cfg).expect("settings as JSON");
+    let value = serde_json::from_str(v).unwrap_or_else(|_| serde_json::Value::String(v.to_string()));
+    json[k] = value;
+    *cfg = serde_json::from_value(json).unwrap_or_else(|e| panic!("setting {kv}: {e}"));
 }
 
 /// `pf_floor office N [NAME=VALUE… [-- …]]`: the demo's office walks of seeds 1..=N (survey

@@ -17,7 +17,7 @@ use lodestone_core::ilc;
 use lodestone_core::log::read_log;
 use lodestone_core::pdr::BaselinePdr;
 use lodestone_core::phone::replay::replay;
-use lodestone_core::phone::{PhoneMaps, WifiMode};
+use lodestone_core::phone::{PhoneConfig, PhoneMaps, WifiMode};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -138,11 +138,10 @@ pub struct FloorEvalOptions {
     pub test_every: usize,
     pub method: Method,
     pub start: Start,
-    pub wifi: WifiMode,
-    pub seed: u64,
     pub threads: usize,
-    /// Particles of `--method pf`.
-    pub particles: usize,
+    /// The localizer's settings of `--method pf` (its Wi-Fi mode and seed are reported for
+    /// every method).
+    pub config: PhoneConfig,
 }
 
 /// One test walk's result.
@@ -372,8 +371,8 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
         floor: floor.plan.floor_id.clone(),
         method: opts.method,
         start: opts.start,
-        wifi: opts.wifi,
-        seed: opts.seed,
+        wifi: opts.config.wifi,
+        seed: opts.config.seed,
         test_every: opts.test_every,
         traces: per_trace.len(),
         surveys: surveys.len(),
@@ -401,16 +400,6 @@ pub fn eval_floor(opts: &FloorEvalOptions) -> Result<(FloorEval, FloorPlan)> {
     Ok((report, floor.plan))
 }
 
-/// The localizer's settings for `eval-floor`'s options.
-pub fn pf_config(opts: &FloorEvalOptions) -> lodestone_core::phone::PhoneConfig {
-    lodestone_core::phone::PhoneConfig {
-        particles: opts.particles.max(1),
-        seed: opts.seed,
-        wifi: opts.wifi,
-        ..lodestone_core::phone::PhoneConfig::default()
-    }
-}
-
 fn evaluate_trace(
     path: &Path,
     opts: &FloorEvalOptions,
@@ -433,7 +422,14 @@ fn evaluate_trace(
             let Some(maps) = maps else { bail!("no maps for the particle filter") };
             let start = (opts.start == Start::Waypoint).then_some(first);
             let times: Vec<TimeNs> = waypoints.iter().map(|w| w.t_ns).collect();
-            let r = replay(&trace.events, start, maps, model, pf_config(opts), &times);
+            let r = replay(
+                &trace.events,
+                start,
+                maps,
+                model,
+                PhoneConfig { particles: opts.config.particles.max(1), ..opts.config },
+                &times,
+            );
             clouds = r.clouds;
             (r.estimates, Vec::new())
         }

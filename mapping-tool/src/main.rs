@@ -3,7 +3,7 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use lodestone_core::field::survey::Positioning;
-use lodestone_core::phone::WifiMode;
+use lodestone_core::phone::{PhoneConfig, WifiMode};
 use lodestone_core::sim::SimConfig;
 use lodestone_mapping::eval::{self, FloorEvalOptions, Method, Start};
 use lodestone_mapping::simulate::{self, CarryArg};
@@ -90,20 +90,32 @@ enum Command {
     Log(LogCmd),
     /// Localize a log with a map bundle (particle filter); estimates go to an MCAP log.
     Locate {
+        /// The floor's map bundle (`map build`).
         #[arg(long)]
         map: PathBuf,
+        /// The sensor log to localize.
         #[arg(long)]
         log: PathBuf,
+        /// Where the estimates go (an MCAP log of /estimate/pose).
         #[arg(long)]
         out: PathBuf,
+        /// Start at the log's first waypoint (heading unknown) or with no position.
         #[arg(long, value_enum, default_value_t = Start::Waypoint)]
         start: Start,
-        #[arg(long, default_value = "all", value_parser = wifi_parser())]
-        wifi: WifiMode,
-        #[arg(long, default_value_t = 1000)]
-        particles: usize,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
+        /// Which Wi-Fi scans to use [default: all, or the configuration's].
+        #[arg(long, value_parser = wifi_parser())]
+        wifi: Option<WifiMode>,
+        /// Particles of the filter [default: 1000, or the configuration's].
+        #[arg(long)]
+        particles: Option<usize>,
+        /// Seed of every random draw [default: 0, or the configuration's].
+        #[arg(long)]
+        seed: Option<u64>,
+        /// The localizer's settings as JSON (the fields of `PhoneConfig`, each optional;
+        /// unknown fields are refused). `--wifi`, `--particles` and `--seed` override it.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Write the run's counters here as JSON.
         #[arg(long)]
         json: Option<PathBuf>,
     },
@@ -133,10 +145,17 @@ enum Command {
         method: Method,
         #[arg(long, value_enum, default_value_t = Start::Waypoint)]
         start: Start,
-        #[arg(long, default_value = "all", value_parser = wifi_parser())]
-        wifi: WifiMode,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
+        /// Which Wi-Fi scans to use [default: all, or the configuration's].
+        #[arg(long, value_parser = wifi_parser())]
+        wifi: Option<WifiMode>,
+        /// Seed of every random draw [default: 0, or the configuration's].
+        #[arg(long)]
+        seed: Option<u64>,
+        /// The localizer's settings as JSON (the fields of `PhoneConfig`, each optional;
+        /// unknown fields are refused). `--wifi`, `--particles` and `--seed` override it.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Write machine-readable results here.
         #[arg(long)]
         json: Option<PathBuf>,
         /// Draw each test walk's estimate against its waypoints on the plan (SVG).
@@ -145,9 +164,9 @@ enum Command {
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
-        /// Particles of `--method pf`.
-        #[arg(long, default_value_t = 1000)]
-        particles: usize,
+        /// Particles of `--method pf` [default: 1000, or the configuration's].
+        #[arg(long)]
+        particles: Option<usize>,
     },
 }
 
@@ -264,20 +283,11 @@ fn main() -> Result<()> {
                 write_json(&j, &r)?;
             }
         }
-        Command::Locate { map: bundle, log, out, start, wifi, particles, seed, json } => {
-            let opts = FloorEvalOptions {
-                floor_dir: PathBuf::new(),
-                test_every: 1,
-                method: Method::Pf,
-                start,
-                wifi,
-                seed,
-                threads: 1,
-                particles,
-            };
+        Command::Locate { map: bundle, log, out, start, wifi, particles, seed, config, json } => {
+            let config = phone_config(config.as_deref(), wifi, particles, seed)?;
             let lo = locate::LocateOptions {
                 start_at_waypoint: start == Start::Waypoint,
-                config: eval::pf_config(&opts),
+                config: PhoneConfig { particles: config.particles.max(1), ..config },
             };
             let r = locate::locate(&bundle, &log, &out, &lo)?;
             println!(
@@ -386,6 +396,7 @@ fn main() -> Result<()> {
             start,
             wifi,
             seed,
+            config,
             json,
             plots,
             threads,
@@ -396,10 +407,8 @@ fn main() -> Result<()> {
                 test_every,
                 method,
                 start,
-                wifi,
-                seed,
                 threads: threads.unwrap_or_else(import::default_threads),
-                particles,
+                config: phone_config(config.as_deref(), wifi, particles, seed)?,
             };
             let (r, plan) = eval::eval_floor(&opts)?;
             eval::print_floor_eval(&r);
@@ -440,4 +449,26 @@ fn wifi_parser() -> impl clap::builder::TypedValueParser<Value = WifiMode> {
         PossibleValue::new("off").help("No Wi-Fi"),
     ])
     .map(|s| s.parse::<WifiMode>().unwrap_or_default())
+}
+
+/// The localizer's settings: the configuration file's (the defaults without one), then the
+/// options given on the command line.
+fn phone_config(
+    path: Option<&std::path::Path>,
+    wifi: Option<WifiMode>,
+    particles: Option<usize>,
+    seed: Option<u64>,
+) -> Result<PhoneConfig> {
+    let mut cfg = match path {
+        None => PhoneConfig::default(),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            serde_json::from_str(&text)
+                .with_context(|| format!("{}: not a localizer configuration", p.display()))?
+        }
+    };
+    cfg.wifi = wifi.unwrap_or(cfg.wifi);
+    cfg.particles = particles.unwrap_or(cfg.particles);
+    cfg.seed = seed.unwrap_or(cfg.seed);
+    Ok(cfg)
 }

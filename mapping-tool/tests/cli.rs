@@ -91,6 +91,41 @@ fn eval_floor_writes_contract_json_and_plots() {
     assert!(svg.starts_with("<svg") && svg.contains("polyline"));
 }
 
+/// `--config FILE`: a file's settings reach the localizer (its seed and Wi-Fi mode are
+/// reported), options on the command line override it, and a mistyped field or a malformed
+/// file is refused with the file's name and the field's.
+#[test]
+fn eval_floor_reads_a_configuration_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("localizer.json");
+    std::fs::write(&cfg, r#"{"seed": 7, "wifi": "throttled", "particles": 200}"#).unwrap();
+    let run = |extra: &[&str]| {
+        let json = dir.path().join("out.json");
+        run_ok(
+            lodestone()
+                .arg("eval-floor")
+                .arg(mini_floor())
+                .args(["--test-every", "2", "--method", "pf", "--config"])
+                .arg(&cfg)
+                .args(extra)
+                .arg("--json")
+                .arg(&json),
+        );
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+        (v["seed"].clone(), v["wifi"].clone())
+    };
+    assert_eq!(run(&[]), (serde_json::json!(7), serde_json::json!("throttled")));
+    assert_eq!(run(&["--seed", "3", "--wifi", "off"]), (serde_json::json!(3), serde_json::json!("off")));
+    std::fs::write(&cfg, r#"{"particle": 200}"#).unwrap();
+    let out = lodestone().arg("eval-floor").arg(mini_floor()).arg("--config").arg(&cfg).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("localizer.json") && err.contains("unknown field `particle`"), "{err}");
+    std::fs::write(&cfg, "{").unwrap();
+    let out = lodestone().arg("eval-floor").arg(mini_floor()).arg("--config").arg(&cfg).output().unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("localizer.json"));
+}
+
 #[test]
 fn bad_arguments_fail_with_a_message() {
     let out =

@@ -46,10 +46,8 @@ fn eval_floor_on_the_exact_fixture_walks_is_accurate() {
         test_every: 1,
         method: Method::Baseline,
         start: Start::Waypoint,
-        wifi: WifiMode::Off,
-        seed: 1,
         threads: 1,
-        particles: 1000,
+        config: lodestone_core::phone::PhoneConfig { wifi: WifiMode::Off, seed: 1, ..Default::default() },
     };
     let (r, _) = eval_floor(&opts).unwrap();
     assert_eq!((r.traces, r.surveys), (2, 0));

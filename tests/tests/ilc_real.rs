@@ -15,10 +15,8 @@ fn protocol(floor_dir: std::path::PathBuf, method: Method) -> FloorEvalOptions {
         test_every: 5,
         method,
         start: Start::Waypoint,
-        wifi: WifiMode::All,
-        seed: 0,
         threads: 2,
-        particles: 1000,
+        config: lodestone_core::phone::PhoneConfig::default(),
     }
 }
 

@@ -1,8 +1,10 @@
 //! 2-D geometry in a floor's metric frame: points, segments, polygons, and the floor plan.
 
+mod clearance;
 mod floorplan;
 mod grid;
 
+pub use clearance::Clearance;
 pub(crate) use floorplan::WallContacts;
 pub use floorplan::{Area, FloorPlan, FloorPlanError, Wall, WallKind};
 pub use grid::WallIndex;

@@ -1,11 +1,16 @@
 //! The localizer on simulated walks in the office: a survey builds the maps, another walk in
 //! the same building is tracked.
 
+use super::motion::*;
+use super::wifi::*;
 use super::*;
 use crate::eval::score_at_waypoints;
+use crate::filter::particle::FilterRng;
 use crate::gait::track::StepModel;
+use crate::geometry::{Clearance, FloorPlan};
 use crate::sim::office::office_plan;
 use crate::sim::{SimConfig, simulate};
+use rand::RngExt;
 
 fn maps(seed: u64) -> Arc<PhoneMaps> {
     let plan = office_plan();
@@ -272,29 +277,34 @@ fn wall_direction_prior_peaks_along_the_walls() {
 #[test]
 fn injection_draws_stay_within_the_search_radius() {
     let m = maps(1);
-    let mut loc = localizer(&m, PhoneConfig::default());
+    let cfg = PhoneConfig::default();
+    let loc = localizer(&m, cfg);
+    let rho = loc.scan_correlation();
+    let mut rng = <FilterRng as rand::SeedableRng>::seed_from_u64(5);
+    let mut draw = |n: usize, near: Option<(Vec2, f64)>, readings: &[wifi::Reading]| {
+        super::start::sample_from_wifi(&m, &cfg, rho, &mut rng, readings, n, near)
+    };
     let truth = Vec2::new(30.0, 11.5);
     let readings: Vec<(usize, f64, TimeNs)> = (0..m.wifi.fields().len().min(8))
         .map(|k| (k, m.wifi.fields()[k].predict(truth).mean_dbm, 0))
         .collect();
     let centre = Vec2::new(10.0, 11.5);
-    let near = loc.sample_from_wifi(&readings, 300, Some((centre, 6.0)));
+    let near = draw(300, Some((centre, 6.0)), &readings);
     assert_eq!(near.len(), 300);
     // Candidates lie within 6 m; each draw adds a 0.5 m (σ) jitter.
     let far = near.iter().map(|q| q.p.distance(centre)).fold(0.0, f64::max);
     assert!(far < 6.0 + 3.0, "{far:.2} m from the centre");
     // Without the radius the draws follow the readings to their true place, 20 m away.
-    let free = loc.sample_from_wifi(&readings, 300, None);
+    let free = draw(300, None, &readings);
     let mean = free.iter().fold(Vec2::default(), |a, q| a + q.p) * (1.0 / free.len() as f64);
     assert!(mean.distance(truth) < mean.distance(centre), "{mean:?}");
-    assert!(loc.sample_from_wifi(&readings, 300, Some((Vec2::new(1e4, 1e4), 5.0))).is_empty());
+    assert!(draw(300, Some((Vec2::new(1e4, 1e4), 5.0)), &readings).is_empty());
 }
 
 /// Where recovery injects: near the estimate when tracking; in global mode over the whole
 /// floor until the estimate holds the settling share of the cloud, then near it.
 #[test]
 fn global_injection_searches_near_a_confident_estimate_only() {
-    let m = maps(1);
     let estimate = |confidence: f64| PositionEstimate {
         t_ns: 0,
         x_m: 12.0,
@@ -304,11 +314,7 @@ fn global_injection_searches_near_a_confident_estimate_only() {
         accuracy_m: 2.0,
         confidence,
     };
-    let area = |cfg: PhoneConfig, last: Option<PositionEstimate>| {
-        let mut loc = localizer(&m, cfg);
-        loc.last = last;
-        loc.injection_area()
-    };
+    let area = |cfg: PhoneConfig, last: Option<PositionEstimate>| super::start::injection_area(&cfg, last);
     let near = Some((Vec2::new(12.0, 8.0), 5.0));
     let tracking = PhoneConfig { injection_radius_m: 5.0, ..PhoneConfig::default() };
     let global = PhoneConfig { global: true, global_settle_confidence: 0.5, ..tracking };
@@ -377,7 +383,7 @@ fn lattice_look_ups_are_the_fields_predictions_bit_for_bit() {
         let pos: Vec<Vec2> = (0..300)
             .map(|_| centre + Vec2::new(rng.random_range(-9.0..9.0), rng.random_range(-9.0..9.0)))
             .collect();
-        let points = if round % 4 == 3 { pos } else { Cells::of(&pos, 2.0, false).centres };
+        let points = if round % 4 == 3 { pos } else { Cells::of(&pos, 2.0).centres };
         lattice.of(&points);
         for f in maps.wifi.fields().iter().step_by(3) {
             let mut got = Vec::new();
@@ -594,35 +600,28 @@ fn chunked_scan_loglik_matches_the_per_reading_sum() {
 #[test]
 fn floor_key_is_the_floor_saturating() {
     for x in [0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 2.999_999, -2.000_001, 1e15 + 0.5, -1e15 - 0.5, 9e18, -9e18] {
-        assert_eq!(super::floor_key(x), crate::math::floor(x) as i64, "{x}");
+        assert_eq!(floor_key(x), crate::math::floor(x) as i64, "{x}");
     }
-    assert_eq!(super::floor_key(1e300), i64::MAX);
-    assert_eq!(super::floor_key(-1e300), i64::MIN);
-    assert_eq!(super::floor_key(f64::NAN), 0);
+    assert_eq!(floor_key(1e300), i64::MAX);
+    assert_eq!(floor_key(-1e300), i64::MIN);
+    assert_eq!(floor_key(f64::NAN), 0);
 }
 
 /// Absurd particle positions (corrupt input) give cells, not a panic: saturated keys take the
 /// sparse index.
 #[test]
 fn cells_of_absurd_positions_do_not_panic() {
-    for bilinear in [true, false] {
-        for x in [1e300, -1e300, f64::NAN, 9.2e18] {
-            let pos = [Vec2::new(x, x), Vec2::new(x, 3.0), Vec2::new(1.0, 1.0)];
-            let c = Cells::of(&pos, 2.0, bilinear);
-            assert_eq!(c.node.len(), 3);
-            assert_eq!(c.corners.len(), if bilinear { 3 } else { 0 });
-            let single = Cells::of(&pos[..1], 2.0, bilinear);
-            let n = single.centres.len();
-            assert!((single.node[0] as usize) < n);
-            assert!(single.corners.iter().flat_map(|c| c.0).all(|i| (i as usize) < n));
-        }
+    for x in [1e300, -1e300, f64::NAN, 9.2e18] {
+        let pos = [Vec2::new(x, x), Vec2::new(x, 3.0), Vec2::new(1.0, 1.0)];
+        let c = Cells::of(&pos, 2.0);
+        assert_eq!(c.node.len(), 3);
+        let single = Cells::of(&pos[..1], 2.0);
+        assert!((single.node[0] as usize) < single.centres.len());
     }
 }
 
-/// A scan's per-node values reach each particle as its cell centre's value (nearest) or as
-/// the bilinear interpolation between the four nodes around it, which reproduces a linear
-/// function exactly; the dense index and the sparse one (a cloud too wide for the dense box)
-/// give every particle the same value.
+/// A scan's per-node values reach each particle as its cell centre's value; the dense index
+/// and the sparse one (a cloud too wide for the dense box) give every particle the same value.
 #[test]
 fn cells_spread_node_values_to_particles() {
     let f = |p: Vec2| 3.0 + 0.25 * p.x - 0.5 * p.y;
@@ -636,20 +635,14 @@ fn cells_spread_node_values_to_particles() {
     // The same points with one far outlier: the bounding box is too big for the dense index.
     let mut wide = near.clone();
     wide.push(Vec2::new(4.0e6, 4.0e6));
-    for bilinear in [false, true] {
-        for pos in [&near, &wide] {
-            let cells = Cells::of(pos, 2.0, bilinear);
-            let per_node: Vec<f64> = cells.centres.iter().map(|&c| f(c)).collect();
-            let mut ll = alloc::vec![1.0; pos.len()];
-            cells.spread(&per_node, &mut ll);
-            for (p, l) in pos.iter().zip(&ll).take(near.len()) {
-                let want = if bilinear {
-                    f(*p)
-                } else {
-                    f(Vec2::new((p.x / 2.0).floor() * 2.0 + 1.0, (p.y / 2.0).floor() * 2.0 + 1.0))
-                };
-                assert!((l - 1.0 - want).abs() < 1e-9, "bilinear {bilinear}: {p:?} {l} vs {}", want + 1.0);
-            }
+    for pos in [&near, &wide] {
+        let cells = Cells::of(pos, 2.0);
+        let per_node: Vec<f64> = cells.centres.iter().map(|&c| f(c)).collect();
+        let mut ll = alloc::vec![1.0; pos.len()];
+        cells.spread(&per_node, &mut ll);
+        for (p, l) in pos.iter().zip(&ll).take(near.len()) {
+            let want = f(Vec2::new((p.x / 2.0).floor() * 2.0 + 1.0, (p.y / 2.0).floor() * 2.0 + 1.0));
+            assert!((l - 1.0 - want).abs() < 1e-9, "{p:?} {l} vs {}", want + 1.0);
         }
     }
 }
@@ -675,7 +668,7 @@ fn cells_of_the_usual_cloud_match_the_general_index() {
                 Vec2::new(cx.floor(), cy.floor()),
                 Vec2::new(cx.floor() - cell, cy.floor() + 2.0 * cell),
             ]);
-            let general = Cells::of_any(&pos, cell, false);
+            let general = Cells::of_any(&pos, cell);
             match Cells::of_centres(&pos, cell) {
                 Some(fast) => {
                     assert_eq!(fast.node, general.node, "{cx} {cy} {spread} {cell}");
@@ -690,40 +683,6 @@ fn cells_of_the_usual_cloud_match_the_general_index() {
     assert!(Cells::of_centres(&far, 2.0).is_none());
     assert!(Cells::of_centres(&[Vec2::new(f64::NAN, 0.0)], 2.0).is_none());
     assert!(Cells::of_centres(&[], 2.0).is_none());
-}
-
-/// After a resampling, a history entry's position j is the past position of particle j's
-/// ancestor, so a Wi-Fi reading from before the resampling scores each particle where its
-/// own lineage was (it scored an unrelated particle's position before this was kept).
-#[test]
-fn history_follows_the_lineage_through_resampling() {
-    let n = 64;
-    let start: Vec<Particle> =
-        (0..n).map(|i| Particle { p: Vec2::new(i as f64, 0.0), heading_bias: 0.0, scale: 1.0 }).collect();
-    let mut pf = ParticleFilter::new(start, ParticleConfig::default(), 7);
-    let mut history: VecDeque<HistoryEntry> = VecDeque::new();
-    history.push_back(HistoryEntry { t: 0, pos: pf.particles().iter().map(|q| q.p).collect(), cells: None });
-    // Every particle moves north; x tells its lineage apart.
-    pf.predict(|q, _| {
-        q.p.y += 1.0;
-        0.0
-    });
-    pf.update(|q| -0.02 * (q.p.x - 40.0) * (q.p.x - 40.0));
-    pf.normalise().unwrap();
-    assert!(pf.resample_if_needed(true));
-    let mut spare = Vec::new();
-    follow_lineage(&mut history, pf.ancestors(), &mut spare);
-    let then = &history[0].pos;
-    let mut moved = 0;
-    for (j, q) in pf.particles().iter().enumerate() {
-        assert_eq!(then[j], Vec2::new(q.p.x, 0.0), "particle {j}");
-        moved += usize::from(q.p.x != j as f64);
-    }
-    assert!(moved > n / 2, "the test needs a resampling that reorders the cloud");
-    // An entry of another size (from before a re-initialisation) is left alone.
-    history.push_back(HistoryEntry { t: 1, pos: alloc::vec![Vec2::new(9.0, 9.0); 3], cells: None });
-    follow_lineage(&mut history, pf.ancestors(), &mut spare);
-    assert_eq!(history[1].pos, alloc::vec![Vec2::new(9.0, 9.0); 3]);
 }
 
 /// The scan weight's correlation: measured on the office's simulated survey (whose readings
@@ -849,40 +808,4 @@ fn path_prior_weighs_against_unsurveyed_shops_not_the_open_space() {
     assert!(prior < 0.2, "with the prior, {prior:.2} of the cloud in the shop");
     assert!((0.3..0.7).contains(&none), "without it, {none:.2}");
     assert!(open > 0.8, "weighing the open space instead, {open:.2}");
-}
-
-/// A reading is scored at the history entry `wifi_lead_s` after its `last_seen`: the last
-/// entry at or before that time, the latest when the lead reaches past it, none from before a
-/// re-initialisation; a lead that is negative or NaN counts as 0 and a huge one as the cap.
-#[test]
-fn a_reading_is_scored_a_lead_after_it_was_heard() {
-    let s = 1_000_000_000i64;
-    let entry =
-        |t: i64, n: usize| HistoryEntry { t, pos: alloc::vec![Vec2::new(t as f64, 0.0); n], cells: None };
-    // Steps every half second from 10 s; the first entry is from before a re-initialisation.
-    let mut history: VecDeque<HistoryEntry> = VecDeque::new();
-    history.push_back(entry(9 * s, 3));
-    for k in 0..8 {
-        history.push_back(entry(10 * s + k * s / 2, 4));
-    }
-    let at = |t: i64, lead_s: f64| {
-        reading_entry(&history, t, seconds_ns(lead_s, MAX_WIFI_LEAD_S), 4).map(|i| history[i].t)
-    };
-    let heard = 10 * s + 6 * s / 10; // 10.6 s
-    assert_eq!(at(heard, 0.0), Some(10 * s + s / 2));
-    assert_eq!(at(heard, 1.0), Some(11 * s + s / 2));
-    assert_eq!(at(heard, PhoneConfig::default().wifi_lead_s), Some(11 * s + s / 2));
-    assert_eq!(at(heard, 0.4), Some(11 * s), "an entry exactly at the time is taken");
-    // Past the latest entry (13.5 s): the latest.
-    assert_eq!(at(heard, 4.0), Some(13 * s + s / 2));
-    assert_eq!(at(13 * s, 1.0), Some(13 * s + s / 2));
-    // Leads out of range.
-    assert_eq!(at(heard, -3.0), at(heard, 0.0));
-    assert_eq!(at(heard, f64::NAN), at(heard, 0.0));
-    assert_eq!(seconds_ns(f64::INFINITY, MAX_WIFI_LEAD_S), seconds_ns(MAX_WIFI_LEAD_S, MAX_WIFI_LEAD_S));
-    assert_eq!(at(i64::MAX, 1.0), Some(13 * s + s / 2), "no overflow");
-    // Before the re-initialisation's first entry: the entry there holds another cloud.
-    assert_eq!(at(9 * s, 0.0), None);
-    assert_eq!(at(9 * s, 1.0), Some(10 * s));
-    assert_eq!(reading_entry(&VecDeque::new(), heard, 0, 4), None);
 }
