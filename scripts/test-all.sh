@@ -15,7 +15,7 @@ export LODESTONE_REQUIRE_PYTHON=1
 
 echo "== format and lints"
 cargo fmt --all -- --check
-cargo clippy --workspace --all-targets --locked -- -D warnings
+cargo clippy --workspace --all-targets --locked --features lodestone-ffi/testing -- -D warnings
 
 echo "== core without std (no_std + alloc), and its API docs"
 cargo build -p lodestone-core --no-default-features --locked
@@ -23,7 +23,7 @@ RUSTDOCFLAGS="-D warnings" cargo doc -p lodestone-core --no-deps --locked
 
 echo "== tests"
 # uniffi-bindgen (the bindgen CLI) has no tests; building it in debug only costs minutes.
-cargo test --workspace --locked --exclude uniffi-bindgen
+cargo test --workspace --locked --exclude uniffi-bindgen --features lodestone-ffi/testing
 
 echo "== phone SDK bindings: Kotlin (desktop JVM, JNI batch path) and Python"
 RUST_BACKTRACE=0 bash scripts/test-bindings.sh

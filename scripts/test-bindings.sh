@@ -25,7 +25,7 @@ KLIB="$TOOLS/node_modules/kotlin-compiler/lib"
 
 T="$(mktemp -d)"
 trap 'rm -rf "$T"' EXIT
-cargo build --release --locked -p lodestone-ffi -p lodestone-mapping
+cargo build --release --locked -p lodestone-ffi --features lodestone-ffi/testing -p lodestone-mapping
 cargo build --profile bindgen --locked -p uniffi-bindgen
 LIB="$PWD/target/release/liblodestone_ffi.so"
 

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""Writes core/src/filter/ziggurat_tables.rs: the 128-layer ziggurat of the standard normal
+"""Writes core/src/random/ziggurat_tables.rs: the 128-layer ziggurat of the standard normal
 (Marsaglia & Tsang 2000) that `filter::particle::normal` samples from.
 
-    python3 scripts/ziggurat_tables.py > core/src/filter/ziggurat_tables.rs && cargo fmt --all
+    python3 scripts/ziggurat_tables.py > core/src/random/ziggurat_tables.rs && cargo fmt --all
 
 Layer i (0..128) is the box [0, X[i]) at heights F[i]..F[i+1]; layer 0 is the base strip with
 the tail beyond R = X[1]. A 24-bit uniform j and K[i] = ceil(2^24 X[i+1] / X[i]) decide the

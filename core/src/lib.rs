@@ -25,6 +25,7 @@
 extern crate alloc;
 
 pub mod bundle;
+#[cfg(feature = "conveyor")]
 pub mod conveyor;
 pub mod eval;
 pub mod event;
@@ -33,11 +34,14 @@ pub mod field;
 pub mod filter;
 pub mod gait;
 pub mod geometry;
+#[cfg(feature = "humanoid")]
 pub mod humanoid;
 pub mod math;
 pub mod orientation;
 pub mod pdr;
 pub mod phone;
+pub mod random;
+#[cfg(feature = "sim")]
 pub mod sim;
 
 #[cfg(feature = "std")]

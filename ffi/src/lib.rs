@@ -15,12 +15,13 @@ uniffi::setup_scaffolding!();
 
 pub mod builder;
 pub mod error;
-#[doc(hidden)]
+#[cfg(feature = "testing")]
 pub mod fuzzing;
 pub mod jni_batch;
 pub mod recorder;
 pub mod replay;
 pub mod session;
+#[cfg(feature = "testing")]
 pub mod soak;
 
 pub use builder::MapBuilder;
@@ -38,8 +39,10 @@ pub fn lodestone_version() -> String {
     lodestone_core::VERSION.to_string()
 }
 
-/// Test hook: panics inside an exported call, so that binding tests can check that a Rust
-/// panic arrives as an internal exception and the library keeps working afterwards.
+/// Test hook (feature `testing` only): panics inside an exported call, so that binding tests
+/// can check that a Rust panic arrives as an internal exception and the library keeps
+/// working afterwards.
+#[cfg(feature = "testing")]
 #[uniffi::export]
 pub fn lodestone_test_panic(message: String) {
     panic!("{message}");
@@ -47,7 +50,7 @@ pub fn lodestone_test_panic(message: String) {
 
 #[cfg(all(test, unix))]
 mod crash_tests;
-#[cfg(test)]
+#[cfg(all(test, feature = "testing"))]
 mod misuse_tests;
-#[cfg(test)]
+#[cfg(all(test, feature = "testing"))]
 mod tests;

@@ -6,7 +6,7 @@
 //! that the filters calibrate from the stationary start only.
 
 use super::{Track, TrackPos};
-use crate::sim::rng::SimRng;
+use crate::random::SimRng;
 use alloc::vec::Vec;
 use rand::{RngExt, SeedableRng};
 

@@ -31,5 +31,5 @@ pub enum FieldError {
     FitFailed,
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "sim"))]
 mod tests;

@@ -7,4 +7,3 @@
 
 pub mod kalman;
 pub mod particle;
-mod ziggurat_tables;

@@ -47,6 +47,7 @@
 
 pub mod calibration;
 pub mod sdft;
+#[cfg(feature = "sim")]
 pub mod simcheck;
 pub mod track;
 
@@ -745,5 +746,5 @@ impl GaitOdometry {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "sim"))]
 mod tests;

@@ -7,7 +7,7 @@ use super::sim::{Frame, SIGMA_BEARING, SIGMA_DEPRESSION, SIGMA_IMAGE_PITCH};
 use super::{CAMERA_HEIGHT_M, Pose};
 use crate::filter::kalman::{Gaussian, Matrix, UnscentedParams, Vector};
 use crate::math::wrap_angle;
-use crate::sim::rng::SimRng;
+use crate::random::SimRng;
 use alloc::vec::Vec;
 use rand::{RngExt, SeedableRng};
 

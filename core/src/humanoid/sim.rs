@@ -8,7 +8,7 @@
 use super::lines::{FieldLine, SegmentPercept};
 use super::{CAMERA_HEIGHT_M, FeatureClass, Field, Percept, Pose, predict};
 use crate::math::wrap_angle;
-use crate::sim::rng::SimRng;
+use crate::random::SimRng;
 use alloc::vec::Vec;
 use rand::{RngExt, SeedableRng};
 

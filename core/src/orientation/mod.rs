@@ -530,5 +530,5 @@ impl OrientationFilter {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "sim"))]
 mod tests;

@@ -391,5 +391,5 @@ impl PhoneLocalizer {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "sim"))]
 mod tests;

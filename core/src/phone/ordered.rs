@@ -180,7 +180,7 @@ impl OrderedLocalizer {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "sim"))]
 mod tests {
     use super::*;
     use crate::event::{Stream, Vec3Sample};

@@ -2,8 +2,8 @@
 //! (steel in floors and furniture) and a few strong local sources (cabinets, machines), so that
 //! a raw compass is off by tens of degrees in places (thesis fig. 6.5, 6.7).
 
-use super::rng::{SimRng, gauss, uniform};
 use crate::geometry::Aabb;
+use crate::random::{SimRng, gauss, uniform};
 use alloc::vec::Vec;
 use nalgebra::Vector3;
 

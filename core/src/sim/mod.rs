@@ -5,7 +5,6 @@
 pub mod magnetic;
 pub mod office;
 pub mod phone;
-pub mod rng;
 pub mod route;
 pub mod walker;
 pub mod wifi;
@@ -15,13 +14,13 @@ mod tests;
 
 use crate::event::*;
 use crate::geometry::FloorPlan;
+use crate::random::{gauss, rng, uniform};
 use alloc::string::String;
 use alloc::vec::Vec;
 use core::fmt;
 use magnetic::{MagneticConfig, MagneticField};
 use nalgebra::{UnitQuaternion, Vector3};
 use phone::{Carriage, Carry, G};
-use rng::{gauss, rng, uniform};
 use route::FreeSpace;
 use walker::{LegInfo, Walker};
 use wifi::{Scanner, WifiConfig, WifiWorld};
@@ -190,7 +189,7 @@ fn vec3(t_ns: TimeNs, v: Vector3<f64>) -> Vec3Sample {
     Vec3Sample { t_ns, x: v.x as f32, y: v.y as f32, z: v.z as f32, accuracy: 3 }
 }
 
-fn noise3(r: &mut rng::SimRng, sigma: f64) -> Vector3<f64> {
+fn noise3(r: &mut crate::random::SimRng, sigma: f64) -> Vector3<f64> {
     Vector3::new(gauss(r), gauss(r), gauss(r)) * sigma
 }
 

@@ -12,8 +12,8 @@
 //! occasional landscape re-grips) or `pocket` (trouser pocket: the phone swings with the thigh
 //! at the stride frequency, adding lever-arm accelerations and large rotation rates).
 
-use super::rng::{SimRng, uniform};
 use super::walker::TorsoState;
+use crate::random::{SimRng, uniform};
 use core::f64::consts::PI;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use rand::RngExt;

@@ -8,10 +8,10 @@
 //! speeding up and slowing down: the cadence is the leg's times sqrt(v / v_leg), so a walker
 //! coming to a halt takes fewer, shorter steps rather than tiny steps at full cadence.
 
-use super::rng::{SimRng, uniform};
 use super::route::FreeSpace;
 use crate::geometry::{FloorPlan, Vec2};
 use crate::math::{atan2, wrap_angle};
+use crate::random::{SimRng, uniform};
 use alloc::vec::Vec;
 use rand::RngExt;
 

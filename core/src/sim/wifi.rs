@@ -6,10 +6,10 @@
 //! threshold are not reported. Like Android, a scan returns a mix of fresh readings and cached
 //! ones from earlier scans, each with its own `last_seen` time.
 
-use super::rng::{SimRng, gauss, uniform};
 use super::route::FreeSpace;
 use crate::event::{MacAddress, TimeNs, WifiEntry, WifiScan};
 use crate::geometry::{FloorPlan, Vec2, WallKind};
+use crate::random::{SimRng, gauss, uniform};
 use alloc::format;
 use alloc::vec::Vec;
 use rand::RngExt;
