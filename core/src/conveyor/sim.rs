@@ -79,7 +79,7 @@ pub struct TruthSample {
 }
 
 fn normal(r: &mut SimRng) -> f64 {
-    r.sample(rand_distr::StandardNormal)
+    crate::random::normal(r)
 }
 
 /// Rotation matrix (row-major) from roll, pitch, yaw.

@@ -143,7 +143,7 @@ pub fn evaluate(frames: &[Frame], frame_hz: f64, seed: u64) -> Vec<f64> {
         let (rx, ry) = (c * gx + s * gy, -s * gx + c * gy);
         let o = observe(&Vector::<4>::new(rx, ry, 0.0, 0.0));
         let dist = libm::hypot(rx, ry);
-        let normal = |r: &mut SimRng| -> f64 { r.sample(rand_distr::StandardNormal) };
+        let normal = |r: &mut SimRng| -> f64 { crate::random::normal(r) };
         let seen = o[0].abs() < 1.5 && dist < 4.0 && r.random::<f64>() < 0.6;
         let percept = seen.then(|| {
             (wrap_angle(o[0] + SIGMA_BEARING * normal(&mut r)), o[1] + SIGMA_DEPRESSION * normal(&mut r))

@@ -66,7 +66,7 @@ pub struct Frame {
 }
 
 fn normal(r: &mut SimRng) -> f64 {
-    r.sample(rand_distr::StandardNormal)
+    crate::random::normal(r)
 }
 
 /// Fixed audience places beyond the touchlines that look like goal posts or crossings.

@@ -232,7 +232,7 @@ fn segment_noise_matches_sampling() {
     let (vb, vd, vp) = (0.02f64.powi(2), 0.015f64.powi(2), 0.01f64.powi(2));
     let r = segment_noise(&seg, vb, vd, vp);
     let mut rng = crate::random::SimRng::seed_from_u64(5);
-    let mut n = || -> f64 { rand::RngExt::sample(&mut rng, rand_distr::StandardNormal) };
+    let mut n = || -> f64 { crate::random::normal(&mut rng) };
     let z0 = seg.line();
     let (mut s_rr, mut s_aa, mut s_ra) = (0.0, 0.0, 0.0);
     let count = 4000;
