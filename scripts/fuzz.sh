@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Fuzz every parser of untrusted input and the SDK push API (issue 10). Not run by CI: it needs
+# Fuzz every parser of untrusted input and the SDK push API. Not run by CI: it needs
 # nightly Rust and cargo-fuzz (installed here when missing) and runs for minutes.
 #
 #   bash scripts/fuzz.sh [SECONDS_PER_TARGET] [TARGET...]      (default 120 s, every target)

@@ -1,4 +1,4 @@
-//! Scoring position estimates against ground truth (DESIGN.md "Evaluation protocol").
+//! Scoring position estimates against ground truth (docs/design.md, "Evaluation protocol").
 //!
 //! An estimate is scored at each truth time with the latest estimate at or before that time,
 //! so a causal filter is never credited with information from the future.

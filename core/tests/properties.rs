@@ -1,4 +1,4 @@
-//! Property tests of the maths (issue 10): the orientation quaternion stays unit, covariances
+//! Property tests of the maths: the orientation quaternion stays unit, covariances
 //! stay symmetric positive semi-definite through every filter update, particle weights stay
 //! normalised and finite, resampling keeps the count, and the indexed wall queries agree with a
 //! brute-force pass over every wall.

@@ -17,7 +17,7 @@ pub struct MapBuilder {
 #[uniffi::export]
 impl MapBuilder {
     /// A builder for the floor described by `floorplan_geojson` (the floor plan format of
-    /// DESIGN.md: outline and walls in metres).
+    /// docs/design.md: outline and walls in metres).
     #[uniffi::constructor]
     pub fn new(floorplan_geojson: String) -> Result<std::sync::Arc<Self>, LodestoneError> {
         let plan = lodestone_core::geojson::floorplan_from_geojson(&floorplan_geojson)

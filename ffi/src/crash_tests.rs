@@ -1,4 +1,4 @@
-//! Crash-safe recording (issue 10): a child process records a survey and is SIGKILLed at a
+//! Crash-safe recording: a child process records a survey and is SIGKILLed at a
 //! random point; the log must read back with every message up to the last flush the child
 //! reported, each exactly as written.
 //!

@@ -1,4 +1,4 @@
-//! SDK misuse (issue 10): calls after stop, stop racing pushes, a million events never read,
+//! SDK misuse: calls after stop, stop racing pushes, a million events never read,
 //! the clock going back, sensors that stop and resume, a map of another floor. Each has a
 //! defined behaviour: a typed error or a counted rejection, never a panic or unbounded memory.
 

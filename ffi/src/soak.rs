@@ -1,4 +1,4 @@
-//! Long-run soak (issue 10): a simulated walk of any length pushed through a
+//! Long-run soak: a simulated walk of any length pushed through a
 //! [`PositioningSession`] in fast-forward, generated on the fly chunk by chunk (never stored),
 //! measuring memory, throughput and every position's sanity.
 //!

@@ -1,4 +1,4 @@
-//! `lodestone eval` and `lodestone eval-floor` (DESIGN.md, "Evaluation protocol").
+//! `lodestone eval` and `lodestone eval-floor` (docs/design.md, "Evaluation protocol").
 
 use crate::progress::Bars;
 use anyhow::{Context, Result, bail};
@@ -175,7 +175,7 @@ pub struct SkippedTrace {
     pub error: String,
 }
 
-/// The JSON fields of `eval-floor` that DESIGN.md's contract requires.
+/// The JSON fields of `eval-floor` that the contract (docs/design.md) requires.
 pub const FLOOR_EVAL_CONTRACT_FIELDS: [&str; 14] = [
     "floor",
     "method",
@@ -193,7 +193,7 @@ pub const FLOOR_EVAL_CONTRACT_FIELDS: [&str; 14] = [
     "per_trace",
 ];
 
-/// Result of `eval-floor`; the field names are the contract of DESIGN.md.
+/// Result of `eval-floor`; the field names are the contract of docs/design.md.
 #[derive(Debug, Clone, Serialize)]
 pub struct FloorEval {
     pub floor: String,

@@ -1,4 +1,4 @@
-//! `lodestone`: the Lodestone command line. See DESIGN.md for the contract.
+//! `lodestone`: the Lodestone command line. Its contract: docs/design.md.
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};

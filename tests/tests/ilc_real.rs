@@ -117,7 +117,7 @@ fn eval_floor_baseline_keeps_its_numbers() {
     );
 }
 
-/// The map issue's acceptance on the real floor, through the command-line functions: import,
+/// Maps on the real floor, through the command-line functions: import,
 /// `map build` from the survey traces (the protocol's split), `map eval` on the test traces.
 #[test]
 fn maps_from_survey_traces_beat_the_baselines_on_test_traces() {
@@ -182,7 +182,7 @@ fn eval_floor_pf_runs_with_a_regression_margin() {
     assert_eq!(json["method"], "pf");
     assert_eq!(r.traces, 22);
     // Measured 2.76 m mean, 4.93 m p90 (seeds 1, 2: 2.72 / 2.72 m mean, 4.70 / 4.77 m p90) —
-    // the goal of 2.0 m is not reached; this bound catches regressions (the peers on
+    // the goal of 2.0 m is not reached; this bound catches regressions (the peers on
     // this split: 3.51 / 6.96 m and 3.67 / 7.60 m).
     let (mean, p90) = (r.summary.mean_m.unwrap(), r.summary.p90_m.unwrap());
     assert!(mean < 3.3 && p90 < 6.8, "pf regressed: mean {mean:.2} m, p90 {p90:.2} m");
@@ -192,7 +192,7 @@ fn eval_floor_pf_runs_with_a_regression_margin() {
 /// (17 walks), scored on that fold's held-out survey walks. Wi-Fi must not make the filter
 /// worse than walls, odometry and the magnetic map alone. Measured on fold 0, seeds 0 / 1 / 2:
 /// 4.43 / 4.75 / 4.47 m with Wi-Fi against 4.80 / 4.53 / 4.55 m without (ratios 0.92 / 1.05 /
-/// 0.98); with the recovery injections drawn within 15 m instead of 5 m, as before stop 34,
+/// 0.98); with the recovery injections drawn within 15 m instead of 5 m, as an earlier build did,
 /// 6.89 / 6.92 / 6.93 m (ratios 1.44–1.53). The test walks are never read.
 #[test]
 fn wifi_helps_or_holds_on_a_thinly_surveyed_floor() {

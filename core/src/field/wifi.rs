@@ -54,9 +54,8 @@ pub struct WifiMapConfig {
     /// Weight (pseudo-scans) of the detection prior.
     pub detection_prior_weight: f64,
     /// The GP's mean: a log-distance path loss with its exponent in this range (low, high),
-    /// fitted per access point ([`PathLoss`]); `None` (the default): a constant. Not the
-    /// default because it did not pay on site1/F1 (ARCHITECTURE, "Wi-Fi maps"); it costs
-    /// about 40 % more map-building time there (the GP's fit on the residuals).
+    /// fitted per access point ([`PathLoss`]); `None` (the default): a constant
+    /// (`docs/experiments/signal-maps.md`).
     pub path_loss_exponent: Option<(f64, f64)>,
 }
 
@@ -522,9 +521,7 @@ pub fn build_field(
     let coarse = GridSpec::covering(lo, hi, cfg.coarse_cell_m);
     // Each cell's mean is the mean of the prediction at its four corners: the particles
     // that a cell's value scores are spread over it, and the survey's positions (odometry
-    // between taps) blur the map by metres. (Measured: with the prediction at the centres
-    // instead, the paired CV's walks scored about 0.02 m worse, within two standard errors;
-    // ARCHITECTURE, "Signal maps".)
+    // between taps) blur the map by metres (`docs/experiments/signal-maps.md`).
     // The corners as the centres of a grid shifted by half a cell, one more each way.
     let h = 0.5 * fine.cell_m;
     let at_corners = GridSpec {

@@ -402,8 +402,8 @@ impl GaitOdometry {
         // A phone standing still reads one place's field again and again: each reading would
         // count as new evidence for the heading while all share that place's disturbance, so
         // the compass waits for the next step (once walking has shown a direction; before, the
-        // heading has nothing else). Only `Still`: while the phone is handled it turns, and
-        // holding then lost 0.27 m on site1/F1's cross-validation.
+        // heading has nothing else). Only `Still`: while the phone is handled it turns
+        // (`docs/experiments/gait-odometry.md`).
         self.orientation.hold_magnetic_updates(self.motion == Motion::Still && self.relative_dir.is_some());
         let used = if check { self.orientation.push(ev) } else { self.orientation.push_valid(ev) };
         let SensorEvent::Accel(a) = ev else { return None };
@@ -624,9 +624,8 @@ impl GaitOdometry {
         // Held in front: screen up within 75° of the sky, tilted at least 15° from flat (below
         // that the azimuth and the normal's lean are noise; the public traces' phones are held
         // within about 6° of flat). Out of that pose the grip is forgotten, so that a tick is
-        // never compared with a grip from before the phone was laid flat or lowered (compared
-        // across such spells at an 11° limit, 38 of site1/F1's 84 survey walks showed a false
-        // re-grip; now 2 do).
+        // never compared with a grip from before the phone was laid flat or lowered (a false
+        // re-grip otherwise; `docs/experiments/gait-odometry.md`).
         if up.z < 0.26 || in_screen < 0.26 {
             self.grip = None;
             return false;

@@ -15,7 +15,7 @@ fn hand_walks_count_steps_and_keep_heading() {
     // 10-minute walks, phone in hand, 16 and 50 Hz, several seeds (measured with
     // `--example odometry_report`: step count −0.1…−0.6 %, median heading error 3.0–4.3°,
     // p90 13–18°; 19–23° before landscape re-grips were followed in the attitude). The bounds
-    // are the odometry issue's acceptance.
+    // are the odometry's goals.
     for hz in [16.0, 50.0] {
         for seed in [1, 2] {
             let r = evaluate(

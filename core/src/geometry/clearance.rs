@@ -7,10 +7,10 @@ use super::{FloorPlan, Segment, Vec2, WallContacts};
 use alloc::vec::Vec;
 
 /// The distance from each 0.5 m cell's centre to the nearest wall (any kind), capped at
-/// [`Clearance::CAP_M`]; a point's clearance is bounded below by its cell's distance minus
+/// `Clearance::CAP_M` (3 m); a point's clearance is bounded below by its cell's distance minus
 /// its own distance from the centre (triangle inequality; 0 outside the plan's bounds).
 ///
-/// Each cell also lists the walls within [`Clearance::NEAR_M`] of its square (compressed
+/// Each cell also lists the walls within `Clearance::NEAR_M` (2 m) of its square (compressed
 /// rows), so the exact test of a move no longer than that visits only those walls, without
 /// walking the plan's wall index.
 #[derive(Debug, Clone)]
@@ -89,11 +89,10 @@ impl Clearance {
     }
 
     /// Moves up to this long (m) are tested against their start cell's wall list: two
-    /// gathered steps ((`PhoneConfig::steps_per_update`)) with the noise (1.5 m sent a share
-    /// of them to the wall index: 51.3 against 50.6 M instructions on a site1/F1 walk).
+    /// gathered steps (`PhoneConfig::steps_per_update`) with their noise.
     pub(crate) const NEAR_M: f64 = 2.0;
     /// Beyond this many list entries (16 MB) the lists are not built (moves use the wall
-    /// index); site1/F1's 1 008 walls need 189 000 over 169 000 cells (137 000 within 1.5 m).
+    /// index); a mall floor of 1 000 walls needs about 190 000.
     const MAX_NEAR: usize = 1 << 22;
 
     /// Per cell, the walls within `NEAR_M` of any point of it: a wall is listed when its

@@ -2,10 +2,10 @@
 //! readings at each particle. A reading scores log p_detect + log t_ν(z; μ, σ²) with the map's
 //! mean and variance (latent + noise + [`PhoneConfig::wifi_extra_var_db2`]; a heavy tail,
 //! thesis eq. 3.48), at the particle's position a little after the reading was heard (kept in
-//! the position [`History`]). The whole scan is tempered by one exponent: its readings share
+//! the position history). The whole scan is tempered by one exponent: its readings share
 //! the phone's offset, the body's shadowing and the map's spatially correlated errors, so with
 //! an equal correlation ρ between the residuals of n readings they carry the information of
-//! n/(1 + (n−1)ρ) independent ones ([`scan_temper`]).
+//! n/(1 + (n−1)ρ) independent ones.
 
 use super::config::{MAX_WIFI_LEAD_S, PhoneConfig, WifiMode, seconds_ns};
 use super::history::History;
