@@ -26,7 +26,7 @@ fn main() {
     let mut k = 0usize;
     let samples = run_soak(&cfg, &bundle, |s| {
         k += 1;
-        if k % per_hour.max(1) == 0 || s.sim_hours >= cfg.hours {
+        if k.is_multiple_of(per_hour.max(1)) || s.sim_hours >= cfg.hours {
             println!(
                 "{:>6.2} h sim  {:>7.0} s wall  events {:>10}  positions {:>8}  NaN {}  refused {}  {:>8.0} events/s  peak RSS {} KiB  RSS {} KiB  held {}",
                 s.sim_hours,

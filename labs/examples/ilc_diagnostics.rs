@@ -42,12 +42,12 @@ fn forward_phase_histogram() {
             if let SensorEvent::RotationVector(r) = e {
                 os = lodestone_core::pdr::device_y_heading(r.quaternion_wxyz());
             }
-            if odo.push(e).is_some() {
-                if let (Some(h), Some((ph, r))) = (os, os.and_then(|h| odo.phase_along(h))) {
-                    let _ = h;
-                    hist[(ph.to_degrees().rem_euclid(360.0) / 30.0) as usize % 12] += 1;
-                    ratio.push(r);
-                }
+            if odo.push(e).is_some()
+                && let (Some(h), Some((ph, r))) = (os, os.and_then(|h| odo.phase_along(h)))
+            {
+                let _ = h;
+                hist[(ph.to_degrees().rem_euclid(360.0) / 30.0) as usize % 12] += 1;
+                ratio.push(r);
             }
         }
     }

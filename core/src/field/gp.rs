@@ -325,11 +325,11 @@ pub fn fit_hyper(data: &GpData, mean: MeanMode, opts: &FitOptions) -> Result<Fit
             for _ in 0..40 {
                 let mut tn = [t[0] + step * p[0], t[1] + step * p[1], t[2] + step * p[2]];
                 project(&mut tn, &bounds);
-                if let Some((fnew, gnew, munew)) = eval(&tn) {
-                    if fnew <= f + 1e-4 * step * slope {
-                        accepted = Some((tn, fnew, gnew, munew));
-                        break;
-                    }
+                if let Some((fnew, gnew, munew)) = eval(&tn)
+                    && fnew <= f + 1e-4 * step * slope
+                {
+                    accepted = Some((tn, fnew, gnew, munew));
+                    break;
                 }
                 step *= 0.5;
             }

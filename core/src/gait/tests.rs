@@ -82,10 +82,10 @@ fn gaps_reset_the_windows_and_bad_samples_are_counted() {
         if (30_000_000_000..32_000_000_000).contains(&t) {
             continue;
         }
-        if let SensorEvent::Accel(a) = &mut e {
-            if t % 1_000_000_000 == 0 {
-                a.x = f32::NAN;
-            }
+        if let SensorEvent::Accel(a) = &mut e
+            && t % 1_000_000_000 == 0
+        {
+            a.x = f32::NAN;
         }
         odo.push(&e);
     }

@@ -239,7 +239,7 @@ impl MhtUkf {
     fn reset(&mut self, percepts: &[Percept], line_poses: &[Pose]) {
         let best = self.terms.iter().map(|t| t.score).fold(0.0, f64::max);
         if (percepts.len() < 2 && line_poses.is_empty())
-            || (best >= self.cfg.reset_below && self.frames % 15 != 0)
+            || (best >= self.cfg.reset_below && !self.frames.is_multiple_of(15))
         {
             return;
         }

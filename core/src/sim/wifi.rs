@@ -115,7 +115,11 @@ impl WifiWorld {
             aps.push(AccessPoint {
                 bssid: MacAddress(0x0200_0000_0000 | i),
                 ssid: format!("office-{i}"),
-                freq_mhz: if i % 3 == 0 { 5180 + 20 * (i as u32 % 8) } else { 2412 + 5 * (i as u32 % 11) },
+                freq_mhz: if i.is_multiple_of(3) {
+                    5180 + 20 * (i as u32 % 8)
+                } else {
+                    2412 + 5 * (i as u32 % 11)
+                },
                 position: p,
                 waves,
                 shadow_scale,
