@@ -8,11 +8,12 @@
 use crate::error::LodestoneError;
 use lodestone_core::bundle::MapBundle;
 use lodestone_core::event::{
-    MacAddress, PositionEstimate, PressureSample, SensorEvent, TimeNs, UncalibratedSample, Vec3Sample,
-    WifiEntry, WifiScan,
+    MacAddress, PositionEstimate, PressureSample, SensorEvent, UncalibratedSample, Vec3Sample, WifiEntry,
+    WifiScan,
 };
 use lodestone_core::gait::track::StepModel;
 use lodestone_core::geometry::Vec2;
+use lodestone_core::phone::clock::SensorClock;
 use lodestone_core::phone::ordered::OrderedLocalizer;
 use lodestone_core::phone::{PhoneConfig, PhoneLocalizer, PhoneMaps};
 use std::collections::BTreeMap;
@@ -220,16 +221,6 @@ pub(crate) fn sensor_stride(id: i32) -> Option<usize> {
     sensor::stride(id)
 }
 
-/// Streams whose time order is checked: every stream of the log format.
-const STREAMS: usize = lodestone_core::event::Stream::ALL.len();
-
-/// A continuous stream's clock going back by more than this is a clock reset (reboot), not
-/// jitter.
-const CLOCK_RESET_NS: i64 = 5_000_000_000;
-
-/// Clock epochs remembered for reporting (positions older than these are long delivered).
-const MAX_EPOCHS: usize = 4;
-
 /// Consecutive scans without a mapped BSSID that make the map suspect.
 const WRONG_MAP_SCANS: u64 = 5;
 
@@ -238,25 +229,19 @@ struct State {
     maps: Arc<PhoneMaps>,
     cfg: PhoneConfig,
     model: StepModel,
-    last_t: [Option<TimeNs>; STREAMS],
+    /// Per-stream time order and clock resets: the app's clock to the filter's.
+    clock: SensorClock,
     stats: SessionStats,
     /// Consecutive non-empty scans without a mapped BSSID.
     unmapped_run: u64,
     stopped: bool,
-    /// Added to the app's timestamps: grows at each clock reset.
-    offset: i64,
-    /// (first filter time, offset) of the recent clock epochs, for reporting positions on the
-    /// app's clock.
-    epochs: Vec<(TimeNs, i64)>,
 }
 
 impl State {
     fn fresh(&mut self) {
         self.loc = ordered(PhoneLocalizer::new(Arc::clone(&self.maps), self.cfg, &self.model));
-        self.last_t = [None; STREAMS];
+        self.clock = SensorClock::default();
         self.unmapped_run = 0;
-        self.offset = 0;
-        self.epochs.clear();
     }
 
     /// Feeds one event after the session's own checks; returns the positions it let through
@@ -265,44 +250,21 @@ impl State {
         if self.stopped {
             return Err(LodestoneError::Stopped);
         }
-        let stream = ev.stream().index();
         if let Err(e) = ev.validate() {
             self.stats.rejected_non_finite += 1;
             return Err(e.into());
         }
         // The app's clock → the filter's (continuous across clock resets).
         let mut ev = ev;
-        ev.shift_time(self.offset);
-        let t = ev.t_ns();
-        if let Some(l) = self.last_t[stream]
-            && t < l
-        {
-            // Only a continuous stream going back far is a clock reset; a scan delivered late
-            // (or out of order) is a refused sample, whatever its age.
-            if l.saturating_sub(t) <= CLOCK_RESET_NS || !ev.stream().is_continuous() {
-                self.stats.rejected_out_of_order += 1;
-                return Err(LodestoneError::input(format!(
-                    "timestamp {} ns is before the stream's previous one ({} ns)",
-                    t.saturating_sub(self.offset),
-                    l.saturating_sub(self.offset)
-                )));
-            }
-            // A reboot or clock reset: the new clock continues 1 ms after the newest sample
-            // seen, so the filter keeps its particles, heading and stride.
-            let newest = self.last_t.iter().flatten().max().copied().unwrap_or(l);
-            let dt = newest.saturating_add(1_000_000).saturating_sub(t);
-            ev.shift_time(dt);
-            self.offset = self.offset.saturating_add(dt);
-            if self.epochs.len() == MAX_EPOCHS {
-                self.epochs.remove(0);
-            }
-            self.epochs.push((ev.t_ns(), self.offset));
-            self.stats.clock_resets += 1;
+        let resets = self.clock.resets();
+        if let Err(e) = self.clock.admit(&mut ev) {
+            self.stats.rejected_out_of_order += 1;
+            return Err(LodestoneError::input(e.to_string()));
         }
+        self.stats.clock_resets += self.clock.resets() - resets;
         if let SensorEvent::Wifi(scan) = &ev {
             self.check_map(scan);
         }
-        self.last_t[stream] = Some(ev.t_ns());
         self.stats.events_accepted += 1;
         let out = self.loc.push(ev);
         Ok(self.to_app(out))
@@ -314,8 +276,7 @@ impl State {
     }
 
     fn position(&self, e: PositionEstimate) -> Position {
-        let offset = self.epochs.iter().rev().find(|(start, _)| e.t_ns >= *start).map_or(0, |(_, o)| *o);
-        Position { t_ns: e.t_ns.saturating_sub(offset), ..Position::from(e) }
+        Position::from(self.clock.to_caller(e))
     }
 
     /// Counts scans that share no BSSID with the map; five in a row make the map suspect.
@@ -492,12 +453,10 @@ impl PositioningSession {
             maps,
             cfg,
             model,
-            last_t: [None; STREAMS],
+            clock: SensorClock::default(),
             stats: SessionStats::default(),
             unmapped_run: 0,
             stopped: false,
-            offset: 0,
-            epochs: Vec::new(),
         };
         let core = Arc::new(SessionCore { state: Mutex::new(state), listener: Mutex::new(None) });
         let handle = NEXT_HANDLE.fetch_add(1, Ordering::Relaxed);
@@ -610,7 +569,7 @@ impl PositioningSession {
                     b.min.x, b.max.x, b.min.y, b.max.y
                 )));
             }
-            let t = t_ns.saturating_add(st.offset);
+            let t = st.clock.to_filter(t_ns);
             let es = st.loc.set_position(t, Vec2::new(x_m, y_m), accuracy_m);
             st.to_app(es)
         };

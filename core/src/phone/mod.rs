@@ -16,12 +16,14 @@
 //! - `estimate`: the densest cluster, its accuracy radius and confidence.
 //! - `start`: the known start, the global start from the first informative scan, and where
 //!   augmented-MCL injection draws recovery particles.
-//! - [`ordered`] and [`replay`]: the time order of live sensor batches and of recorded logs.
+//! - [`clock`], [`ordered`] and [`replay`]: per-stream time order and clock resets, the time
+//!   order of live sensor batches, and the replay of recorded logs through both.
 //!
 //! **Modes**: tracking from a known start (heading unknown beyond the odometry's), and global
 //! localization from the first Wi-Fi scan, with augmented-MCL injection for recovery; all
 //! particles dying re-initialises around the last good estimate and is counted.
 
+pub mod clock;
 pub mod config;
 mod estimate;
 mod history;

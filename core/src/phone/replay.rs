@@ -1,11 +1,14 @@
-//! A recorded walk replayed through the localizer, in the order the SDK's time-ordering
-//! stage releases live samples ([`super::ordered::sort_key`]: time, then stream), so that a
-//! replay and a phone fed the same samples give the same estimates bit for bit.
+//! A recorded walk replayed through the localizer as the SDK feeds live samples: every event
+//! through the [`SensorClock`] (per-stream time order, clock resets), then in the order the
+//! SDK's time-ordering stage releases them ([`super::ordered::sort_key`]: time, then stream),
+//! so that a replay and a phone fed the same samples give the same estimates bit for bit.
 
+use super::clock::SensorClock;
 use super::{PhoneConfig, PhoneLocalizer, PhoneMaps, PhoneStats};
 use crate::event::{PositionEstimate, SensorEvent, TimeNs, Waypoint};
 use crate::gait::track::StepModel;
 use crate::geometry::Vec2;
+use alloc::borrow::Cow;
 use alloc::sync::Arc;
 use alloc::vec::Vec;
 
@@ -18,6 +21,10 @@ pub struct Replay {
     /// Every estimate from the start on, in time order.
     pub estimates: Vec<PositionEstimate>,
     pub stats: PhoneStats,
+    /// Events the clock refused (older than their stream's previous one) and clock resets
+    /// it absorbed.
+    pub refused: u64,
+    pub clock_resets: u64,
     /// Per requested snapshot time: every k-th particle's position as the cloud stood then,
     /// k chosen so that about [`SNAPSHOT_POINTS`] remain.
     pub clouds: Vec<Vec<Vec2>>,
@@ -38,6 +45,33 @@ pub fn release_order(events: &[SensorEvent]) -> Vec<usize> {
     ordered
 }
 
+/// `events` on the filter's clock and the clock that put them there: borrowed as they are when
+/// no stream goes back in time (the clock would change nothing), else each admitted by a
+/// [`SensorClock`] and the refused ones counted.
+pub fn on_filter_clock(events: &[SensorEvent]) -> (Cow<'_, [SensorEvent]>, SensorClock, u64) {
+    let mut last: [Option<TimeNs>; crate::event::Stream::ALL.len()] = Default::default();
+    let monotone = events.iter().all(|e| {
+        let slot = &mut last[e.stream().index()];
+        let ok = slot.is_none_or(|l| e.t_ns() >= l);
+        *slot = Some(e.t_ns());
+        ok
+    });
+    let mut clock = SensorClock::default();
+    if monotone {
+        return (Cow::Borrowed(events), clock, 0);
+    }
+    let mut refused = 0;
+    let mut admitted = Vec::with_capacity(events.len());
+    for e in events {
+        let mut e = e.clone();
+        match clock.admit(&mut e) {
+            Ok(()) => admitted.push(e),
+            Err(_) => refused += 1,
+        }
+    }
+    (Cow::Owned(admitted), clock, refused)
+}
+
 /// Replays `events` through a new localizer: started at `start` (tracking: at its position,
 /// after the events up to its time) or, without one, globally (`cfg.global` is set). Keeps
 /// the cloud at each of `snapshot_ns` (ascending).
@@ -49,6 +83,8 @@ pub fn replay(
     cfg: PhoneConfig,
     snapshot_ns: &[TimeNs],
 ) -> Replay {
+    let (events, clock, refused) = on_filter_clock(events);
+    let events: &[SensorEvent] = &events;
     let mut clouds = Vec::new();
     let mut next_snap = 0;
     let cfg = PhoneConfig { global: start.is_none(), ..cfg };
@@ -80,5 +116,8 @@ pub fn replay(
         loc.set_position(s.t_ns, Vec2::new(s.x_m, s.y_m), cfg.start_sigma_m);
         out.extend(loc.estimate());
     }
-    Replay { estimates: out, stats: loc.stats(), clouds }
+    if clock.resets() > 0 {
+        out.iter_mut().for_each(|e| *e = clock.to_caller(*e));
+    }
+    Replay { estimates: out, stats: loc.stats(), refused, clock_resets: clock.resets(), clouds }
 }

@@ -809,3 +809,58 @@ fn path_prior_weighs_against_unsurveyed_shops_not_the_open_space() {
     assert!((0.3..0.7).contains(&none), "without it, {none:.2}");
     assert!(open > 0.8, "weighing the open space instead, {open:.2}");
 }
+
+/// A recorded walk whose clock restarts half-way (a reboot) replays like the walk itself: the
+/// clock reset is absorbed and counted, the estimates come out on the log's own clock, and the
+/// walk is tracked as well as without the reset. Without the clock, sorting the log would put
+/// the second half before the first.
+#[test]
+fn a_replayed_clock_reset_is_absorbed() {
+    let m = maps(1);
+    let out = simulate(
+        &m.plan,
+        &SimConfig { seconds: 120.0, seed: 1001, world_seed: Some(1), ..SimConfig::default() },
+    )
+    .unwrap();
+    let wps = crate::event::waypoints_of(&out.events);
+    let t0 = out.events[0].t_ns();
+    let cut = t0 + 60_000_000_000;
+    let back = cut - t0 - 2_000_000_000; // the second half restarts 2 s after the first's start
+    let reset: Vec<SensorEvent> = out
+        .events
+        .iter()
+        .filter(|e| !matches!(e, SensorEvent::Waypoint(_) | SensorEvent::TruthPose(_)))
+        .map(|e| {
+            let mut e = e.clone();
+            if e.t_ns() >= cut {
+                e.shift_time(-back);
+            }
+            e
+        })
+        .collect();
+    let cfg = PhoneConfig::default();
+    let model = StepModel::DEFAULT;
+    let plain = replay::replay(&out.events, wps.first(), &m, &model, cfg, &[]);
+    let r = replay::replay(&reset, wps.first(), &m, &model, cfg, &[]);
+    assert_eq!((plain.clock_resets, r.clock_resets, r.refused), (0, 1, 0));
+    // The second half's estimates are on the restarted clock: shifted back, they are scored
+    // against the taps of the walk.
+    let after =
+        r.estimates.windows(2).position(|w| w[1].t_ns + 1_000_000_000 < w[0].t_ns).map_or(0, |i| i + 1);
+    assert!(
+        after > 0 && r.estimates[after].t_ns < cut - back + 2_000_000_000,
+        "estimates on the log's clock"
+    );
+    let on_walk_clock: Vec<PositionEstimate> = r
+        .estimates
+        .iter()
+        .enumerate()
+        .map(|(i, e)| PositionEstimate { t_ns: if i >= after { e.t_ns + back } else { e.t_ns }, ..*e })
+        .collect();
+    let mean = |est: &[PositionEstimate]| {
+        let (s, _) = score_at_waypoints(&wps[1..], est);
+        s.iter().map(|p| p.error_m).sum::<f64>() / s.len().max(1) as f64
+    };
+    let (a, b) = (mean(&plain.estimates), mean(&on_walk_clock));
+    assert!(b < a + 1.0 && b < 2.5, "with the reset {b:.2} m, without {a:.2} m");
+}
