@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Benchmark of the two phone-facing paths on the desktop JVM: events per second for per-sample
 # uniffi calls, uniffi batches and JNI batches (ffi/benches/kotlin/SensorBench.kt). Needs what
-# scripts/test-bindings.sh installs. Usage: bash scripts/bench-bindings.sh [SECONDS_OF_DATA]
+# scripts/test-bindings.sh installs. Usage: bash scripts/bench-bindings.sh [SECONDS_OF_DATA [tracking]]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TOOLS="${LODESTONE_TOOLS:-$HOME/.cache/lodestone-tools}"
@@ -20,4 +20,4 @@ CP="/usr/share/java/jna.jar:$(ls "$KLIB"/kotlinx-coroutines-core-jvm*.jar | head
 "$KOTLINC" -nowarn -d "$T/bench.jar" -cp "$CP" "$T/kotlin/dev/lodestone/lodestone_ffi.kt" \
     android-demo/sdk/src/main/kotlin/dev/lodestone/*.kt ffi/benches/kotlin/SensorBench.kt 2>&1 | grep -v "^warning" || true
 LODESTONE_TEST_MAP="$T/office.lsmap" java -Djna.library.path="$PWD/target/release" \
-    -Djava.library.path="$PWD/target/release" -cp "$T/bench.jar:$CP:$KLIB/kotlin-stdlib.jar" SensorBenchKt "${1:-600}"
+    -Djava.library.path="$PWD/target/release" -cp "$T/bench.jar:$CP:$KLIB/kotlin-stdlib.jar" SensorBenchKt "${1:-600}" ${2:-}

@@ -28,9 +28,15 @@ pub fn ilc_data_dir() -> Option<PathBuf> {
 }
 
 /// The site1/F1 floor of the public data, or `None` after printing why the test is skipped.
+/// With `LODESTONE_REQUIRE_ILC=1` a missing dataset fails the test instead.
 pub fn ilc_floor_or_skip(test: &str) -> Option<PathBuf> {
     match ilc_data_dir() {
         Some(d) => Some(d.join("site1/F1")),
+        None if std::env::var("LODESTONE_REQUIRE_ILC").is_ok_and(|v| v == "1") => {
+            panic!(
+                "{test}: LODESTONE_REQUIRE_ILC=1 but the public ILC data is not at ../shared/data/ilc (or $LODESTONE_ILC_DIR)"
+            )
+        }
         None => {
             eprintln!(
                 "SKIPPED {test}: public ILC data not found (set LODESTONE_ILC_DIR or place it at ../shared/data/ilc)"

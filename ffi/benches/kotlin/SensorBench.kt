@@ -1,6 +1,7 @@
 // Events per second into a PositioningSession on the desktop JVM: per-sample uniffi calls
 // (JNA), uniffi batches (boxed List<Float>) and JNI batches (float[] / long[]).
-// Run: bash scripts/bench-bindings.sh [SECONDS_OF_DATA]
+// Run: bash scripts/bench-bindings.sh [SECONDS_OF_DATA [tracking]] (tracking: a start position,
+// so the filter works behind every sample)
 
 import dev.lodestone.*
 import java.io.File
@@ -19,7 +20,7 @@ fun main(args: Array<String>) {
     // Without a start position the particle filter stays idle: what is left per sample is
     // the crossing, validation, time ordering and the gait odometry (the Rust side of that is
     // `cargo bench -p lodestone-ffi --bench session`).
-    val tracking = System.getenv("TRACKING") != null
+    val tracking = args.getOrNull(1) == "tracking"
     println(if (tracking) "tracking (1000 particles move on every step)" else "odometry only (no start position)")
     fun run(name: String, body: (PositioningSession) -> Unit): Double {
         val s = PositioningSession(map, cfg)
