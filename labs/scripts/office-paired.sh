@@ -4,7 +4,7 @@
 # with setting A and with setting B, with and without Wi-Fi; prints both means and the mean of
 # the differences B - A with its standard error over the walks. The office's walks differ far
 # more than settings do (a ten-walk mean moves by half a metre without Wi-Fi with the draw,
-# ARCHITECTURE "The office's walk draws"), so only the pairing resolves a filter change there.
+# docs/experiments/the-offices-walk-draws.md), so only the pairing resolves a filter change there.
 #
 #   bash scripts/office-paired.sh "" "bias_walk=0.02"        # defaults against one change
 #   N=60 FSEEDS=4 bash scripts/office-paired.sh "" "dir_w=0"
