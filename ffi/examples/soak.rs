@@ -1,4 +1,4 @@
-//! The long soak: `cargo run --release -p lodestone-ffi --example soak -- --hours 24
+//! The long soak: `cargo run --release -p lodestone-ffi --features testing --example soak -- --hours 24
 //! [--particles N] [--seed S] [--json OUT]`. Prints one line per simulated hour (and the last
 //! chunk): events, positions, NaN positions, events/s, peak and current RSS.
 

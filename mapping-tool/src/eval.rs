@@ -5,7 +5,7 @@ use anyhow::{Context, Result, bail};
 use lodestone_core::bundle::build::{MapBuildOptions, build_maps};
 use lodestone_core::eval::{ErrorStats, ScoredPoint, after_fix, score_at_waypoints, time_to_fix_s};
 use lodestone_core::event::{
-    PositionEstimate, SensorEvent, TimeNs, Waypoint, WifiScan, truth_poses_of, waypoints_of,
+    PositionEstimate, SensorEvent, TimeNs, Waypoint, truth_poses_of, waypoints_of,
 };
 use lodestone_core::exec::{Executor, Threads};
 use lodestone_core::gait::calibration::DisplacementPair;
@@ -246,22 +246,6 @@ fn step_model_report<S: serde::Serializer>(m: &Option<StepModel>, s: S) -> Resul
         rms_residual_m: m.rms_residual_m,
     })
     .serialize(s)
-}
-
-/// Calls `f` with each Wi-Fi scan of each walk (in log order), the walk's taps, and the time
-/// of the walk's scan before it (5 s earlier for the first): readings seen after it are the
-/// scan's fresh ones. For diagnostics (`examples/diag_wifi`, `diag_shadow`).
-pub fn each_wifi_scan(walks: &[Vec<SensorEvent>], mut f: impl FnMut(&[Waypoint], &WifiScan, TimeNs)) {
-    for ev in walks {
-        let wps = waypoints_of(ev);
-        let mut prev = None;
-        for e in ev {
-            let SensorEvent::Wifi(sc) = e else { continue };
-            let since = prev.unwrap_or(sc.t_ns.saturating_sub(5_000_000_000));
-            prev = Some(sc.t_ns);
-            f(&wps, sc, since);
-        }
-    }
 }
 
 fn median_time_to_fix(times: &[Option<f64>]) -> Option<f64> {
