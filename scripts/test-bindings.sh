@@ -25,23 +25,27 @@ KLIB="$TOOLS/node_modules/kotlin-compiler/lib"
 
 T="$(mktemp -d)"
 trap 'rm -rf "$T"' EXIT
-cargo build --release --locked -p lodestone-ffi --features lodestone-ffi/testing -p lodestone-mapping
+# One optimised build without whole-program optimisation (the `bindgen` profile) for the
+# library, the command line and the bindgen CLI: they share every dependency, and the tests
+# compare the library's estimates with the command line's, not its speed.
+cargo build --profile bindgen --locked -p lodestone-ffi --features lodestone-ffi/testing -p lodestone-mapping
 cargo build --profile bindgen --locked -p uniffi-bindgen
-LIB="$PWD/target/release/liblodestone_ffi.so"
+BIN="$PWD/target/bindgen"
+LIB="$BIN/liblodestone_ffi.so"
 
 echo "== a map of the simulated office"
-target/release/lodestone demo --out "$T/demo" >/dev/null
-target/release/lodestone map build --floorplan "$T/demo/floorplan.geojson" --out "$T/office.lsmap" "$T/demo/survey.mcap" >/dev/null
+"$BIN/lodestone" demo --out "$T/demo" >/dev/null
+"$BIN/lodestone" map build --floorplan "$T/demo/floorplan.geojson" --out "$T/office.lsmap" "$T/demo/survey.mcap" >/dev/null
 export LODESTONE_TEST_MAP="$T/office.lsmap"
 # What the Kotlin replay must reproduce: locate on the demo's test walk (seed 0, 1000 particles).
-target/release/lodestone locate --map "$T/office.lsmap" --log "$T/demo/test.mcap" --out "$T/estimates.mcap" --start waypoint --seed 0 >/dev/null
+"$BIN/lodestone" locate --map "$T/office.lsmap" --log "$T/demo/test.mcap" --out "$T/estimates.mcap" --start waypoint --seed 0 >/dev/null
 export LODESTONE_PARITY_LOG="$T/demo/test.mcap" LODESTONE_PARITY_ESTIMATES="$T/estimates.mcap"
 
 echo "== bindings"
-target/bindgen/uniffi-bindgen generate --library "$LIB" --language kotlin --out-dir "$T/kotlin" --no-format >/dev/null
-target/bindgen/uniffi-bindgen generate --library "$LIB" --language python --out-dir "$T/python" --no-format >/dev/null
+"$BIN/uniffi-bindgen" generate --library "$LIB" --language kotlin --out-dir "$T/kotlin" --no-format >/dev/null
+"$BIN/uniffi-bindgen" generate --library "$LIB" --language python --out-dir "$T/python" --no-format >/dev/null
 # Swift: generated to prove the interface translates (no Swift compiler here).
-target/bindgen/uniffi-bindgen generate --library "$LIB" --language swift --out-dir "$T/swift" --no-format >/dev/null
+"$BIN/uniffi-bindgen" generate --library "$LIB" --language swift --out-dir "$T/swift" --no-format >/dev/null
 test -s "$T/swift/lodestone_ffi.swift"
 cp "$LIB" "$T/python/"
 
@@ -54,7 +58,7 @@ COROUTINES="$(ls "$KLIB"/kotlinx-coroutines-core-jvm*.jar | head -1)"
     ffi/tests/kotlin/*.kt 2>&1 | grep -v "^warning" || true
 [ -f "$T/kt.jar" ] || { echo "kotlinc failed"; exit 1; }
 export LODESTONE_RECORDED_LOG="$T/recorded.mcap"
-java -Djna.library.path="$PWD/target/release" -Djava.library.path="$PWD/target/release" \
+java -Djna.library.path="$BIN" -Djava.library.path="$BIN" \
     -cp "$T/kt.jar:$CP:$KLIB/kotlin-stdlib.jar:$COROUTINES" org.junit.runner.JUnitCore SessionTest
 # The log the Kotlin recorder wrote, read back by the official Python MCAP reader.
 python3 - "$LODESTONE_RECORDED_LOG" <<'PY'
