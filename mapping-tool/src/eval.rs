@@ -4,9 +4,7 @@ use crate::progress::Bars;
 use anyhow::{Context, Result, bail};
 use lodestone_core::bundle::build::{MapBuildOptions, build_maps};
 use lodestone_core::eval::{ErrorStats, ScoredPoint, after_fix, score_at_waypoints, time_to_fix_s};
-use lodestone_core::event::{
-    PositionEstimate, SensorEvent, TimeNs, Waypoint, truth_poses_of, waypoints_of,
-};
+use lodestone_core::event::{PositionEstimate, SensorEvent, TimeNs, Waypoint, truth_poses_of, waypoints_of};
 use lodestone_core::exec::{Executor, Threads};
 use lodestone_core::gait::calibration::DisplacementPair;
 use lodestone_core::gait::track::{
