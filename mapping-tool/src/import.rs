@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 /// Worker threads to use: the machine's cores.
 pub fn default_threads() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get())
+    Threads::all_cores().0
 }
 
 /// What happened to one trace.
