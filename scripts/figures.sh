@@ -52,7 +52,14 @@ def p90(v):
     lo = int(r)
     hi = min(lo + 1, len(v) - 1)
     return v[lo] + (v[hi] - v[lo]) * (r - lo)
-print("| floor | waypoints | pdr | P_cal | pf, every scan | R_wifi | pf, throttled | pf, no Wi-Fi | pf, unknown start |")
+def fix(fls):
+    # Unknown start: the share of walks with a declared fix and the p90 error after it.
+    walks = [t for fl in fls for t in runs[(fl, "unk")]["per_trace"]]
+    fixed = sum(t["time_to_fix_s"] is not None for t in walks)
+    after = [e for t in walks for e in t["errors_after_fix_m"]]
+    return f"{100 * fixed / len(walks):.0f} %, {p90(after):.2f}"
+print("| floor | waypoints | pdr | P_cal | pf, every scan | R_wifi | pf, throttled | pf, no Wi-Fi "
+      "| pf, unknown start (walks fixed, p90 after the fix) |")
 print("|---|---|---|---|---|---|---|---|---|")
 rows = [(fl, [fl]) for fl in floors] + [("pooled", floors)]
 for name, fls in rows:
@@ -61,5 +68,5 @@ for name, fls in rows:
     mean = lambda v: f"{statistics.fmean(v):.2f}"
     print(f"| {name} | {len(e['pf'])} | {mean(e['pdr'])} | {mean(peer['P_cal'])} | "
           f"{mean(e['pf'])} ({p90(e['pf']):.2f}) | {mean(peer['R_wifi'])} | {mean(e['thr'])} | "
-          f"{mean(e['off'])} | {mean(e['unk'])} |")
+          f"{mean(e['off'])} | {mean(e['unk'])} ({fix(fls)}) |")
 PY

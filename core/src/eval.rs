@@ -96,9 +96,22 @@ pub fn score_at_waypoints(
     (scored, unscored)
 }
 
-/// The points from the fix on: the longest tail of `points` whose every error is below
-/// `threshold_m`. `None` if the last point is still above the threshold (or there are none).
-pub fn after_fix(points: &[ScoredPoint], threshold_m: f64) -> Option<&[ScoredPoint]> {
+/// The first estimate the localizer declared fixed ([`PositionEstimate::fixed`]): the
+/// moment an app would first show the position. `estimates` in time order.
+pub fn first_fix(estimates: &[PositionEstimate]) -> Option<TimeNs> {
+    estimates.iter().find(|e| e.fixed).map(|e| e.t_ns)
+}
+
+/// The scored points at or after the fix at `fix_ns` (none without a fix).
+pub fn after_fix(points: &[ScoredPoint], fix_ns: Option<TimeNs>) -> &[ScoredPoint] {
+    let Some(t) = fix_ns else { return &[] };
+    &points[points.partition_point(|p| p.t_ns < t)..]
+}
+
+/// The points from the settling on: the longest tail of `points` whose every error is below
+/// `threshold_m` (a diagnostic of how a filter converges, measured against the truth, not
+/// the fix the localizer declares). `None` if the last point is still above the threshold.
+pub fn settled_tail(points: &[ScoredPoint], threshold_m: f64) -> Option<&[ScoredPoint]> {
     // NaN errors count as bad.
     let last_bad = points.iter().rposition(|p| p.error_m.is_nan() || p.error_m >= threshold_m);
     let tail = match last_bad {
@@ -108,11 +121,10 @@ pub fn after_fix(points: &[ScoredPoint], threshold_m: f64) -> Option<&[ScoredPoi
     (!tail.is_empty()).then_some(tail)
 }
 
-/// Time to fix: the first scored time after which every error stays below `threshold_m`
-/// ([`after_fix`]), in seconds since `t0_ns`. `None` if the last point is still above the
-/// threshold.
-pub fn time_to_fix_s(points: &[ScoredPoint], threshold_m: f64, t0_ns: TimeNs) -> Option<f64> {
-    let first_good = after_fix(points, threshold_m)?.first()?;
+/// Settling time: the first scored time after which every error stays below `threshold_m`
+/// ([`settled_tail`]), in seconds since `t0_ns`.
+pub fn settling_time_s(points: &[ScoredPoint], threshold_m: f64, t0_ns: TimeNs) -> Option<f64> {
+    let first_good = settled_tail(points, threshold_m)?.first()?;
     Some((first_good.t_ns - t0_ns) as f64 * 1e-9)
 }
 
@@ -154,6 +166,7 @@ mod tests {
             heading_world_rad: None,
             accuracy_m: 1.0,
             confidence: 1.0,
+            fixed: true,
         }
     }
 
@@ -174,7 +187,7 @@ mod tests {
     }
 
     #[test]
-    fn time_to_fix_needs_errors_to_stay_low() {
+    fn settling_needs_errors_to_stay_low() {
         let pt = |t: i64, e: f64| ScoredPoint {
             t_ns: t,
             truth_x_m: 0.0,
@@ -190,15 +203,37 @@ mod tests {
             pt(4_000_000_000, 1.0),
             pt(5_000_000_000, 2.0),
         ];
-        assert_eq!(time_to_fix_s(&pts, 3.0, 0), Some(4.0));
-        assert_eq!(time_to_fix_s(&pts[..3], 3.0, 0), None);
-        assert_eq!(time_to_fix_s(&pts[1..2], 3.0, 0), Some(2.0));
-        assert_eq!(time_to_fix_s(&[], 3.0, 0), None);
+        assert_eq!(settling_time_s(&pts, 3.0, 0), Some(4.0));
+        assert_eq!(settling_time_s(&pts[..3], 3.0, 0), None);
+        assert_eq!(settling_time_s(&pts[1..2], 3.0, 0), Some(2.0));
+        assert_eq!(settling_time_s(&[], 3.0, 0), None);
         let errors = |p: Option<&[ScoredPoint]>| p.map(|p| p.iter().map(|q| q.error_m).collect::<Vec<_>>());
-        assert_eq!(errors(after_fix(&pts, 3.0)), Some(vec![1.0, 2.0]));
-        assert_eq!(errors(after_fix(&pts[1..2], 3.0)), Some(vec![1.0]));
-        assert_eq!(errors(after_fix(&pts[..3], 3.0)), None);
+        assert_eq!(errors(settled_tail(&pts, 3.0)), Some(vec![1.0, 2.0]));
+        assert_eq!(errors(settled_tail(&pts[1..2], 3.0)), Some(vec![1.0]));
+        assert_eq!(errors(settled_tail(&pts[..3], 3.0)), None);
         let nan = [pt(1, 1.0), pt(2, f64::NAN)];
-        assert_eq!(errors(after_fix(&nan, 3.0)), None);
+        assert_eq!(errors(settled_tail(&nan, 3.0)), None);
+    }
+
+    #[test]
+    fn the_fix_is_the_first_estimate_declared_fixed() {
+        let e = |t: i64, fixed: bool| PositionEstimate { fixed, ..est(t, 0.0) };
+        assert_eq!(first_fix(&[e(1, false), e(2, false), e(3, true), e(4, true)]), Some(3));
+        assert_eq!(first_fix(&[e(1, false)]), None);
+        assert_eq!(first_fix(&[]), None);
+        let pt = |t: i64| ScoredPoint {
+            t_ns: t,
+            truth_x_m: 0.0,
+            truth_y_m: 0.0,
+            est_x_m: 0.0,
+            est_y_m: 0.0,
+            error_m: t as f64,
+        };
+        let pts = [pt(1), pt(3), pt(5)];
+        let ts = |p: &[ScoredPoint]| p.iter().map(|q| q.t_ns).collect::<Vec<_>>();
+        assert_eq!(ts(after_fix(&pts, Some(3))), vec![3, 5]);
+        assert_eq!(ts(after_fix(&pts, Some(0))), vec![1, 3, 5]);
+        assert_eq!(ts(after_fix(&pts, Some(6))), Vec::<i64>::new());
+        assert_eq!(ts(after_fix(&pts, None)), Vec::<i64>::new());
     }
 }

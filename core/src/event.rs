@@ -222,6 +222,16 @@ pub struct PositionEstimate {
     pub accuracy_m: f64,
     /// Confidence in [0, 1].
     pub confidence: f64,
+    /// Whether the localizer has declared a fix: its position is known (a known start) or
+    /// the cloud has gathered on one place ([`crate::phone::PhoneConfig::fix_confidence`]).
+    /// Before that the estimate is only the likeliest place so far. Logs written before the
+    /// field existed read as fixed.
+    #[serde(default = "fixed_by_default")]
+    pub fixed: bool,
+}
+
+fn fixed_by_default() -> bool {
+    true
 }
 
 /// Any event a log, an importer or a simulator can produce.

@@ -121,6 +121,7 @@ impl BaselinePdr {
             // Dead reckoning has no real uncertainty model; report a nominal 10 m.
             accuracy_m: 10.0,
             confidence: 0.0,
+            fixed: true,
         }
     }
 

@@ -143,6 +143,10 @@ pub struct Position {
     pub accuracy_m: f64,
     /// 0..1: the share of the filter's belief behind this position.
     pub confidence: f64,
+    /// The localizer has a fix: the position was set, or the filter has gathered on one place
+    /// since a start without one. Before that the position is only the likeliest place so
+    /// far; an app shows it as searching.
+    pub fixed: bool,
 }
 
 impl From<PositionEstimate> for Position {
@@ -155,6 +159,7 @@ impl From<PositionEstimate> for Position {
             heading_rad: e.heading_world_rad,
             accuracy_m: e.accuracy_m,
             confidence: e.confidence,
+            fixed: e.fixed,
         }
     }
 }

@@ -52,6 +52,7 @@ fn main() -> anyhow::Result<()> {
                     heading_world_rad: None,
                     accuracy_m: 1.0,
                     confidence: 0.0,
+                    fixed: true,
                 }];
                 for (s, o) in track.steps.iter().zip(&os) {
                     let own = s.heading_world_rad;

@@ -33,7 +33,7 @@
 //! maps every BSSID with at least n observations (20 by default), `LS_MAX=m`
 //! with the GPs' length scale at most m metres (60 by default), `NOISE_MIN=v` / `LS_MIN=m`
 //! with their noise variance at least v dB² / length scale at least m metres. `TTF=1`
-//! prints each walk's time to fix (`none`: never within 3 m to its end).
+//! prints each walk's time to the fix the localizer declares (`none`: never).
 //!
 //!     cargo run --release -p lodestone-mapping --example pf_floor -- office N [NAME=VALUE… [-- …]]
 //!
@@ -496,11 +496,7 @@ fn main() -> anyhow::Result<()> {
                 }
                 // (The walk's first event, as eval-floor counts it; not the CPU timer `t0`.)
                 let walk_t0 = ev.first().map_or(0, |e| e.t_ns());
-                let ttf = lodestone_core::eval::time_to_fix_s(
-                    &pts,
-                    lodestone_mapping::eval::FIX_THRESHOLD_M,
-                    walk_t0,
-                );
+                let ttf = lodestone_core::eval::first_fix(&est).map(|t| (t - walk_t0) as f64 * 1e-9);
                 (pts.iter().map(|p| p.error_m).collect(), stats, dur, ttf)
             });
             best_cpu = best_cpu.min(t0.elapsed().as_secs_f64());
@@ -520,7 +516,7 @@ fn main() -> anyhow::Result<()> {
             }
         }
         if std::env::var("TTF").is_ok() {
-            // `TTF=1`: each walk's time to fix (s; `none`: never within 3 m for good).
+            // `TTF=1`: each walk's time to its declared fix (s; `none`: never).
             for r in &results {
                 println!("TTF {}", r.3.map_or("none".to_string(), |t| format!("{t:.1}")));
             }

@@ -3,7 +3,7 @@
 use crate::input::{Needs, file_error, read_log_with};
 use anyhow::{Result, bail};
 use lodestone_core::bundle::build::{MapBuildOptions, build_maps};
-use lodestone_core::eval::{ErrorStats, ScoredPoint, after_fix, score_at_waypoints, time_to_fix_s};
+use lodestone_core::eval::{ErrorStats, ScoredPoint, after_fix, first_fix, score_at_waypoints};
 use lodestone_core::event::{PositionEstimate, SensorEvent, TimeNs, Waypoint, truth_poses_of, waypoints_of};
 use lodestone_core::exec::{Executor, Threads};
 use lodestone_core::gait::calibration::DisplacementPair;
@@ -18,9 +18,6 @@ use lodestone_core::phone::{PhoneConfig, PhoneMaps, WifiMode};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-
-/// Error threshold that defines a fix (m).
-pub const FIX_THRESHOLD_M: f64 = 3.0;
 
 /// Localization method of `eval-floor`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
@@ -83,6 +80,8 @@ pub struct LogEval {
     pub summary: Summary,
     /// Waypoints that came before the first estimate.
     pub unscored: usize,
+    /// Seconds from the log's first record to the first estimate declared fixed (`null`:
+    /// none is).
     pub time_to_fix_s: Option<f64>,
     /// Against the dense truth (`/truth/pose`), when the log has it (simulated logs).
     pub dense: Option<Summary>,
@@ -125,7 +124,7 @@ pub fn eval_log(log: &Path, estimates: &Path) -> Result<LogEval> {
         estimates: estimates.to_path_buf(),
         summary: Summary::of(&errors),
         unscored,
-        time_to_fix_s: time_to_fix_s(&points, FIX_THRESHOLD_M, t0),
+        time_to_fix_s: seconds_since(first_fix(&ests), t0),
         dense,
         points,
     })
@@ -151,14 +150,18 @@ pub struct TraceEval {
     #[serde(flatten)]
     pub summary: Summary,
     pub unscored: usize,
+    /// Seconds from the walk's first sample to the first estimate the localizer declared
+    /// fixed (`null`: it never did).
     pub time_to_fix_s: Option<f64>,
-    /// The errors at the waypoints from the fix on (all below 3 m by the fix's definition;
-    /// empty when the walk never fixes).
+    /// The errors at the scored waypoints from the fix on (empty without a fix).
     pub errors_after_fix_m: Vec<f64>,
     pub cpu_s: f64,
     pub errors_m: Vec<f64>,
     #[serde(skip)]
     pub os_heading_diff_rad: Vec<f64>,
+    /// The walk's first sample time (the origin of its times to fix).
+    #[serde(skip)]
+    pub t0_ns: TimeNs,
     #[serde(skip)]
     pub estimates: Vec<PositionEstimate>,
     #[serde(skip)]
@@ -176,7 +179,7 @@ pub struct SkippedTrace {
 }
 
 /// The JSON fields of `eval-floor` that the contract (docs/design.md) requires.
-pub const FLOOR_EVAL_CONTRACT_FIELDS: [&str; 14] = [
+pub const FLOOR_EVAL_CONTRACT_FIELDS: [&str; 17] = [
     "floor",
     "method",
     "start",
@@ -189,6 +192,9 @@ pub const FLOOR_EVAL_CONTRACT_FIELDS: [&str; 14] = [
     "p90_m",
     "max_m",
     "time_to_fix_s",
+    "walks_fixed",
+    "mean_after_fix_m",
+    "p90_after_fix_m",
     "cpu_s",
     "per_trace",
 ];
@@ -209,13 +215,14 @@ pub struct FloorEval {
     /// Scored waypoints over all test walks and their error statistics.
     #[serde(flatten)]
     pub summary: Summary,
-    /// Median over test walks of the time (s since the walk's first sample) after which the
-    /// error stays below 3 m; `null` when fewer than half the walks reach a fix.
+    /// Median over the walks that got a fix of the time (s since the walk's first sample)
+    /// to the localizer's first declared fix; `null` when none did.
     pub time_to_fix_s: Option<f64>,
-    pub fix_failures: usize,
-    /// Mean error at the waypoints from each walk's fix on, over the walks that fix (every
-    /// such error is below 3 m by the fix's definition: read it with `fix_failures`).
+    /// Share of the test walks that got a fix (0 to 1).
+    pub walks_fixed: f64,
+    /// Mean and p90 error at the scored waypoints from each walk's fix on.
     pub mean_after_fix_m: Option<f64>,
+    pub p90_after_fix_m: Option<f64>,
     /// CPU seconds spent localizing (import and map building excluded).
     pub cpu_s: f64,
     /// Step model fitted on the survey walks (methods pdr and pf), as `cadence_weight`,
@@ -250,12 +257,16 @@ fn step_model_report<S: serde::Serializer>(m: &Option<StepModel>, s: S) -> Resul
     .serialize(s)
 }
 
+/// The median of the walks' times to fix over the walks that got one.
 fn median_time_to_fix(times: &[Option<f64>]) -> Option<f64> {
-    // Walks that never fix count as +inf: the median exists only if at least half fixed.
-    let mut v: Vec<f64> = times.iter().map(|t| t.unwrap_or(f64::INFINITY)).collect();
+    let mut v: Vec<f64> = times.iter().flatten().copied().collect();
     v.sort_by(f64::total_cmp);
-    let m = lodestone_core::eval::percentile_sorted(&v, 50.0)?;
-    m.is_finite().then_some(m)
+    lodestone_core::eval::percentile_sorted(&v, 50.0)
+}
+
+/// `t_ns` in seconds since `t0_ns`.
+fn seconds_since(t_ns: Option<TimeNs>, t0_ns: TimeNs) -> Option<f64> {
+    t_ns.map(|t| t.saturating_sub(t0_ns) as f64 * 1e-9)
 }
 
 /// The events of one walk.
@@ -380,8 +391,9 @@ pub fn eval_floor_with(
         surveys: surveys.len(),
         summary: f.summary,
         time_to_fix_s: f.time_to_fix_s,
-        fix_failures: f.fix_failures,
+        walks_fixed: f.walks_fixed,
         mean_after_fix_m: f.mean_after_fix_m,
+        p90_after_fix_m: f.p90_after_fix_m,
         cpu_s: f.cpu_s,
         calibration: model,
         os_heading_diff_median_deg: f.os_heading_diff_median_deg,
@@ -395,8 +407,9 @@ pub fn eval_floor_with(
 struct WalkFigures {
     summary: Summary,
     time_to_fix_s: Option<f64>,
-    fix_failures: usize,
+    walks_fixed: f64,
     mean_after_fix_m: Option<f64>,
+    p90_after_fix_m: Option<f64>,
     cpu_s: f64,
     os_heading_diff_median_deg: Option<f64>,
 }
@@ -409,11 +422,17 @@ impl WalkFigures {
         let mut heading: Vec<f64> =
             walks.iter().flat_map(|t| t.os_heading_diff_rad.iter().map(|x| x.abs().to_degrees())).collect();
         heading.sort_by(f64::total_cmp);
+        let after = Summary::of(&after);
         WalkFigures {
             summary: Summary::of(&errors),
             time_to_fix_s: median_time_to_fix(&ttf),
-            fix_failures: ttf.iter().filter(|t| t.is_none()).count(),
-            mean_after_fix_m: Summary::of(&after).mean_m,
+            walks_fixed: if walks.is_empty() {
+                0.0
+            } else {
+                ttf.iter().filter(|t| t.is_some()).count() as f64 / walks.len() as f64
+            },
+            mean_after_fix_m: after.mean_m,
+            p90_after_fix_m: after.p90_m,
             cpu_s: walks.iter().map(|t| t.cpu_s).sum(),
             os_heading_diff_median_deg: lodestone_core::eval::percentile_sorted(&heading, 50.0),
         }
@@ -446,8 +465,9 @@ pub fn pool_floors(per_floor: Vec<FloorEval>) -> Result<MultiFloorEval> {
         surveys: per_floor.iter().map(|f| f.surveys).sum(),
         summary: f.summary,
         time_to_fix_s: f.time_to_fix_s,
-        fix_failures: f.fix_failures,
+        walks_fixed: f.walks_fixed,
         mean_after_fix_m: f.mean_after_fix_m,
+        p90_after_fix_m: f.p90_after_fix_m,
         cpu_s: f.cpu_s,
         calibration: None,
         os_heading_diff_median_deg: f.os_heading_diff_median_deg,
@@ -493,17 +513,18 @@ fn evaluate_trace(
     };
     let cpu_s = cpu.elapsed().as_secs_f64();
     let (points, unscored) = score_at_waypoints(&waypoints[1..], &estimates);
+    let fix = first_fix(&estimates);
     let errors_m: Vec<f64> = points.iter().map(|p| p.error_m).collect();
     Ok(TraceEval {
         trace: trace.id.clone(),
         summary: Summary::of(&errors_m),
         unscored,
-        time_to_fix_s: time_to_fix_s(&points, FIX_THRESHOLD_M, t0),
-        errors_after_fix_m: after_fix(&points, FIX_THRESHOLD_M)
-            .map_or(Vec::new(), |p| p.iter().map(|q| q.error_m).collect()),
+        time_to_fix_s: seconds_since(fix, t0),
+        errors_after_fix_m: after_fix(&points, fix).iter().map(|q| q.error_m).collect(),
         cpu_s,
         errors_m,
         os_heading_diff_rad,
+        t0_ns: t0,
         estimates,
         waypoints,
         clouds,
@@ -544,14 +565,7 @@ pub fn print_floor_eval(r: &FloorEval) {
         r.cpu_s
     );
     if r.start == Start::Unknown {
-        println!(
-            "time to fix (error below 3 m from then on): median {} s, {} of {} walks never fixed; \
-             mean error from the fix on {} m (walks that fix)",
-            r.time_to_fix_s.map_or("-".into(), |t| format!("{t:.1}")),
-            r.fix_failures,
-            r.traces,
-            fmt_m(r.mean_after_fix_m)
-        );
+        print_fix(r);
     }
     for s in &r.skipped_traces {
         println!("skipped {}: {}", s.trace, s.error);
@@ -584,9 +598,24 @@ pub fn print_multi_floor_eval(m: &MultiFloorEval) {
             fmt_m(f.summary.max_m)
         );
     }
+    if r.start == Start::Unknown {
+        print_fix(r);
+    }
     for s in &r.skipped_traces {
         println!("skipped {}: {}", s.trace, s.error);
     }
+}
+
+/// The declared fix's line of a human summary.
+fn print_fix(r: &FloorEval) {
+    println!(
+        "declared fix: {:.0} % of {} walks, median {} s after the start; from the fix on mean {} m, p90 {} m",
+        100.0 * r.walks_fixed,
+        r.traces,
+        r.time_to_fix_s.map_or("-".into(), |t| format!("{t:.1}")),
+        fmt_m(r.mean_after_fix_m),
+        fmt_m(r.p90_after_fix_m)
+    );
 }
 
 /// Human summary of `eval`.
@@ -625,9 +654,10 @@ mod tests {
     }
 
     #[test]
-    fn median_time_to_fix_counts_failures_as_never() {
-        assert_eq!(median_time_to_fix(&[Some(1.0), Some(3.0), None]), Some(3.0));
-        assert_eq!(median_time_to_fix(&[Some(1.0), None, None]), None);
+    fn median_time_to_fix_is_over_the_walks_that_fix() {
+        assert_eq!(median_time_to_fix(&[Some(1.0), Some(3.0), None]), Some(2.0));
+        assert_eq!(median_time_to_fix(&[Some(1.0), None, None]), Some(1.0));
+        assert_eq!(median_time_to_fix(&[None]), None);
         assert_eq!(median_time_to_fix(&[]), None);
     }
 }

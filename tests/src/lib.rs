@@ -46,6 +46,23 @@ pub fn ilc_floor_or_skip(test: &str) -> Option<PathBuf> {
     }
 }
 
+/// The floors of site1 in the public data (B1, F1–F4), or `None` after printing why the
+/// test is skipped. With `LODESTONE_REQUIRE_ILC=1` a missing dataset or floor fails the test.
+pub fn ilc_site1_floors_or_skip(test: &str) -> Option<Vec<PathBuf>> {
+    let site = ilc_floor_or_skip(test)?.parent().map(Path::to_path_buf)?;
+    let floors: Vec<PathBuf> = ["B1", "F1", "F2", "F3", "F4"].iter().map(|f| site.join(f)).collect();
+    match floors.iter().find(|f| !f.join("path_data_files").is_dir()) {
+        None => Some(floors),
+        Some(f) if std::env::var("LODESTONE_REQUIRE_ILC").is_ok_and(|v| v == "1") => {
+            panic!("{test}: LODESTONE_REQUIRE_ILC=1 but {} has no path_data_files", f.display())
+        }
+        Some(f) => {
+            eprintln!("SKIPPED {test}: {} has no path_data_files", f.display());
+            None
+        }
+    }
+}
+
 /// Message counts per topic of each file, read by the official Python MCAP reader; `None`
 /// (after printing why) when Python or its `mcap` package is missing and not required.
 pub fn python_topic_counts(files: &[PathBuf]) -> Option<BTreeMap<String, BTreeMap<String, u64>>> {

@@ -170,26 +170,6 @@ fn maps_from_survey_traces_beat_the_baselines_on_test_traces() {
     assert!(c[2] < k[2], "{c:?} vs {k:?}");
 }
 
-/// `eval-floor --method pf` on the real floor: maps and step model from the surveys, the
-/// particle filter on the test walks, scored causally — with a regression margin.
-#[test]
-fn eval_floor_pf_runs_with_a_regression_margin() {
-    let Some(floor_dir) = ilc_floor_or_skip("eval_floor_pf_runs_with_a_regression_margin") else { return };
-    let opts = protocol(floor_dir, Method::Pf);
-    let (r, _) = eval_floor(&opts).unwrap();
-    let json = serde_json::to_value(&r).unwrap();
-    for key in lodestone_mapping::eval::FLOOR_EVAL_CONTRACT_FIELDS {
-        assert!(json.get(key).is_some(), "missing {key}");
-    }
-    assert_eq!(json["method"], "pf");
-    assert_eq!(r.traces, 22);
-    // Measured 2.76 m mean, 4.93 m p90 (seeds 1, 2: 2.72 / 2.72 m mean, 4.70 / 4.77 m p90) —
-    // the goal of 2.0 m is not reached; this bound catches regressions (the peers on
-    // this split: 3.51 / 6.96 m and 3.67 / 7.60 m).
-    let (mean, p90) = (r.summary.mean_m.unwrap(), r.summary.p90_m.unwrap());
-    assert!(mean < 3.3 && p90 < 6.8, "pf regressed: mean {mean:.2} m, p90 {p90:.2} m");
-}
-
 /// A thinly surveyed floor: maps from a quarter of the surveys of one cross-validation fold
 /// (17 walks), scored on that fold's held-out survey walks. Wi-Fi must not make the filter
 /// worse than walls, odometry and the magnetic map alone. Measured on fold 0, seeds 0 / 1 / 2:

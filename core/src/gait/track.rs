@@ -143,6 +143,7 @@ pub fn dead_reckoning(events: &[SensorEvent], start: &Waypoint, model: &StepMode
             heading_world_rad: None,
             accuracy_m: 1.0,
             confidence: 0.0,
+            fixed: true,
         }],
         steps: Vec::new(),
         os_heading_diff_rad: Vec::new(),
@@ -173,6 +174,7 @@ pub fn dead_reckoning(events: &[SensorEvent], start: &Waypoint, model: &StepMode
             // Dead reckoning drifts: a few percent of the distance walked.
             accuracy_m: 1.0 + 0.05 * travelled,
             confidence: step.confidence,
+            fixed: true,
         });
     }
     track

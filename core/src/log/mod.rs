@@ -179,7 +179,7 @@ pub fn json_schema(stream: Stream) -> &'static str {
             r#"{"type":"object","title":"lodestone.TruthPose","properties":{"t_ns":{"type":"integer"},"x_m":{"type":"number"},"y_m":{"type":"number"},"floor":{"type":"integer"},"heading_world_rad":{"type":"number"},"world_from_device_wxyz":{"type":"array","items":{"type":"number"},"minItems":4,"maxItems":4}},"required":["t_ns","x_m","y_m","heading_world_rad"]}"#
         }
         Stream::Estimate => {
-            r#"{"type":"object","title":"lodestone.PositionEstimate","properties":{"t_ns":{"type":"integer"},"x_m":{"type":"number"},"y_m":{"type":"number"},"floor":{"type":"integer"},"heading_world_rad":{"type":"number"},"accuracy_m":{"type":"number"},"confidence":{"type":"number"}},"required":["t_ns","x_m","y_m","accuracy_m","confidence"]}"#
+            r#"{"type":"object","title":"lodestone.PositionEstimate","properties":{"t_ns":{"type":"integer"},"x_m":{"type":"number"},"y_m":{"type":"number"},"floor":{"type":"integer"},"heading_world_rad":{"type":"number"},"accuracy_m":{"type":"number"},"confidence":{"type":"number"},"fixed":{"type":"boolean"}},"required":["t_ns","x_m","y_m","accuracy_m","confidence"]}"#
         }
     }
 }
@@ -663,6 +663,7 @@ mod tests {
                     heading_world_rad: Some(-3.0),
                     accuracy_m: 2.0,
                     confidence: 0.7,
+                    fixed: false,
                 }));
             }
         }

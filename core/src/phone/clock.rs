@@ -124,6 +124,7 @@ mod tests {
             heading_world_rad: None,
             accuracy_m: 1.0,
             confidence: 1.0,
+            fixed: true,
         };
         assert_eq!(c.to_caller(est(102 * s + 1_000_000)).t_ns, 3 * s);
         assert_eq!(c.to_caller(est(100 * s)).t_ns, 100 * s, "an estimate from before the reset");

@@ -119,6 +119,15 @@ pub struct PhoneConfig {
     pub global_settle_confidence: f64,
     /// Particles within this distance of the densest cell make the estimate (m; 3).
     pub cluster_radius_m: f64,
+    /// Global mode: the localizer declares a fix ([`crate::event::PositionEstimate::fixed`])
+    /// once its estimates have held at least `fix_confidence` (0.5) of the cloud's weight in
+    /// their cluster, with an accuracy radius of at most `fix_accuracy_m` (m; 3), for
+    /// `fix_hold_s` (s; 0) without a break (`docs/experiments/declared-fix.md`). A fix, once
+    /// declared, holds until the next start. A known start is a fix from the first estimate
+    /// on.
+    pub fix_confidence: f64,
+    pub fix_accuracy_m: f64,
+    pub fix_hold_s: f64,
     /// Wall-direction heading prior (heuristic drift elimination, generalised): a share ε of
     /// straight steps runs parallel to the plan's walls (0.7; 0: off); their direction density
     /// is the walls' (length-weighted, modulo 180°) smoothed by a Gaussian of σ (rad; 0.125);
@@ -209,6 +218,9 @@ impl Default for PhoneConfig {
             injection_radius_m: 5.0,
             global_settle_confidence: 0.5,
             cluster_radius_m: 3.0,
+            fix_confidence: 0.5,
+            fix_accuracy_m: 3.0,
+            fix_hold_s: 0.0,
             direction_weight: 0.7,
             direction_kernel_rad: 0.125,
             direction_temper: 0.3,

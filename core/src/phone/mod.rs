@@ -102,6 +102,10 @@ pub struct PhoneLocalizer {
     /// gathered steps are added to for the estimate between motion updates.
     base: Option<(PositionEstimate, f64, f64)>,
     stats: PhoneStats,
+    /// A fix is declared ([`PhoneConfig::fix_confidence`]); since when the estimates have
+    /// met the fix's conditions without a break, while none is.
+    fixed: bool,
+    fix_since: Option<TimeNs>,
     /// The stream of the start's and the Wi-Fi proposal's draws (the filter has its own).
     init_rng: FilterRng,
 }
@@ -127,6 +131,8 @@ impl PhoneLocalizer {
             last: None,
             base: None,
             stats: PhoneStats::default(),
+            fixed: false,
+            fix_since: None,
             init_rng: FilterRng::seed_from_u64(cfg.seed ^ 0x005E_ED0F_1A17),
         }
     }
@@ -146,7 +152,14 @@ impl PhoneLocalizer {
     }
 
     /// Starts (or restarts) tracking at a known position with `sigma_m` spread.
+    /// A known position is a fix.
     pub fn set_position(&mut self, t_ns: TimeNs, p: Vec2, sigma_m: f64) {
+        self.fixed = true;
+        self.restart_at(t_ns, p, sigma_m);
+    }
+
+    /// A new cloud around `p` with `sigma_m` spread (the fix stays as it was).
+    fn restart_at(&mut self, t_ns: TimeNs, p: Vec2, sigma_m: f64) {
         let particles = start::draw_start(&self.maps, &self.cfg, &mut self.init_rng, p, sigma_m);
         self.start_filter(particles);
         self.history.clear();
@@ -235,7 +248,7 @@ impl PhoneLocalizer {
         let Some((base, bias, scale)) = self.base else { return self.move_cloud() };
         let d = self.motion.displacement();
         let (s, c) = crate::math::sincos(bias);
-        let e = PositionEstimate {
+        let mut e = PositionEstimate {
             t_ns: self.last.map_or(t, |l| l.t_ns.max(t)),
             x_m: base.x_m + scale * (c * d.x - s * d.y),
             y_m: base.y_m + scale * (s * d.x + c * d.y),
@@ -245,6 +258,7 @@ impl PhoneLocalizer {
         if self.maps.check_move(Vec2::new(base.x_m, base.y_m), Vec2::new(e.x_m, e.y_m)).0 {
             return self.move_cloud();
         }
+        self.declare_fix(&mut e);
         self.last = Some(e);
         Some(e)
     }
@@ -284,7 +298,7 @@ impl PhoneLocalizer {
                 Some(e) => (Vec2::new(e.x_m, e.y_m), e.accuracy_m.max(2.0)),
                 None => (pf.particles()[0].p, 3.0),
             };
-            self.set_position(t, c, s);
+            self.restart_at(t, c, s);
             return;
         }
         if pf.resample_if_needed(false) {
@@ -378,7 +392,7 @@ impl PhoneLocalizer {
         let t = self.last.map_or(t, |l| l.t_ns.max(t));
         let pf = self.pf.as_ref()?;
         let c = estimate::densest_cluster(pf.particles(), pf.weight_slice(), self.cfg.cluster_radius_m)?;
-        let e = PositionEstimate {
+        let mut e = PositionEstimate {
             t_ns: t,
             x_m: c.mean.x,
             y_m: c.mean.y,
@@ -386,10 +400,27 @@ impl PhoneLocalizer {
             heading_world_rad: self.walking_heading(c.heading_bias),
             accuracy_m: c.accuracy_m,
             confidence: c.confidence,
+            fixed: false,
         };
+        self.declare_fix(&mut e);
         self.last = Some(e);
         self.base = Some((e, c.heading_bias, c.scale));
         Some(e)
+    }
+
+    /// Marks `e` fixed once a fix is declared: at a known start, or when the estimates have
+    /// met [`PhoneConfig::fix_confidence`]'s conditions for [`PhoneConfig::fix_hold_s`].
+    fn declare_fix(&mut self, e: &mut PositionEstimate) {
+        if !self.fixed {
+            let cfg = &self.cfg;
+            if e.confidence >= cfg.fix_confidence && e.accuracy_m <= cfg.fix_accuracy_m {
+                let since = *self.fix_since.get_or_insert(e.t_ns);
+                self.fixed = e.t_ns.saturating_sub(since) >= config::seconds_ns(cfg.fix_hold_s, 600.0);
+            } else {
+                self.fix_since = None;
+            }
+        }
+        e.fixed = self.fixed;
     }
 }
 

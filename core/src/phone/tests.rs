@@ -90,6 +90,77 @@ fn global_start_converges_from_wifi() {
     assert!(err < 4.0, "global start: mean error {err:.2} m");
 }
 
+/// A global start declares no fix before the cloud gathers, then one that holds; a known
+/// start is a fix from its first estimate.
+#[test]
+fn a_fix_is_declared_when_the_cloud_gathers_and_a_known_start_is_one() {
+    let m = maps(1);
+    let out = simulate(
+        &m.plan,
+        &SimConfig { seconds: 120.0, seed: 1001, world_seed: Some(1), ..SimConfig::default() },
+    )
+    .unwrap();
+    let estimates = |cfg: PhoneConfig, start: Option<Vec2>| {
+        let mut loc = localizer(&m, cfg);
+        let mut est = Vec::new();
+        if let Some(p) = start {
+            loc.set_position(0, p, 0.5);
+            est.extend(loc.estimate());
+        }
+        est.extend(out.events.iter().filter_map(|e| loc.push(e)));
+        est
+    };
+    let global = estimates(PhoneConfig { global: true, ..PhoneConfig::default() }, None);
+    let first = global.iter().position(|e| e.fixed).expect("a fix on a surveyed office walk");
+    assert!(first > 0, "the first estimate of a global start is no fix");
+    assert!(global[first..].iter().all(|e| e.fixed), "a declared fix holds");
+    let e = global[first];
+    assert!(e.confidence >= PhoneConfig::default().fix_confidence);
+    assert!(e.accuracy_m <= PhoneConfig::default().fix_accuracy_m);
+    // A rule no cloud meets declares nothing.
+    let never = PhoneConfig { global: true, fix_confidence: 1.1, ..PhoneConfig::default() };
+    assert!(estimates(never, None).iter().all(|e| !e.fixed));
+    let known = estimates(PhoneConfig::default(), Some(Vec2::new(20.0, 11.5)));
+    assert!(!known.is_empty() && known.iter().all(|e| e.fixed));
+}
+
+/// The fix's conditions must hold without a break for the hold time.
+#[test]
+fn a_fix_needs_its_conditions_for_the_hold_time() {
+    let m = maps(1);
+    let cfg = PhoneConfig {
+        global: true,
+        fix_confidence: 0.8,
+        fix_accuracy_m: 4.0,
+        fix_hold_s: 2.0,
+        ..PhoneConfig::default()
+    };
+    let mut loc = localizer(&m, cfg);
+    let s = 1_000_000_000;
+    let mut at = |t: i64, confidence: f64, accuracy_m: f64| {
+        let mut e = PositionEstimate {
+            t_ns: t,
+            x_m: 0.0,
+            y_m: 0.0,
+            floor: None,
+            heading_world_rad: None,
+            accuracy_m,
+            confidence,
+            fixed: false,
+        };
+        loc.declare_fix(&mut e);
+        e.fixed
+    };
+    assert!(!at(0, 0.9, 3.0));
+    assert!(!at(s, 0.9, 5.0), "too wide");
+    assert!(!at(2 * s, 0.9, 3.0), "the hold starts again");
+    assert!(!at(3 * s, 0.7, 3.0), "too little weight");
+    assert!(!at(4 * s, 0.9, 3.0));
+    assert!(!at(5 * s, 0.95, 2.0));
+    assert!(at(6 * s, 0.9, 3.0), "held for 2 s");
+    assert!(at(7 * s, 0.1, 30.0), "a fix, once declared, holds");
+}
+
 /// The times (s) of the scans a throttled localizer uses out of one every 2 s for 300 s.
 fn throttled_scan_times(m: &Arc<PhoneMaps>, gap_s: f64) -> Vec<i64> {
     use crate::event::WifiEntry;
@@ -313,6 +384,7 @@ fn global_injection_searches_near_a_confident_estimate_only() {
         heading_world_rad: None,
         accuracy_m: 2.0,
         confidence,
+        fixed: true,
     };
     let area = |cfg: PhoneConfig, last: Option<PositionEstimate>| super::start::injection_area(&cfg, last);
     let near = Some((Vec2::new(12.0, 8.0), 5.0));

@@ -164,6 +164,7 @@ class SessionTest {
         assertTrue(reads > 0)
         assertEquals(6000uL, s.stats().eventsAccepted)
         assertTrue("heard ${heard.size}", heard.size > 10)
+        assertTrue("a set position is a fix", heard.all { it.fixed })
         s.close()
     }
 

@@ -40,6 +40,7 @@ class SessionTest(unittest.TestCase):
         self.assertEqual(a.stats(), b.stats())
         self.assertEqual(a.estimate(), b.estimate())
         self.assertGreater(a.stats().steps, 20)
+        self.assertTrue(a.estimate().fixed, "a set position is a fix")
 
     def test_bad_input_raises_typed_errors(self):
         s = lo.PositioningSession(MAP, config())

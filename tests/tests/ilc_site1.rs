@@ -1,0 +1,120 @@
+//! The evaluation protocol on all five floors of the public data's site1 (B1, F1–F4), pooled as
+//! `eval-floor B1 F1 F2 F3 F4` pools them, against the peers' errors on the same waypoints
+//! (`peers/site1-per-waypoint.csv`). Skipped, with a message, when the data is absent; with
+//! `LODESTONE_REQUIRE_ILC=1` a missing floor fails.
+
+use lodestone_core::phone::PhoneConfig;
+use lodestone_mapping::eval::{
+    FLOOR_EVAL_CONTRACT_FIELDS, FloorEvalOptions, Method, MultiFloorEval, Start, eval_floor, pool_floors,
+};
+use lodestone_tests::ilc_site1_floors_or_skip;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// Every floor under the protocol (every 5th trace a test walk, seed 0, all Wi-Fi, two
+/// threads), pooled.
+fn five_floors(floors: &[PathBuf], method: Method, start: Start) -> MultiFloorEval {
+    let per_floor = floors
+        .iter()
+        .map(|floor_dir| {
+            let opts = FloorEvalOptions {
+                floor_dir: floor_dir.clone(),
+                test_every: 5,
+                method,
+                start,
+                threads: 2,
+                config: PhoneConfig::default(),
+            };
+            eval_floor(&opts).unwrap().0
+        })
+        .collect();
+    pool_floors(per_floor).unwrap()
+}
+
+/// A peer's mean error per floor and pooled ("site1"), from the peers' file beside the data.
+fn peer_means(floors: &[PathBuf], peer: &str) -> BTreeMap<String, f64> {
+    let file = floors[0].parent().and_then(|s| s.parent()).unwrap().join("peers/site1-per-waypoint.csv");
+    let text = std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == peer).unwrap();
+    let mut sums: BTreeMap<String, (f64, usize)> = BTreeMap::new();
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let e: f64 = cells[col].parse().unwrap();
+        for key in [cells[0].to_string(), "site1".to_string()] {
+            let s = sums.entry(key).or_default();
+            *s = (s.0 + e, s.1 + 1);
+        }
+    }
+    sums.into_iter().map(|(k, (s, n))| (k, s / n as f64)).collect()
+}
+
+fn check_contract(r: &MultiFloorEval) {
+    let json = serde_json::to_value(r).unwrap();
+    for key in FLOOR_EVAL_CONTRACT_FIELDS {
+        assert!(json.get(key).is_some(), "missing {key} in the pooled result");
+        for f in json["per_floor"].as_array().unwrap() {
+            assert!(f.get(key).is_some(), "missing {key} in {}", f["floor"]);
+        }
+    }
+    let floors: Vec<&str> = r.per_floor.iter().map(|f| f.floor.as_str()).collect();
+    assert_eq!(floors, ["site1/B1", "site1/F1", "site1/F2", "site1/F3", "site1/F4"]);
+    assert_eq!(r.pooled.traces, 117, "571 traces, every 5th of each floor a test walk");
+    assert!(r.pooled.skipped_traces.is_empty(), "{:?}", r.pooled.skipped_traces);
+}
+
+/// Dead reckoning and the particle filter from the first waypoint. Measured at seed 0: pdr
+/// pooled 4.18 m (B1 4.02, F1 4.81, F2 3.48, F3 3.89, F4 4.48); pf pooled 2.63 m, p90 4.94
+/// (B1 2.92, F1 2.81, F2 2.71, F3 2.40, F4 2.38; seeds 0–4 pooled 2.62–2.69). The peers on
+/// these waypoints: P_cal 4.53 m pooled, R_wifi 3.17 m.
+#[test]
+fn five_floors_beat_the_peers_pooled() {
+    let Some(floors) = ilc_site1_floors_or_skip("five_floors_beat_the_peers_pooled") else { return };
+    let (p_cal, r_wifi) = (peer_means(&floors, "P_cal"), peer_means(&floors, "R_wifi"));
+    let pdr = five_floors(&floors, Method::Pdr, Start::Waypoint);
+    check_contract(&pdr);
+    let pdr_mean = pdr.pooled.summary.mean_m.unwrap();
+    assert!(pdr_mean < 4.4 && pdr_mean < p_cal["site1"], "pdr pooled {pdr_mean:.2} m");
+    let pf = five_floors(&floors, Method::Pf, Start::Waypoint);
+    check_contract(&pf);
+    let (mean, p90) = (pf.pooled.summary.mean_m.unwrap(), pf.pooled.summary.p90_m.unwrap());
+    assert!(mean < 2.8 && p90 < 5.5, "pf pooled {mean:.2} m, p90 {p90:.2} m");
+    assert!(mean < r_wifi["site1"] - 0.3, "pf pooled {mean:.2} m against R_wifi {:.2} m", r_wifi["site1"]);
+    for f in &pf.per_floor {
+        let m = f.summary.mean_m.unwrap();
+        assert!(m < 3.2 && m < p_cal[&f.floor], "pf on {}: {m:.2} m", f.floor);
+        // A known start is a fix from the start.
+        assert_eq!(f.walks_fixed, 1.0, "{}", f.floor);
+    }
+}
+
+/// The global start: no position at the start, a fix declared by the localizer. Measured at
+/// seed 0: pooled 5.22 m over every scored waypoint; 92 % of the walks fixed, median 7.9 s
+/// after the start, 4.52 m mean and 9.06 m p90 from the fix on.
+#[test]
+fn five_floors_from_an_unknown_start_declare_their_fixes() {
+    let Some(floors) = ilc_site1_floors_or_skip("five_floors_from_an_unknown_start_declare_their_fixes")
+    else {
+        return;
+    };
+    let r = five_floors(&floors, Method::Pf, Start::Unknown);
+    check_contract(&r);
+    let p = &r.pooled;
+    let mean = p.summary.mean_m.unwrap();
+    assert!(mean < 5.8, "unknown start pooled {mean:.2} m");
+    assert!(p.walks_fixed >= 0.85, "{:.0} % of the walks fixed", 100.0 * p.walks_fixed);
+    let ttf = p.time_to_fix_s.unwrap();
+    assert!(ttf < 15.0, "median time to fix {ttf:.1} s");
+    // The fix means something: the errors after it are below those of the whole walks.
+    let (after_mean, after_p90) = (p.mean_after_fix_m.unwrap(), p.p90_after_fix_m.unwrap());
+    assert!(
+        after_mean < mean - 0.4 && after_p90 < p.summary.p90_m.unwrap(),
+        "{after_mean:.2} / {after_p90:.2} m"
+    );
+    for t in &p.per_trace {
+        // The errors after the fix are the walk's last ones; a walk without a fix has none.
+        assert!(t.errors_m.ends_with(&t.errors_after_fix_m), "{}", t.trace);
+        assert!(t.time_to_fix_s.is_some() || t.errors_after_fix_m.is_empty(), "{}", t.trace);
+    }
+}
