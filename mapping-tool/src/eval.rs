@@ -245,6 +245,7 @@ fn step_model_report<S: serde::Serializer>(m: &Option<StepModel>, s: S) -> Resul
         pairs: usize,
         rms_residual_m: f64,
         os_heading_guard_deg: Option<f64>,
+        amplitude_exponent: f64,
     }
     m.map(|m| Report {
         cadence_weight: m.cadence_weight,
@@ -253,6 +254,7 @@ fn step_model_report<S: serde::Serializer>(m: &Option<StepModel>, s: S) -> Resul
         pairs: m.pairs,
         rms_residual_m: m.rms_residual_m,
         os_heading_guard_deg: m.os_heading_guard_rad.map(f64::to_degrees),
+        amplitude_exponent: m.amplitude_exponent,
     })
     .serialize(s)
 }

@@ -91,13 +91,14 @@ fn eval_floor_pdr_runs_end_to_end_with_the_contract_fields() {
     // Each test walk is scored at its waypoints after the first.
     assert_eq!(r.summary.waypoints, r.per_trace.iter().map(|t| t.summary.waypoints).sum::<usize>());
     assert!(r.summary.waypoints > 100);
-    // Regression margin (measured 4.19 m mean, 8.55 m p90 with the gait odometry; the
-    // surveys select the constant-stride model, cadence weight 0).
+    // Regression margin (measured 3.91 m mean, 7.87 m p90 with the gait odometry; the
+    // surveys select a constant stride scaled by the square root of the vertical amplitude).
     let mean = r.summary.mean_m.unwrap();
-    assert!(mean < 5.0, "pdr mean error regressed: {mean:.2} m");
-    assert!(r.summary.p90_m.unwrap() < 10.5);
+    assert!(mean < 4.5, "pdr mean error regressed: {mean:.2} m");
+    assert!(r.summary.p90_m.unwrap() < 9.5);
     let cal = r.calibration.as_ref().unwrap();
-    assert!(cal.pairs > 400 && (0.7..1.4).contains(&cal.stride_scale), "{cal:?}");
+    assert!(cal.pairs > 400 && (0.5..1.4).contains(&cal.stride_scale), "{cal:?}");
+    assert_eq!((cal.cadence_weight, cal.amplitude_exponent), (0.0, 0.5), "{cal:?}");
     assert!(cal.rms_residual_m < 3.0, "{cal:?}");
     // The surveys choose the OS-heading guard (docs/experiments/os-heading-guard.md).
     assert!(cal.os_heading_guard_rad.is_some(), "{cal:?}");

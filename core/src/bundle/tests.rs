@@ -80,6 +80,7 @@ pub(crate) fn sample_bundle() -> MapBundle {
                 pairs: 12,
                 rms_residual_m: 0.8,
                 os_heading_guard_rad: Some(0.5),
+                amplitude_exponent: 0.25,
             }),
             wifi_scan_correlation: Some(0.18),
         },

@@ -116,6 +116,13 @@ pub struct GaitConfig {
     pub cadence_weight: f64,
     /// f_ref of the step-length model (Hz).
     pub reference_step_hz: f64,
+    /// How much the step length follows the vertical acceleration's amplitude A at the step
+    /// frequency: the length is multiplied by (A / A_ref)^β (Weinberg's step-length model
+    /// takes β = ¼ of the peak-to-peak range). 0 (the default): not at all. Each floor's step
+    /// model chooses it on the surveys ([`track::StepModel::amplitude_exponent`]).
+    pub amplitude_exponent: f64,
+    /// A_ref of the amplitude term (m/s²).
+    pub reference_amplitude_mps2: f64,
     /// Phase by which forward acceleration leads the vertical one (rad).
     pub forward_phase_rad: f64,
     /// Gaps longer than this (s) reset the DFT windows.
@@ -149,6 +156,8 @@ impl Default for GaitConfig {
             stride_scale: 0.37,
             cadence_weight: 1.0,
             reference_step_hz: 1.9,
+            amplitude_exponent: 0.0,
+            reference_amplitude_mps2: 2.0,
             // Measured on the public ILC phone traces (phase of the acceleration along the OS
             // heading relative to the vertical at the step frequency): mode ≈ 40°.
             forward_phase_rad: 40f64.to_radians(),
@@ -595,7 +604,12 @@ impl GaitOdometry {
         let heading = self.guarded_heading(heading, t);
         self.stats.steps += steps as u64;
         let (a, f_ref) = (self.cfg.cadence_weight, self.cfg.reference_step_hz);
-        let length = self.cfg.stride_scale * f_ref * (1.0 - a + a * f / f_ref) * steps as f64;
+        let mut length = self.cfg.stride_scale * f_ref * (1.0 - a + a * f / f_ref) * steps as f64;
+        if self.cfg.amplitude_exponent != 0.0 {
+            // (The walking test keeps the amplitude at least `min_amplitude_mps2` > 0.)
+            let amplitude = self.last_spectrum.1.max(self.cfg.min_amplitude_mps2);
+            length *= libm::pow(amplitude / self.cfg.reference_amplitude_mps2, self.cfg.amplitude_exponent);
+        }
         let yaw_var = self.orientation.yaw_std() * self.orientation.yaw_std();
         Some(StepEvent {
             t_ns: t,

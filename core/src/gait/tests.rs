@@ -218,3 +218,36 @@ fn landscape_regrips_turn_the_walking_direction_at_once() {
         );
     }
 }
+
+/// The amplitude term of the step length: the same cadence with four times the vertical
+/// amplitude makes steps (4)^β longer, and β = 0 leaves the length alone.
+#[test]
+fn step_length_follows_the_amplitude_by_its_exponent() {
+    let walk = |amplitude: f64, beta: f64| {
+        let cfg = GaitConfig { cadence_weight: 0.0, amplitude_exponent: beta, ..GaitConfig::default() };
+        let mut odo = GaitOdometry::new(cfg, OrientationConfig::default());
+        let (mut steps, mut length) = (0u32, 0.0);
+        for i in 1..1500i64 {
+            let s = i as f64 * 0.02;
+            let a = crate::event::Vec3Sample {
+                t_ns: i * 20_000_000,
+                x: (0.3 * libm::sin(2.0 * PI * 0.9 * s)) as f32,
+                y: (0.8 * libm::sin(2.0 * PI * 1.8 * s + 0.7)) as f32,
+                z: (9.81 + amplitude * libm::sin(2.0 * PI * 1.8 * s)) as f32,
+                accuracy: 3,
+            };
+            if let Some(step) = odo.push(&SensorEvent::Accel(a)) {
+                steps += step.steps;
+                length += step.length_m;
+            }
+        }
+        (steps, length)
+    };
+    let (n1, l1) = walk(1.0, 0.5);
+    let (n4, l4) = walk(4.0, 0.5);
+    assert!(n1 > 40 && n1 == n4, "steps {n1} / {n4}");
+    assert!((l4 / l1 - 2.0).abs() < 0.1, "β = ½: {l1:.2} m against {l4:.2} m");
+    let (_, flat1) = walk(1.0, 0.0);
+    let (_, flat4) = walk(4.0, 0.0);
+    assert!((flat4 / flat1 - 1.0).abs() < 0.02, "β = 0: {flat1:.2} m against {flat4:.2} m");
+}

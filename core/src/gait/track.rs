@@ -1,8 +1,9 @@
 //! Dead reckoning over a recorded walk, and the step model fitted on survey walks.
 //!
-//! [`StepModel`] is one floor's (or one walker's) step-length model and calibration: the
-//! cadence weight of the step length, whether steps that stray from the OS heading walk along
-//! it, the stride scale and the heading offset of the floor against magnetic north. It is fitted on survey walks ([`fit_step_model`]), stored in the map
+//! [`StepModel`] is one floor's (or one walker's) step-length model and calibration: how the
+//! step length follows the cadence or the vertical amplitude, whether steps that stray from
+//! the OS heading walk along it, the stride scale and the heading offset of the floor against
+//! magnetic north. It is fitted on survey walks ([`fit_step_model`]), stored in the map
 //! bundle, and read by the localizer, the command line's dead reckoning and the SDK.
 
 use super::calibration::{Calibration, DisplacementPair, fit_similarity};
@@ -34,6 +35,11 @@ pub struct StepModel {
     /// (`None`: never; `docs/experiments/os-heading-guard.md`).
     #[serde(default)]
     pub os_heading_guard_rad: Option<f64>,
+    /// [`GaitConfig::amplitude_exponent`]: chosen with the cadence weight on the surveys
+    /// (0: the step length does not follow the amplitude;
+    /// `docs/experiments/step-length-amplitude.md`).
+    #[serde(default)]
+    pub amplitude_exponent: f64,
 }
 
 impl StepModel {
@@ -45,6 +51,7 @@ impl StepModel {
         pairs: 0,
         rms_residual_m: 0.0,
         os_heading_guard_rad: None,
+        amplitude_exponent: 0.0,
     };
 
     /// The model of `candidate`'s odometry with the fitted similarity `fit`.
@@ -56,6 +63,7 @@ impl StepModel {
             pairs: fit.pairs,
             rms_residual_m: fit.rms_residual_m,
             os_heading_guard_rad: candidate.os_heading_guard_rad,
+            amplitude_exponent: candidate.amplitude_exponent,
         }
     }
 
@@ -69,11 +77,13 @@ impl StepModel {
         }
     }
 
-    /// The gait odometry's settings for this model (the defaults but the cadence weight).
+    /// The gait odometry's settings for this model (the defaults but its step-length model
+    /// and guard).
     pub fn gait(&self) -> GaitConfig {
         GaitConfig {
             cadence_weight: self.cadence_weight,
             os_heading_guard_rad: self.os_heading_guard_rad,
+            amplitude_exponent: self.amplitude_exponent,
             ..GaitConfig::default()
         }
     }
@@ -83,6 +93,7 @@ impl StepModel {
         StepModel {
             cadence_weight: self.cadence_weight,
             os_heading_guard_rad: self.os_heading_guard_rad,
+            amplitude_exponent: self.amplitude_exponent,
             ..StepModel::DEFAULT
         }
     }
@@ -100,17 +111,33 @@ pub const CADENCE_WEIGHTS: [f64; 3] = [0.0, 0.5, 1.0];
 /// The OS-heading guards tried by [`fit_step_model`] (rad): none, and 30°.
 pub const OS_HEADING_GUARDS: [Option<f64>; 2] = [None, Some(30.0 * core::f64::consts::PI / 180.0)];
 
-/// One odometry [`fit_step_model`] tries: a cadence weight and an OS-heading guard.
+/// The amplitude exponents tried by [`fit_step_model`] with a constant stride.
+pub const AMPLITUDE_EXPONENTS: [f64; 3] = [0.25, 0.5, 0.75];
+
+/// One odometry [`fit_step_model`] tries: a cadence weight or an amplitude exponent, and an
+/// OS-heading guard.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Candidate {
     pub cadence_weight: f64,
     pub os_heading_guard_rad: Option<f64>,
+    pub amplitude_exponent: f64,
 }
 
-/// Every cadence weight with every guard, in the order of [`survey_pairs`]' lists.
+/// Every step-length model (each cadence weight, then each amplitude exponent with a constant
+/// stride) with every guard, in the order of [`survey_pairs`]' lists.
 pub fn candidates() -> impl Iterator<Item = Candidate> {
     OS_HEADING_GUARDS.into_iter().flat_map(|g| {
-        CADENCE_WEIGHTS.into_iter().map(move |a| Candidate { cadence_weight: a, os_heading_guard_rad: g })
+        let cadence = CADENCE_WEIGHTS.into_iter().map(move |a| Candidate {
+            cadence_weight: a,
+            os_heading_guard_rad: g,
+            amplitude_exponent: 0.0,
+        });
+        let amplitude = AMPLITUDE_EXPONENTS.into_iter().map(move |b| Candidate {
+            cadence_weight: 0.0,
+            os_heading_guard_rad: g,
+            amplitude_exponent: b,
+        });
+        cadence.chain(amplitude)
     })
 }
 
@@ -189,7 +216,7 @@ fn step_vector(s: &StepEvent) -> Vec2 {
 }
 
 /// Odometry-versus-truth displacement pairs between consecutive waypoints of one walk, with
-/// `model`'s cadence weight and no calibration.
+/// `model`'s odometry and no calibration.
 pub fn displacement_pairs(events: &[SensorEvent], model: &StepModel) -> Vec<DisplacementPair> {
     let wps = waypoints_of(events);
     let Some(first) = wps.first() else { return Vec::new() };
@@ -216,6 +243,7 @@ pub fn survey_pairs(events: &[SensorEvent]) -> Vec<Vec<DisplacementPair>> {
                 &StepModel {
                     cadence_weight: c.cadence_weight,
                     os_heading_guard_rad: c.os_heading_guard_rad,
+                    amplitude_exponent: c.amplitude_exponent,
                     ..StepModel::DEFAULT
                 },
             )
@@ -237,9 +265,9 @@ pub fn select_step_model(per_survey: &[Vec<Vec<DisplacementPair>>]) -> Option<St
         .reduce(|best, m| if m.rms_residual_m < best.rms_residual_m { m } else { best })
 }
 
-/// Fits the step model on survey walks (each with its taps): for each cadence weight the
+/// Fits the step model on survey walks (each with its taps): for each of [`candidates`] the
 /// similarity (stride scale, heading offset) of the tap-to-tap displacements, keeping the
-/// weight with the smallest robust residual. `None` when no survey has two taps with a step
+/// candidate with the smallest robust residual. `None` when no survey has two taps with a step
 /// between them.
 pub fn fit_step_model<E: crate::exec::Executor>(surveys: &[&[SensorEvent]], exec: &E) -> Option<StepModel> {
     let per_survey = exec.map(surveys, &|e| survey_pairs(e));
