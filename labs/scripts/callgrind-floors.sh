@@ -9,8 +9,9 @@
 #
 #   bash labs/scripts/callgrind-floors.sh REV [FLOOR_DIR...]     (default: site1's five floors)
 #
-# About 15 minutes on 2 cores for site1 (two release builds, then two walks at a time). A
-# benchmark, not a test: CI does not run it.
+# About 15 minutes on 2 cores for site1 (two release builds, then two walks at a time);
+# OLD_BIN and NEW_BIN name two `lodestone` binaries to compare instead of building REV and
+# the working tree. A benchmark, not a test: CI does not run it.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 rev="${1:?usage: callgrind-floors.sh REV [FLOOR_DIR...]}"
@@ -20,8 +21,15 @@ if [ ${#floors[@]} -eq 0 ]; then
     for f in B1 F1 F2 F3 F4; do floors+=("../shared/data/ilc/site1/$f"); done
 fi
 command -v valgrind > /dev/null || { echo "callgrind-floors.sh: needs valgrind" >&2; exit 1; }
-source labs/scripts/ab-build.sh
-ab_build "$rev" --bin lodestone
+if [ -n "${OLD_BIN:-}" ] && [ -n "${NEW_BIN:-}" ]; then
+    tmp="$(mktemp -d)"
+    trap 'rm -rf "$tmp"' EXIT
+    cp "$OLD_BIN" "$tmp/lodestone-old"
+    cp "$NEW_BIN" "$tmp/lodestone-new"
+else
+    source labs/scripts/ab-build.sh
+    ab_build "$rev" --bin lodestone
+fi
 for v in old new; do
     for floor in "${floors[@]}"; do
         name="$(basename "$(dirname "$floor")")-$(basename "$floor")"

@@ -95,6 +95,12 @@ pub struct PhoneConfig {
     /// ([`super::PhoneMaps::scan_correlation`]), else [`DEFAULT_WIFI_CORRELATION`]
     /// (`docs/experiments/scan-correlation.md`).
     pub wifi_correlation: Option<f64>,
+    /// Time over which the residuals of successive scans decorrelate (s; 10; 0: never
+    /// correlated; `docs/experiments/scan-decorrelation.md`):
+    /// a scan this soon or sooner after the previous one used weighs the cloud with the share
+    /// Δt / this of its log-likelihood. Successive scans at one place share the phone's
+    /// offset, the body's shadowing and the map's local error.
+    pub wifi_decorrelation_s: f64,
     /// Lattice on which a scan's likelihood is evaluated (m; 2): each particle takes the value
     /// at its lattice cell's centre.
     pub wifi_cell_m: f64,
@@ -209,6 +215,7 @@ impl Default for PhoneConfig {
             wifi_nu: 4.0,
             wifi_extra_var_db2: 4.0,
             wifi_correlation: None,
+            wifi_decorrelation_s: 10.0,
             wifi_cell_m: 2.0,
             magnitude_temper: 0.1,
             start_sigma_m: 0.5,

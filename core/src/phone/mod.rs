@@ -21,7 +21,9 @@
 //!
 //! **Modes**: tracking from a known start (heading unknown beyond the odometry's), and global
 //! localization from the first Wi-Fi scan, with augmented-MCL injection for recovery; all
-//! particles dying re-initialises around the last good estimate and is counted.
+//! particles dying re-initialises around the last good estimate and is counted. A known start
+//! is a fix; a global start declares one ([`PositionEstimate::fixed`]) when its cloud has
+//! gathered ([`PhoneConfig::fix_confidence`]).
 
 pub mod clock;
 pub mod config;
@@ -338,7 +340,7 @@ impl PhoneLocalizer {
             return self.extract(scan.t_ns);
         };
         let ll = wifi::scan_loglik(&mut self.history, pf.particles(), &readings, &maps, &cfg);
-        let temper = wifi::scan_temper(readings.len(), rho);
+        let temper = wifi::scan_temper(readings.len(), rho) * self.wifi.time_weight();
         let mut j = 0;
         // Mean likelihood (before normalising) for the augmented-MCL averages.
         let prior: Vec<f64> = pf.weights().collect();

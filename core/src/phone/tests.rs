@@ -161,6 +161,36 @@ fn a_fix_needs_its_conditions_for_the_hold_time() {
     assert!(at(7 * s, 0.1, 30.0), "a fix, once declared, holds");
 }
 
+/// A scan soon after the one used before it weighs the cloud with the share Δt / τ of its
+/// log-likelihood; the first scan, and every scan without a decorrelation time, in full.
+#[test]
+fn successive_scans_share_their_weight_over_the_decorrelation_time() {
+    use crate::event::WifiEntry;
+    let m = maps(3);
+    let f = &m.wifi.fields()[0];
+    let weights = |tau: f64, times_s: &[i64]| {
+        let cfg = PhoneConfig { wifi_decorrelation_s: tau, ..PhoneConfig::default() };
+        let (mut model, mut stats) = (WifiModel::default(), PhoneStats::default());
+        times_s
+            .iter()
+            .map(|&s| {
+                let t = s * 1_000_000_000;
+                let entries = alloc::vec![WifiEntry {
+                    bssid: f.bssid,
+                    ssid: String::new(),
+                    rssi_dbm: -60.0,
+                    freq_mhz: 2412,
+                    last_seen_ns: t,
+                }];
+                model.readings(&WifiScan { t_ns: t, entries }, Some(t), &m, &cfg, &mut stats).unwrap();
+                model.time_weight()
+            })
+            .collect::<Vec<f64>>()
+    };
+    assert_eq!(weights(10.0, &[0, 2, 7, 30]), [1.0, 0.2, 0.5, 1.0]);
+    assert_eq!(weights(0.0, &[0, 2, 7]), [1.0, 1.0, 1.0]);
+}
+
 /// The times (s) of the scans a throttled localizer uses out of one every 2 s for 300 s.
 fn throttled_scan_times(m: &Arc<PhoneMaps>, gap_s: f64) -> Vec<i64> {
     use crate::event::WifiEntry;

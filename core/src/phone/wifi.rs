@@ -27,12 +27,23 @@ pub(crate) struct WifiModel {
     scan_times: VecDeque<TimeNs>,
     /// The previous scan's time: a reading is fresh when it was seen after it.
     prev_scan_t: Option<TimeNs>,
+    /// The last scan with readings to use, and the weight of that scan for its time since the
+    /// one used before it ([`PhoneConfig::wifi_decorrelation_s`]).
+    last_used_t: Option<TimeNs>,
+    time_weight: f64,
 }
 
 impl WifiModel {
     /// The previous scan's time.
     pub(crate) fn prev_scan_t(&self) -> Option<TimeNs> {
         self.prev_scan_t
+    }
+
+    /// The weight (0..1] of the scan [`Self::readings`] last returned: the time since the scan
+    /// used before it over [`PhoneConfig::wifi_decorrelation_s`], at most 1 (1 for the first
+    /// scan, or with no decorrelation time).
+    pub(crate) fn time_weight(&self) -> f64 {
+        self.time_weight
     }
 
     /// The fresh readings of mapped BSSIDs in `scan`, when the scan is to be used: not out of
@@ -90,6 +101,12 @@ impl WifiModel {
         }
         stats.scans_used += 1;
         stats.wifi_readings += readings.len() as u64;
+        let tau = seconds_ns(cfg.wifi_decorrelation_s, 600.0);
+        self.time_weight = match self.last_used_t {
+            Some(last) if tau > 0 => (scan.t_ns.saturating_sub(last) as f64 / tau as f64).clamp(1e-3, 1.0),
+            _ => 1.0,
+        };
+        self.last_used_t = Some(scan.t_ns);
         Some(readings)
     }
 }
