@@ -1,4 +1,5 @@
-//! End-to-end tests on the public ILC data (site1/F1). Skipped, with a message, when absent.
+//! End-to-end tests on the public ILC data (site1/F1; all five floors in `ilc_site1.rs`).
+//! Skipped, with a message, when absent.
 
 use lodestone_core::geometry::Vec2;
 use lodestone_core::ilc;
@@ -173,10 +174,10 @@ fn maps_from_survey_traces_beat_the_baselines_on_test_traces() {
 
 /// A thinly surveyed floor: maps from a quarter of the surveys of one cross-validation fold
 /// (17 walks), scored on that fold's held-out survey walks. Wi-Fi must not make the filter
-/// worse than walls, odometry and the magnetic map alone. Measured on fold 0, seeds 0 / 1 / 2:
-/// 4.43 / 4.75 / 4.47 m with Wi-Fi against 4.80 / 4.53 / 4.55 m without (ratios 0.92 / 1.05 /
-/// 0.98); with the recovery injections drawn within 15 m instead of 5 m, as an earlier build did,
-/// 6.89 / 6.92 / 6.93 m (ratios 1.44–1.53). The test walks are never read.
+/// worse than walls, odometry and the magnetic map alone. Measured on fold 0, seed 0: 2.84 m
+/// with Wi-Fi against 2.73 m without (ratio 1.04); with the recovery injections drawn within
+/// 15 m instead of 5 m, as an earlier build did, ratios of 1.44–1.53 were measured. The test
+/// walks are never read.
 #[test]
 fn wifi_helps_or_holds_on_a_thinly_surveyed_floor() {
     use lodestone_core::event::waypoints_of;
@@ -223,6 +224,7 @@ fn wifi_helps_or_holds_on_a_thinly_surveyed_floor() {
         errors.iter().sum::<f64>() / errors.len() as f64
     };
     let (with, without) = (mean_error(WifiMode::All), mean_error(WifiMode::Off));
+    println!("thin maps: {with:.2} m with Wi-Fi, {without:.2} m without");
     assert!(with < 1.2 * without, "thin maps: {with:.2} m with Wi-Fi against {without:.2} m without");
 }
 
@@ -230,10 +232,10 @@ fn wifi_helps_or_holds_on_a_thinly_surveyed_floor() {
 /// by 50° in its own frame (plan and taps; the phones' sensors unchanged), written to a
 /// temporary folder. The surveys' heading calibration must find the turn (the offset between
 /// the compass's north and the plan's +y) and the filter must track as on the floor itself.
-/// Measured: offset 54.2° against 4.2° unturned; seeds 0 / 1 / 2 2.66 / 2.62 / 2.71 m mean,
-/// 4.98 / 4.58 / 4.95 m p90 (unturned 2.55 / 2.65 / 2.55 m, 4.63 / 4.48 / 4.88 m). With the
-/// surveys' heading offset left out of the localizer's steps (by hand), the turned floor gives
-/// 8.61 m mean and 17.7 m p90 at seed 0, and this test fails.
+/// Measured at seed 0: offset 52.2° against 2.2° unturned; 2.68 m mean, 5.02 m p90 (unturned
+/// 2.57 / 4.96 m). With the surveys' heading offset left out of the localizer's steps (by
+/// hand), an earlier build gave 8.61 m mean and 17.7 m p90 on the turned floor, and this test
+/// fails.
 #[test]
 fn a_floor_plan_turned_against_north_is_calibrated_and_tracked() {
     use lodestone_core::gait::track::{select_step_model, survey_pairs};

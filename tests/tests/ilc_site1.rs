@@ -64,34 +64,41 @@ fn check_contract(r: &MultiFloorEval) {
     assert!(r.pooled.skipped_traces.is_empty(), "{:?}", r.pooled.skipped_traces);
 }
 
-/// Dead reckoning and the particle filter from the first waypoint. Measured at seed 0: pdr
-/// pooled 4.18 m (B1 4.02, F1 4.81, F2 3.48, F3 3.89, F4 4.48); pf pooled 2.63 m, p90 4.94
-/// (B1 2.92, F1 2.81, F2 2.71, F3 2.40, F4 2.38; seeds 0–4 pooled 2.62–2.69). The peers on
-/// these waypoints: P_cal 4.53 m pooled, R_wifi 3.17 m.
+/// Dead reckoning and the particle filter from the first waypoint, held to the bounds the
+/// project set itself: pdr at or below the dataset's P_cal on every floor and 4.0 m pooled;
+/// the filter below R_wifi on every floor, 2.7 m pooled, p90 5.5 m. Measured at seed 0: pdr
+/// pooled 3.76 m (B1 3.17, F1 3.91, F2 3.29, F3 4.18, F4 4.11); pf pooled 2.38 m, p90 4.69
+/// (B1 2.63, F1 2.57, F2 2.26, F3 2.49, F4 2.04). The peers on these waypoints: P_cal 4.53 m
+/// pooled (B1 3.72, F1 5.49, F2 4.26, F3 4.37, F4 4.76), R_wifi 3.17 m (3.24, 3.61, 2.55, 3.21,
+/// 3.12).
 #[test]
-fn five_floors_beat_the_peers_pooled() {
-    let Some(floors) = ilc_site1_floors_or_skip("five_floors_beat_the_peers_pooled") else { return };
+fn five_floors_beat_the_peers() {
+    let Some(floors) = ilc_site1_floors_or_skip("five_floors_beat_the_peers") else { return };
     let (p_cal, r_wifi) = (peer_means(&floors, "P_cal"), peer_means(&floors, "R_wifi"));
     let pdr = five_floors(&floors, Method::Pdr, Start::Waypoint);
     check_contract(&pdr);
     let pdr_mean = pdr.pooled.summary.mean_m.unwrap();
-    assert!(pdr_mean < 4.4 && pdr_mean < p_cal["site1"], "pdr pooled {pdr_mean:.2} m");
+    assert!(pdr_mean <= 4.0, "pdr pooled {pdr_mean:.2} m");
+    for f in &pdr.per_floor {
+        let m = f.summary.mean_m.unwrap();
+        assert!(m <= p_cal[&f.floor], "pdr on {}: {m:.2} m against P_cal {:.2} m", f.floor, p_cal[&f.floor]);
+    }
     let pf = five_floors(&floors, Method::Pf, Start::Waypoint);
     check_contract(&pf);
     let (mean, p90) = (pf.pooled.summary.mean_m.unwrap(), pf.pooled.summary.p90_m.unwrap());
-    assert!(mean < 2.8 && p90 < 5.5, "pf pooled {mean:.2} m, p90 {p90:.2} m");
-    assert!(mean < r_wifi["site1"] - 0.3, "pf pooled {mean:.2} m against R_wifi {:.2} m", r_wifi["site1"]);
+    assert!(mean <= 2.7 && p90 <= 5.5, "pf pooled {mean:.2} m, p90 {p90:.2} m");
     for f in &pf.per_floor {
         let m = f.summary.mean_m.unwrap();
-        assert!(m < 3.2 && m < p_cal[&f.floor], "pf on {}: {m:.2} m", f.floor);
+        assert!(m < r_wifi[&f.floor], "pf on {}: {m:.2} m against R_wifi {:.2} m", f.floor, r_wifi[&f.floor]);
         // A known start is a fix from the start.
         assert_eq!(f.walks_fixed, 1.0, "{}", f.floor);
     }
 }
 
 /// The global start: no position at the start, a fix declared by the localizer. Measured at
-/// seed 0: pooled 5.22 m over every scored waypoint; 92 % of the walks fixed, median 7.9 s
-/// after the start, 4.52 m mean and 9.06 m p90 from the fix on.
+/// seed 0: pooled 5.17 m over every scored waypoint; 90 % of the walks fixed, median 7.9 s
+/// after the start, 4.02 m mean and 8.36 m p90 from the fix on (the project's goals, 4.0 m
+/// pooled and 6 m p90 after the fix, are not met: docs/experiments/declared-fix.md).
 #[test]
 fn five_floors_from_an_unknown_start_declare_their_fixes() {
     let Some(floors) = ilc_site1_floors_or_skip("five_floors_from_an_unknown_start_declare_their_fixes")

@@ -127,7 +127,7 @@ pub struct PhoneConfig {
     pub cluster_radius_m: f64,
     /// Global mode: the localizer declares a fix ([`crate::event::PositionEstimate::fixed`])
     /// once its estimates have held at least `fix_confidence` (0.5) of the cloud's weight in
-    /// their cluster, with an accuracy radius of at most `fix_accuracy_m` (m; 3), for
+    /// their cluster, with an accuracy radius of at most `fix_accuracy_m` (m; 6), for
     /// `fix_hold_s` (s; 0) without a break (`docs/experiments/declared-fix.md`). A fix, once
     /// declared, holds until the next start. A known start is a fix from the first estimate
     /// on.
@@ -226,7 +226,7 @@ impl Default for PhoneConfig {
             global_settle_confidence: 0.5,
             cluster_radius_m: 3.0,
             fix_confidence: 0.5,
-            fix_accuracy_m: 3.0,
+            fix_accuracy_m: 6.0,
             fix_hold_s: 0.0,
             direction_weight: 0.7,
             direction_kernel_rad: 0.125,
