@@ -9,7 +9,7 @@
 #
 #   bash labs/scripts/callgrind-floors.sh REV [FLOOR_DIR...]     (default: site1's five floors)
 #
-# About 15 minutes on 2 cores for site1 (two release builds, then two walks at a time);
+# About 25 minutes on 2 cores for site1 (two release builds, then two walks at a time);
 # OLD_BIN and NEW_BIN name two `lodestone` binaries to compare instead of building REV and
 # the working tree. A benchmark, not a test: CI does not run it.
 set -euo pipefail
