@@ -8,6 +8,7 @@
 //! - [`event`]: the sensor event model (time in `i64` nanoseconds, SI units).
 //! - [`geometry`]: 2-D points, segments, polygons and the [`geometry::FloorPlan`] with its wall index.
 //! - [`bundle`]: the `.lsmap` map bundle (floor plan, Wi-Fi and magnetic maps), safe to decode.
+//! - [`venue`]: a building's floors, connectors and georeference (WGS84).
 //! - [`eval`]: scoring of position estimates against ground truth (percentiles, time to fix).
 //! - [`field`]: Gaussian-process Wi-Fi and magnetic maps learned from survey walks.
 //! - [`filter`]: the shared filter toolbox (particle filter).
@@ -43,6 +44,7 @@ pub mod phone;
 pub mod random;
 #[cfg(feature = "sim")]
 pub mod sim;
+pub mod venue;
 
 #[cfg(feature = "std")]
 pub mod geojson;

@@ -48,15 +48,18 @@ pub fn geojson_plan(data: &[u8]) {
     }
 }
 
-/// The map-bundle decoder; a bundle it accepts opens a session that runs. A first byte of 1
-/// frames the rest as an uncompressed payload with a valid checksum, so that the section
-/// decoders behind the checksum get fuzzed too; anything else is a bundle file as is.
+/// The map-bundle decoder, single floors and venues; a bundle it accepts opens a session that
+/// runs, a venue it accepts moves points between its floors finitely. A first byte of 1 (2)
+/// frames the rest as an uncompressed single-floor (venue) payload with a valid checksum, so
+/// that the section decoders behind the checksum get fuzzed too; anything else is a bundle
+/// file as is.
 pub fn map_bundle(data: &[u8]) {
     use lodestone_core::bundle::MapBundle;
+    use lodestone_core::venue::Venue;
     let framed;
     let data = match data.split_first() {
-        Some((1, payload)) => {
-            framed = MapBundle::frame_uncompressed(payload);
+        Some((&v @ (1 | 2), payload)) => {
+            framed = MapBundle::frame_uncompressed(v as u16, payload);
             &framed[..]
         }
         _ => data,
@@ -68,6 +71,16 @@ pub fn map_bundle(data: &[u8]) {
         let _ = s.push_accelerometer(1_010_000_000, 0.0, 0.0, 9.8);
         s.flush();
         finite(s.estimate());
+    }
+    if let Ok(v) = Venue::decode(data) {
+        let b = v.floors[0].map.plan.bounds();
+        for i in 0..v.floors.len() {
+            for j in 0..v.floors.len() {
+                if let Some(p) = v.transfer(i, j, b.max) {
+                    assert!(p.is_finite(), "a venue moved a point to {p:?}");
+                }
+            }
+        }
     }
 }
 

@@ -102,6 +102,42 @@ pub fn office_bundle() -> Result<Vec<u8>, LodestoneError> {
     Ok(bundle.encode())
 }
 
+/// A two-floor venue of the office bundle's maps (both floors the same, one frame, stairs in a
+/// corner, georeferenced): the venue input of the fuzz regressions.
+pub fn office_venue() -> Result<Vec<u8>, LodestoneError> {
+    use lodestone_core::geometry::{Polygon, Vec2};
+    use lodestone_core::venue::{
+        Connector, ConnectorKind, FloorInfo, Footprint, Georeference, LonLat, Venue, VenueFloor,
+    };
+    let map = lodestone_core::bundle::MapBundle::decode(&office_bundle()?)
+        .map_err(|e| LodestoneError::Internal { reason: e.to_string() })?;
+    let g = Georeference::from_anchor(LonLat { lon_deg: 8.5417, lat_deg: 47.3769 }, 0.0);
+    let floor = |ordinal: i32, name: &str| VenueFloor {
+        info: FloorInfo {
+            ordinal,
+            name: name.into(),
+            elevation_m: Some(3.5 * ordinal as f64),
+            georeference: Some(g),
+        },
+        map: map.clone(),
+    };
+    let square = Polygon {
+        exterior: vec![Vec2::new(1.0, 1.0), Vec2::new(3.0, 1.0), Vec2::new(3.0, 3.0), Vec2::new(1.0, 3.0)],
+        holes: vec![],
+    };
+    let stairs = Connector {
+        id: "stairs".into(),
+        kind: ConnectorKind::Stairs,
+        footprints: vec![
+            Footprint { ordinal: 0, polygon: square.clone() },
+            Footprint { ordinal: 1, polygon: square },
+        ],
+    };
+    let v = Venue::new("office".into(), 1, vec![floor(0, "Ground"), floor(1, "First")], vec![stairs])
+        .map_err(|e| LodestoneError::Internal { reason: e.to_string() })?;
+    Ok(v.encode())
+}
+
 /// (peak, current) resident memory in KiB from `/proc/self/status`.
 pub fn rss_kib() -> (Option<u64>, Option<u64>) {
     let Ok(s) = std::fs::read_to_string("/proc/self/status") else { return (None, None) };

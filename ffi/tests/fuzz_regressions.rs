@@ -162,9 +162,15 @@ fn geojson_plan_regressions_and_mutants() {
 #[test]
 fn map_bundle_regressions_and_mutants() {
     let bundle = lodestone_ffi::soak::office_bundle().unwrap();
-    let mut framed = vec![1u8];
-    framed.extend(lodestone_core::bundle::MapBundle::payload_of(&bundle).unwrap());
-    replay("map_bundle", fuzzing::map_bundle, mutants(&bundle).into_iter().chain(mutants(&framed)));
+    let framed = |bytes: &[u8]| {
+        let (version, payload) = lodestone_core::bundle::MapBundle::payload_of(bytes).unwrap();
+        let mut framed = vec![version as u8];
+        framed.extend(payload);
+        framed
+    };
+    let venue = lodestone_ffi::soak::office_venue().unwrap();
+    let inputs = [mutants(&bundle), mutants(&framed(&bundle)), mutants(&venue), mutants(&framed(&venue))];
+    replay("map_bundle", fuzzing::map_bundle, inputs.into_iter().flatten());
 }
 
 #[test]

@@ -32,6 +32,7 @@
 //! compatibility within a version); a wrong version is refused.
 
 pub mod build;
+mod venue;
 
 use crate::event::MacAddress;
 use crate::field::gp::SeHyper;
@@ -45,7 +46,10 @@ use alloc::vec::Vec;
 use serde::{Deserialize, Serialize};
 
 pub const MAGIC: [u8; 8] = *b"LSMAP\0\r\n";
+/// The format of a single-floor bundle.
 pub const FORMAT_VERSION: u16 = 1;
+/// The format of a venue (floors, connectors, georeference; [`crate::venue`]).
+pub const VENUE_FORMAT_VERSION: u16 = 2;
 const HEADER_LEN: usize = 32;
 const FLAG_DEFLATE: u16 = 1;
 /// Largest payload accepted (bytes).
@@ -77,6 +81,10 @@ pub enum BundleError {
     Plan(String),
     #[error("map bundle lacks the {0} section")]
     Missing(&'static str),
+    #[error("this map bundle holds a venue of several floors: open it as a venue")]
+    Venue,
+    #[error("map bundle has a bad venue: {0}")]
+    BadVenue(String),
 }
 
 /// Where a bundle came from.
@@ -259,6 +267,15 @@ impl<'a> Reader<'a> {
         self.b = t;
         Ok(h)
     }
+    /// The next section (tag and body), `None` at the end.
+    fn section(&mut self) -> Result<Option<(&'a [u8], &'a [u8])>, BundleError> {
+        if self.b.is_empty() {
+            return Ok(None);
+        }
+        let tag = self.take(4)?;
+        let n = self.u32()? as usize;
+        Ok(Some((tag, self.take(n)?)))
+    }
     fn u32(&mut self) -> Result<u32, BundleError> {
         let s = self.take(4)?;
         Ok(u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
@@ -321,9 +338,24 @@ impl<'a> Reader<'a> {
     }
 }
 
+/// A file around `payload`: header (version, DEFLATE, lengths, CRC-32) and the compressed
+/// payload.
+pub(crate) fn frame(version: u16, payload: &[u8]) -> Vec<u8> {
+    let stored = miniz_oxide::deflate::compress_to_vec(payload, 6);
+    let mut out = Writer(Vec::with_capacity(HEADER_LEN + stored.len()));
+    out.0.extend_from_slice(&MAGIC);
+    out.u16(version);
+    out.u16(FLAG_DEFLATE);
+    out.u64(stored.len() as u64);
+    out.u64(payload.len() as u64);
+    out.u32(crc32(&stored));
+    out.0.extend_from_slice(&stored);
+    out.0
+}
+
 impl MapBundle {
-    /// Encodes the bundle.
-    pub fn encode(&self) -> Vec<u8> {
+    /// The bundle's sections (the payload of a version-1 file, or one floor of a venue).
+    pub(crate) fn encode_payload(&self) -> Vec<u8> {
         let mut payload = Writer(Vec::new());
         let prov = serde_json::to_vec(&self.provenance).unwrap_or_default();
         payload.section(b"PROV", &prov);
@@ -367,25 +399,21 @@ impl MapBundle {
             }
             payload.section(b"MAGN", &w.0);
         }
-        let stored = miniz_oxide::deflate::compress_to_vec(&payload.0, 6);
-        let mut out = Writer(Vec::with_capacity(HEADER_LEN + stored.len()));
-        out.0.extend_from_slice(&MAGIC);
-        out.u16(FORMAT_VERSION);
-        out.u16(FLAG_DEFLATE);
-        out.u64(stored.len() as u64);
-        out.u64(payload.0.len() as u64);
-        out.u32(crc32(&stored));
-        out.0.extend_from_slice(&stored);
-        out.0
+        payload.0
+    }
+
+    /// Encodes the bundle.
+    pub fn encode(&self) -> Vec<u8> {
+        frame(FORMAT_VERSION, &self.encode_payload())
     }
 
     /// A bundle file around an uncompressed `payload` (its sections), with a valid header and
     /// checksum — for fuzzing the section decoders behind the checksum.
     #[doc(hidden)]
-    pub fn frame_uncompressed(payload: &[u8]) -> Vec<u8> {
+    pub fn frame_uncompressed(version: u16, payload: &[u8]) -> Vec<u8> {
         let mut out = Writer(Vec::with_capacity(HEADER_LEN + payload.len()));
         out.0.extend_from_slice(&MAGIC);
-        out.u16(FORMAT_VERSION);
+        out.u16(version);
         out.u16(0);
         out.u64(payload.len() as u64);
         out.u64(payload.len() as u64);
@@ -397,69 +425,26 @@ impl MapBundle {
     /// The uncompressed payload (sections) of a valid bundle file — the inverse of
     /// [`MapBundle::frame_uncompressed`], for seeding fuzz corpora.
     #[doc(hidden)]
-    pub fn payload_of(bytes: &[u8]) -> Result<Vec<u8>, BundleError> {
-        MapBundle::decode(bytes)?;
-        let stored = &bytes[HEADER_LEN..];
-        miniz_oxide::inflate::decompress_to_vec_with_limit(stored, MAX_PAYLOAD as usize)
-            .map_err(|_| BundleError::Corrupt("compressed payload"))
+    pub fn payload_of(bytes: &[u8]) -> Result<(u16, Vec<u8>), BundleError> {
+        let (version, payload) = unframe(bytes)?;
+        Ok((version, payload.into_owned()))
     }
 
-    /// Decodes and validates a bundle.
+    /// Decodes and validates a single-floor bundle (format version 1). A venue file is
+    /// refused with [`BundleError::Venue`]: open it with [`crate::venue::Venue::decode`].
     pub fn decode(bytes: &[u8]) -> Result<MapBundle, BundleError> {
-        if bytes.len() < HEADER_LEN {
-            return Err(if bytes.len() >= 8 && bytes[..8] != MAGIC {
-                BundleError::BadMagic
-            } else {
-                BundleError::Truncated("header")
-            });
-        }
-        if bytes[..8] != MAGIC {
-            return Err(BundleError::BadMagic);
-        }
-        let mut h = Reader { b: &bytes[8..HEADER_LEN], what: "header" };
-        let vf = h.u32()?;
-        let (version, flags) = ((vf & 0xFFFF) as u16, (vf >> 16) as u16);
+        let (version, payload) = unframe(bytes)?;
         if version != FORMAT_VERSION {
-            return Err(BundleError::UnsupportedVersion(version));
+            return Err(BundleError::Venue);
         }
-        if flags & !FLAG_DEFLATE != 0 {
-            return Err(BundleError::Corrupt("unknown header flags"));
-        }
-        let (stored_len, len) = (h.u64()?, h.u64()?);
-        let crc = h.u32()?;
-        if len > MAX_PAYLOAD || stored_len > MAX_PAYLOAD {
-            return Err(BundleError::TooLarge("payload"));
-        }
-        if flags & FLAG_DEFLATE != 0 && len > stored_len.saturating_mul(MAX_INFLATION).max(MIN_INFLATED_LIMIT)
-        {
-            return Err(BundleError::TooLarge("payload would inflate to more than 64 times its stored size"));
-        }
-        let stored = &bytes[HEADER_LEN..];
-        if (stored.len() as u64) < stored_len {
-            return Err(BundleError::Truncated("payload"));
-        }
-        let stored = &stored[..stored_len as usize];
-        if crc32(stored) != crc {
-            return Err(BundleError::Checksum);
-        }
-        let inflated;
-        let payload: &[u8] = if flags & FLAG_DEFLATE != 0 {
-            // Never inflate past the length the header promised.
-            inflated = miniz_oxide::inflate::decompress_to_vec_with_limit(stored, len as usize)
-                .map_err(|_| BundleError::Corrupt("compressed payload"))?;
-            &inflated
-        } else {
-            stored
-        };
-        if payload.len() as u64 != len {
-            return Err(BundleError::Corrupt("payload length differs from the header"));
-        }
+        MapBundle::decode_payload(&payload)
+    }
+
+    /// A bundle from its sections.
+    pub(crate) fn decode_payload(payload: &[u8]) -> Result<MapBundle, BundleError> {
         let mut r = Reader { b: payload, what: "section" };
         let (mut prov, mut plan, mut wifi, mut magnetic, mut walkable) = (None, None, None, None, None);
-        while !r.b.is_empty() {
-            let tag = r.take(4)?;
-            let n = r.u32()? as usize;
-            let body = r.take(n)?;
+        while let Some((tag, body)) = r.section()? {
             match tag {
                 b"PROV" => {
                     prov = Some(
@@ -494,6 +479,60 @@ impl MapBundle {
             provenance: prov.unwrap_or_default(),
         })
     }
+}
+
+/// The format version and the (inflated) payload of a bundle file, after every check of the
+/// header: magic, a known version, flags, lengths within the limits, the checksum.
+pub(crate) fn unframe(bytes: &[u8]) -> Result<(u16, alloc::borrow::Cow<'_, [u8]>), BundleError> {
+    use alloc::borrow::Cow;
+    if bytes.len() < HEADER_LEN {
+        return Err(if bytes.len() >= 8 && bytes[..8] != MAGIC {
+            BundleError::BadMagic
+        } else {
+            BundleError::Truncated("header")
+        });
+    }
+    if bytes[..8] != MAGIC {
+        return Err(BundleError::BadMagic);
+    }
+    let mut h = Reader { b: &bytes[8..HEADER_LEN], what: "header" };
+    let vf = h.u32()?;
+    let (version, flags) = ((vf & 0xFFFF) as u16, (vf >> 16) as u16);
+    if version != FORMAT_VERSION && version != VENUE_FORMAT_VERSION {
+        return Err(BundleError::UnsupportedVersion(version));
+    }
+    if flags & !FLAG_DEFLATE != 0 {
+        return Err(BundleError::Corrupt("unknown header flags"));
+    }
+    let (stored_len, len) = (h.u64()?, h.u64()?);
+    let crc = h.u32()?;
+    if len > MAX_PAYLOAD || stored_len > MAX_PAYLOAD {
+        return Err(BundleError::TooLarge("payload"));
+    }
+    if flags & FLAG_DEFLATE != 0 && len > stored_len.saturating_mul(MAX_INFLATION).max(MIN_INFLATED_LIMIT) {
+        return Err(BundleError::TooLarge("payload would inflate to more than 64 times its stored size"));
+    }
+    let stored = &bytes[HEADER_LEN..];
+    if (stored.len() as u64) < stored_len {
+        return Err(BundleError::Truncated("payload"));
+    }
+    let stored = &stored[..stored_len as usize];
+    if crc32(stored) != crc {
+        return Err(BundleError::Checksum);
+    }
+    let payload: Cow<'_, [u8]> = if flags & FLAG_DEFLATE != 0 {
+        // Never inflate past the length the header promised.
+        Cow::Owned(
+            miniz_oxide::inflate::decompress_to_vec_with_limit(stored, len as usize)
+                .map_err(|_| BundleError::Corrupt("compressed payload"))?,
+        )
+    } else {
+        Cow::Borrowed(stored)
+    };
+    if payload.len() as u64 != len {
+        return Err(BundleError::Corrupt("payload length differs from the header"));
+    }
+    Ok((version, payload))
 }
 
 fn decode_wifi(body: &[u8]) -> Result<WifiMap, BundleError> {
@@ -547,4 +586,4 @@ fn decode_magnetic(body: &[u8]) -> Result<MagneticMap, BundleError> {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -21,6 +21,7 @@
 use crate::event::*;
 use crate::geometry::{Area, FloorPlan, FloorPlanError, Polygon, Vec2, WallKind};
 use crate::log::{LogMeta, TimeBase};
+use crate::venue::{Georeference, LonLat};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -529,6 +530,22 @@ pub fn list_traces(floor_dir: &Path) -> Result<Vec<PathBuf>, IlcError> {
     Ok(v)
 }
 
+/// The floor directories of a venue directory (`site1/B1`, `site1/F1`, …: every directory
+/// holding a `floor_info.json`), sorted by name.
+pub fn list_floors(venue_dir: &Path) -> Result<Vec<PathBuf>, IlcError> {
+    let file = venue_dir.display().to_string();
+    let rd = std::fs::read_dir(venue_dir).map_err(|source| IlcError::Io { file: file.clone(), source })?;
+    let mut v = Vec::new();
+    for e in rd {
+        let e = e.map_err(|source| IlcError::Io { file: file.clone(), source })?;
+        if e.path().join("floor_info.json").is_file() {
+            v.push(e.path());
+        }
+    }
+    v.sort();
+    Ok(v)
+}
+
 /// Linear map from the GeoJSON's lon/lat onto the floor frame: the bounding box of the first
 /// feature (the outline) maps onto [0, width] × [0, height].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -542,6 +559,17 @@ pub struct LonLatToFloor {
 }
 
 impl LonLatToFloor {
+    /// The same map as a [`Georeference`] (floor frame to lon/lat).
+    pub fn georeference(&self) -> Georeference {
+        Georeference {
+            origin: LonLat { lon_deg: self.lon_min, lat_deg: self.lat_min },
+            m: [
+                [(self.lon_max - self.lon_min) / self.width_m, 0.0],
+                [0.0, (self.lat_max - self.lat_min) / self.height_m],
+            ],
+        }
+    }
+
     pub fn apply(&self, lon: f64, lat: f64) -> Vec2 {
         Vec2::new(
             (lon - self.lon_min) / (self.lon_max - self.lon_min) * self.width_m,
@@ -555,6 +583,10 @@ impl LonLatToFloor {
 pub struct IlcFloor {
     pub plan: FloorPlan,
     pub transform: LonLatToFloor,
+    /// The outline's `floor_num` as an ordinal (1 → 0, 2 → 1, …; −1 → −1: the dataset has no
+    /// floor 0) and its `name`, when the outline carries them.
+    pub ordinal: Option<i32>,
+    pub name: Option<String>,
     /// Polygons and holes left out because their ring has fewer than three distinct points
     /// (they bound no area; a floor plan would refuse them, and with them the whole floor).
     pub degenerate_rings_skipped: usize,
@@ -695,7 +727,15 @@ pub fn parse_floor(
         file: floor_dir.join("geojson_map.json").display().to_string(),
         source,
     })?;
-    Ok(IlcFloor { plan, transform: tf, degenerate_rings_skipped: skipped })
+    let props = features[0].get("properties");
+    let ordinal = props
+        .and_then(|p| p.get("floor_num"))
+        .and_then(Value::as_i64)
+        .and_then(|n| i32::try_from(n).ok())
+        .filter(|&n| n != 0)
+        .map(|n| if n > 0 { n - 1 } else { n });
+    let name = props.and_then(|p| p.get("name")).and_then(Value::as_str).map(str::to_string);
+    Ok(IlcFloor { plan, transform: tf, ordinal, name, degenerate_rings_skipped: skipped })
 }
 
 #[cfg(test)]
