@@ -253,6 +253,9 @@ impl Bytes for u16 {
     }
 }
 
+/// A section's tag and body.
+type Section<'a> = (&'a [u8], &'a [u8]);
+
 struct Reader<'a> {
     b: &'a [u8],
     what: &'static str,
@@ -268,7 +271,7 @@ impl<'a> Reader<'a> {
         Ok(h)
     }
     /// The next section (tag and body), `None` at the end.
-    fn section(&mut self) -> Result<Option<(&'a [u8], &'a [u8])>, BundleError> {
+    fn section(&mut self) -> Result<Option<Section<'a>>, BundleError> {
         if self.b.is_empty() {
             return Ok(None);
         }
