@@ -290,6 +290,14 @@ pub fn load_floor_split(
     Ok((floor, load(&tests), load(&surveys)))
 }
 
+/// The events of every trace in `paths`, read on `threads` workers; the first unreadable
+/// trace is the error.
+pub fn read_traces(paths: &[PathBuf], threads: usize) -> Result<Vec<Walk>> {
+    let refs: Vec<&PathBuf> = paths.iter().collect();
+    let walks = Threads(threads).map(&refs, &|p| ilc::read_trace(p).map(|t| t.events));
+    Ok(walks.into_iter().collect::<Result<Vec<Walk>, _>>()?)
+}
+
 /// The protocol's split: sorted traces, every `k`-th (from index 0) a test walk, the rest
 /// surveys.
 pub fn split_traces(sorted: &[PathBuf], k: usize) -> (Vec<&PathBuf>, Vec<&PathBuf>) {

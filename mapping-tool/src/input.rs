@@ -225,6 +225,21 @@ pub fn read_bundle(path: &Path) -> Result<MapBundle> {
     MapBundle::decode(&bytes).map_err(|e| file_error(path, e.to_string()))
 }
 
+/// Reads a map bundle as a venue: a venue file, or a single-floor bundle as a venue of one
+/// floor.
+pub fn read_venue(path: &Path) -> Result<lodestone_core::venue::Venue> {
+    expect_kind(path, &[Kind::Bundle], "a Lodestone map bundle")?;
+    let bytes = read_bounded(path, MAX_BUNDLE_BYTES)?;
+    lodestone_core::venue::Venue::decode(&bytes).map_err(|e| file_error(path, e.to_string()))
+}
+
+/// `name` as one path component: letters, digits, `-`, `_` and `.` kept, anything else `_`.
+pub fn safe_file_name(name: &str) -> String {
+    let s: String =
+        name.chars().map(|c| if c.is_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
+    if s.is_empty() || s.chars().all(|c| c == '.') { "_".into() } else { s }
+}
+
 /// Reads a GeoJSON floor plan.
 pub fn read_plan(path: &Path) -> Result<FloorPlan> {
     expect_kind(path, &[Kind::Json], "a GeoJSON floor plan")?;

@@ -1,6 +1,6 @@
 //! `lodestone`: the Lodestone command line. Its contract: docs/design.md.
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use clap::{Parser, Subcommand};
 use lodestone_core::field::survey::Positioning;
 use lodestone_core::phone::{PhoneConfig, WifiMode};
@@ -200,8 +200,12 @@ enum MapCmd {
     /// Learn Wi-Fi and magnetic maps from survey logs (with tapped waypoints) into a bundle.
     Build {
         /// The floor's GeoJSON plan (`import ilc` writes one).
+        #[arg(long, required_unless_present = "venue", conflicts_with = "venue")]
+        floorplan: Option<PathBuf>,
+        /// Build a venue instead: every floor directory of this folder (each laid out as the
+        /// public dataset's floors: plan files and path_data_files), all its traces surveys.
         #[arg(long)]
-        floorplan: PathBuf,
+        venue: Option<PathBuf>,
         /// The map bundle to write (`.lsmap`).
         #[arg(long)]
         out: PathBuf,
@@ -218,7 +222,7 @@ enum MapCmd {
         #[arg(long)]
         json: Option<PathBuf>,
         /// Survey logs (MCAP) with tapped waypoints.
-        #[arg(required = true)]
+        #[arg(required_unless_present = "venue", conflicts_with = "venue")]
         surveys: Vec<PathBuf>,
     },
     /// Heat maps (SVG) of the strongest BSSIDs' maps, of the path prior and of the magnetic field.
@@ -353,6 +357,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::Map(MapCmd::Build {
             floorplan,
+            venue,
             out,
             positions,
             min_observations,
@@ -370,10 +375,22 @@ fn run(cli: Cli) -> Result<()> {
             };
             let threads = threads.unwrap_or_else(import::default_threads);
             json.iter().try_for_each(|j| output_file(j))?;
-            let (r, bytes) = map::map_build(&floorplan, &out, &surveys, &opts, threads)?;
-            map::print_build(&r, &out, bytes);
-            if let Some(j) = json {
-                write_json(&j, &r)?;
+            match (venue, floorplan) {
+                (Some(dir), _) => {
+                    let r = map::map_build_venue(&dir, &out, &opts, threads)?;
+                    map::print_venue_build(&r, &out);
+                    if let Some(j) = json {
+                        write_json(&j, &r)?;
+                    }
+                }
+                (None, Some(floorplan)) => {
+                    let (r, bytes) = map::map_build(&floorplan, &out, &surveys, &opts, threads)?;
+                    map::print_build(&r, &out, bytes);
+                    if let Some(j) = json {
+                        write_json(&j, &r)?;
+                    }
+                }
+                (None, None) => bail!("map build needs --floorplan PLAN.geojson or --venue DIR"),
             }
         }
         Command::Locate { map: bundle, log, out, start, wifi, particles, seed, config, json } => {

@@ -40,10 +40,15 @@ pub fn map_build(
 }
 
 pub fn print_build(r: &BuildReport, out: &Path, bytes: u64) {
-    println!(
-        "map: {} surveys ({} unusable), legs odometry/linear {}/{}; Wi-Fi {} BSSIDs seen, {} kept ({} failed), \
+    println!("map: {} -> {} ({:.2} MB)", build_line(r), out.display(), bytes as f64 / 1e6);
+}
+
+/// What a floor's build did, in one line.
+fn build_line(r: &BuildReport) -> String {
+    format!(
+        "{} surveys ({} unusable), legs odometry/linear {}/{}; Wi-Fi {} BSSIDs seen, {} kept ({} failed), \
          {} observations, {} scans (residual correlation within a scan {}); magnetometer {} samples; \
-         {:.1} s -> {} ({:.2} MB)",
+         {:.1} s",
         r.surveys,
         r.surveys_unusable,
         r.legs_odometry,
@@ -56,9 +61,7 @@ pub fn print_build(r: &BuildReport, out: &Path, bytes: u64) {
         r.wifi_scan_correlation.map_or("-".to_string(), |c| format!("{c:.3}")),
         r.mag_samples,
         r.seconds,
-        out.display(),
-        bytes as f64 / 1e6
-    );
+    )
 }
 
 pub fn print_eval(r: &MapEval) {
@@ -140,11 +143,26 @@ pub fn wifi_survey_of(logs: &[&[SensorEvent]], threads: usize) -> WifiSurvey {
 /// `lodestone map plot`: SVG heat maps of mean and standard deviation (and detection
 /// probability) for the given BSSIDs — by default the four most observed —, of the path
 /// prior's weight per step (`walkable.svg`) and of the magnetic field's magnitude, declination
-/// and uncertainty. Returns the files written.
+/// and uncertainty. A venue's floors each get a directory of their own under `out`, named
+/// after the floor. Returns the files written.
 pub fn map_plot(bundle_path: &Path, out: &Path, bssids: &[String]) -> Result<Vec<PathBuf>> {
-    use crate::plot::plot_heatmap;
-    let bundle = read_bundle(bundle_path)?;
+    let venue = input::read_venue(bundle_path)?;
     input::output_dir(out)?;
+    if let [floor] = venue.floors.as_slice() {
+        return plot_floor(&floor.map, out, bssids);
+    }
+    let mut written = Vec::new();
+    for f in &venue.floors {
+        let dir = out.join(input::safe_file_name(&f.info.name));
+        input::output_dir(&dir)?;
+        written.extend(plot_floor(&f.map, &dir, bssids)?);
+    }
+    Ok(written)
+}
+
+/// [`map_plot`] of one floor's maps.
+fn plot_floor(bundle: &lodestone_core::bundle::MapBundle, out: &Path, bssids: &[String]) -> Result<Vec<PathBuf>> {
+    use crate::plot::plot_heatmap;
     let plan = &bundle.plan;
     let b = plan.bounds();
     let mut written = Vec::new();
@@ -270,4 +288,110 @@ pub fn map_plot(bundle_path: &Path, out: &Path, bssids: &[String]) -> Result<Vec
         }
     }
     Ok(written)
+}
+
+/// One floor of a venue build.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct VenueFloorReport {
+    pub ordinal: i32,
+    pub name: String,
+    pub dir: PathBuf,
+    #[serde(flatten)]
+    pub report: BuildReport,
+}
+
+/// What `map build --venue` did.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct VenueBuildReport {
+    pub venue_id: String,
+    pub map_version: u64,
+    pub floors: Vec<VenueFloorReport>,
+    /// Wall-clock time of the whole build (s).
+    pub seconds: f64,
+    pub bytes: u64,
+}
+
+/// The venue's id: the `SiteID` of its first trace, else the directory's name.
+fn venue_id(dir: &Path, floors: &[PathBuf]) -> String {
+    let from_trace = floors.iter().find_map(|f| {
+        let first = lodestone_core::ilc::list_traces(f).ok()?.into_iter().next()?;
+        lodestone_core::ilc::read_trace(&first).ok()?.header.get("SiteID").cloned()
+    });
+    from_trace.unwrap_or_else(|| dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())
+}
+
+/// `lodestone map build --venue`: every floor of a dataset folder (floor directories as the
+/// public dataset's, each with its plan and traces) built from all its traces, one floor after
+/// the other on every core (one floor's traces in memory at a time), into one venue bundle.
+pub fn map_build_venue(
+    dir: &Path,
+    out: &Path,
+    opts: &MapBuildOptions,
+    threads: usize,
+) -> Result<VenueBuildReport> {
+    use lodestone_core::venue::{FloorInfo, Venue, VenueFloor};
+    input::input_dir(dir)?;
+    let floor_dirs = lodestone_core::ilc::list_floors(dir)?;
+    if floor_dirs.is_empty() {
+        return Err(input::file_error(dir, "holds no floor directory (a folder with floor_info.json)"));
+    }
+    input::output_file(out)?;
+    let t0 = Instant::now();
+    let mut floors = Vec::new();
+    let mut reports = Vec::new();
+    for (i, fd) in floor_dirs.iter().enumerate() {
+        let floor = crate::import::read_ilc_floor(fd)?;
+        let paths = lodestone_core::ilc::list_traces(fd)?;
+        if paths.is_empty() {
+            return Err(input::file_error(&fd.join("path_data_files"), "holds no traces (*.txt or *.txt.gz)"));
+        }
+        let name = floor.name.clone().unwrap_or_else(|| {
+            fd.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+        });
+        let ordinal = floor.ordinal.unwrap_or(i as i32);
+        eprintln!("floor {name} ({}/{}): {} traces", i + 1, floor_dirs.len(), paths.len());
+        let exec = Threads(threads);
+        let events = crate::eval::read_traces(&paths, threads)?;
+        let refs: Vec<&[SensorEvent]> = events.iter().map(|e| e.as_slice()).collect();
+        let origin = Origin::of_files(&paths);
+        let t = Instant::now();
+        let (bundle, mut report) = build_bundle(floor.plan, &refs, origin, opts, &exec, &Bars::default())?;
+        report.seconds = t.elapsed().as_secs_f64();
+        let info = FloorInfo {
+            ordinal,
+            name: name.clone(),
+            elevation_m: None,
+            georeference: Some(floor.transform.georeference()),
+        };
+        floors.push(VenueFloor { info, map: bundle });
+        reports.push(VenueFloorReport { ordinal, name, dir: fd.clone(), report });
+    }
+    let id = venue_id(dir, &floor_dirs);
+    let version = floors.iter().map(|f| f.map.provenance.created_unix_s).max().unwrap_or(0);
+    let venue = Venue::new(id, version, floors, Vec::new()).map_err(|e| input::file_error(dir, e.to_string()))?;
+    let bytes = venue.encode();
+    input::write_file(out, &bytes)?;
+    reports.sort_by_key(|r| r.ordinal);
+    Ok(VenueBuildReport {
+        venue_id: venue.id,
+        map_version: venue.map_version,
+        floors: reports,
+        seconds: t0.elapsed().as_secs_f64(),
+        bytes: bytes.len() as u64,
+    })
+}
+
+pub fn print_venue_build(r: &VenueBuildReport, out: &Path) {
+    for f in &r.floors {
+        println!("{} (ordinal {}): {}", f.name, f.ordinal, build_line(&f.report));
+    }
+    println!(
+        "venue {} version {}: {} floors, {:.1} s -> {} ({:.2} MB)",
+        r.venue_id,
+        r.map_version,
+        r.floors.len(),
+        r.seconds,
+        out.display(),
+        r.bytes as f64 / 1e6
+    );
 }
