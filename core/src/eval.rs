@@ -96,6 +96,30 @@ pub fn score_at_waypoints(
     (scored, unscored)
 }
 
+/// Whether the estimate scored at each waypoint (the latest with `t <= waypoint.t`, as
+/// [`score_at_waypoints`] takes it) is on floor `ordinal`; waypoints before the first estimate
+/// are left out, as there.
+pub fn floor_at_waypoints(waypoints: &[Waypoint], estimates: &[PositionEstimate], ordinal: i32) -> Vec<bool> {
+    waypoints
+        .iter()
+        .filter_map(|w| {
+            let k = estimates.partition_point(|e| e.t_ns <= w.t_ns);
+            k.checked_sub(1).map(|i| estimates[i].floor == Some(ordinal))
+        })
+        .collect()
+}
+
+/// The time from which every estimate is on floor `ordinal` (the floor is right and stays
+/// right): the first estimate of the final run on that floor; `None` when the last estimate
+/// is on another floor or there is none. `estimates` in time order.
+pub fn floor_settled(estimates: &[PositionEstimate], ordinal: i32) -> Option<TimeNs> {
+    let wrong = estimates.iter().rposition(|e| e.floor != Some(ordinal));
+    match wrong {
+        Some(i) => estimates.get(i + 1).map(|e| e.t_ns),
+        None => estimates.first().map(|e| e.t_ns),
+    }
+}
+
 /// The first estimate the localizer declared fixed ([`PositionEstimate::fixed`]): the
 /// moment an app would first show the position. `estimates` in time order.
 pub fn first_fix(estimates: &[PositionEstimate]) -> Option<TimeNs> {
@@ -159,6 +183,7 @@ mod tests {
 
     fn est(t: i64, x: f64) -> PositionEstimate {
         PositionEstimate {
+            floor_probability: None,
             t_ns: t,
             x_m: x,
             y_m: 0.0,

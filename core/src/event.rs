@@ -213,8 +213,12 @@ pub struct PositionEstimate {
     pub t_ns: TimeNs,
     pub x_m: f64,
     pub y_m: f64,
+    /// The floor's ordinal ([`crate::venue`]), when the localizer knows a venue's floors.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub floor: Option<i32>,
+    /// The probability (0 to 1) that `floor` is right.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floor_probability: Option<f64>,
     /// Walking heading, counter-clockwise from east; NaN-free: `None` when unknown.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heading_world_rad: Option<f64>,

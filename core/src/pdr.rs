@@ -113,6 +113,7 @@ impl BaselinePdr {
     /// The current estimate at time `t_ns`.
     pub fn estimate(&self, t_ns: TimeNs) -> PositionEstimate {
         PositionEstimate {
+            floor_probability: None,
             t_ns,
             x_m: self.position.x,
             y_m: self.position.y,

@@ -45,6 +45,7 @@ fn main() -> anyhow::Result<()> {
             for (v, out) in errs.iter_mut().enumerate() {
                 let (mut x, mut y) = (first.x_m, first.y_m);
                 let mut est = vec![PositionEstimate {
+                    floor_probability: None,
                     t_ns: first.t_ns,
                     x_m: x,
                     y_m: y,

@@ -43,6 +43,55 @@ pub enum Start {
     Unknown,
 }
 
+/// Whether a venue evaluation tells the localizer each walk's floor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FloorMode {
+    /// Every floor of the venue is in question from the start.
+    Unknown,
+    /// The walk's floor is given (its start's floor, or its only floor for a global start).
+    Given,
+}
+
+/// How well a venue's localizer found the floors of a set of walks.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct FloorFigures {
+    /// Share of the scored waypoints whose estimate is on the walk's floor (0 to 1).
+    pub floor_accuracy: f64,
+    /// Median over the walks whose floor settled right of the time (s since the walk's first
+    /// sample) from which every estimate is on the walk's floor.
+    pub time_to_floor_s: Option<f64>,
+    /// Share of the walks whose last estimate is on their floor.
+    pub walks_floor_settled: f64,
+}
+
+impl FloorFigures {
+    fn of(walks: &[TraceEval]) -> Option<FloorFigures> {
+        let floors: Vec<&TraceFloor> = walks.iter().filter_map(|t| t.floor.as_ref()).collect();
+        if floors.is_empty() {
+            return None;
+        }
+        let (right, n) = floors.iter().fold((0usize, 0usize), |(r, n), f| (r + f.right, n + f.scored));
+        let times: Vec<Option<f64>> = floors.iter().map(|f| f.time_to_floor_s).collect();
+        Some(FloorFigures {
+            floor_accuracy: if n == 0 { 0.0 } else { right as f64 / n as f64 },
+            time_to_floor_s: median_time_to_fix(&times),
+            walks_floor_settled: times.iter().filter(|t| t.is_some()).count() as f64 / floors.len() as f64,
+        })
+    }
+}
+
+/// One walk's floor, from a venue's localizer.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TraceFloor {
+    /// Scored waypoints, and those whose estimate was on the walk's floor.
+    pub scored: usize,
+    pub right: usize,
+    /// Seconds from the walk's first sample until the floor is right and stays right
+    /// (`null`: the last estimate is on another floor).
+    pub time_to_floor_s: Option<f64>,
+}
+
 /// Statistics of a set of scored points, with nulls when there are none.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Summary {
@@ -155,6 +204,9 @@ pub struct TraceEval {
     pub time_to_fix_s: Option<f64>,
     /// The errors at the scored waypoints from the fix on (empty without a fix).
     pub errors_after_fix_m: Vec<f64>,
+    /// With `--venue`: how the floor was found.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub floor: Option<TraceFloor>,
     pub cpu_s: f64,
     pub errors_m: Vec<f64>,
     #[serde(skip)]
@@ -223,6 +275,9 @@ pub struct FloorEval {
     /// Mean and p90 error at the scored waypoints from each walk's fix on.
     pub mean_after_fix_m: Option<f64>,
     pub p90_after_fix_m: Option<f64>,
+    /// With `--venue`: the floor figures.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub floors: Option<FloorFigures>,
     /// CPU seconds spent localizing (import and map building excluded).
     pub cpu_s: f64,
     /// Step model fitted on the survey walks (methods pdr and pf), as `cadence_weight`,
@@ -318,6 +373,27 @@ pub fn eval_floor_with(
     opts: &FloorEvalOptions,
     pb: &indicatif::ProgressBar,
 ) -> Result<(FloorEval, FloorPlan)> {
+    let prepared = prepare_floor(opts, &opts.floor_dir, pb)?;
+    let maps = prepared.maps.clone();
+    let model = prepared.model.unwrap_or(StepModel::DEFAULT);
+    let engine = match &maps {
+        Some(m) => Engine::Floor(Some(m)),
+        None => Engine::Floor(None),
+    };
+    floor_report(prepared, opts, pb, |p| evaluate_trace(p, opts, &model, engine))
+}
+
+/// A floor ready for its test walks: read, split, and (except for the baseline) its step
+/// model and (`pf`) its maps learned from the surveys.
+struct PreparedFloor {
+    floor: ilc::IlcFloor,
+    tests: Vec<PathBuf>,
+    surveys: usize,
+    maps: Option<Arc<PhoneMaps>>,
+    model: Option<StepModel>,
+}
+
+fn prepare_floor(opts: &FloorEvalOptions, floor_dir: &Path, pb: &indicatif::ProgressBar) -> Result<PreparedFloor> {
     if opts.test_every == 0 || (opts.test_every == 1 && opts.method != Method::Baseline) {
         bail!(
             "--test-every must be at least 2 for --method {} (every trace a test walk leaves no survey)",
@@ -330,13 +406,10 @@ pub fn eval_floor_with(
             opts.method
         );
     }
-    let floor = crate::import::read_ilc_floor(&opts.floor_dir)?;
-    let paths = ilc::list_traces(&opts.floor_dir)?;
+    let floor = crate::import::read_ilc_floor(floor_dir)?;
+    let paths = ilc::list_traces(floor_dir)?;
     if paths.is_empty() {
-        return Err(file_error(
-            &opts.floor_dir.join("path_data_files"),
-            "holds no traces (*.txt or *.txt.gz)",
-        ));
+        return Err(file_error(&floor_dir.join("path_data_files"), "holds no traces (*.txt or *.txt.gz)"));
     }
     let (tests, surveys) = split_traces(&paths, opts.test_every);
     let exec = Threads(opts.threads);
@@ -373,9 +446,28 @@ pub fn eval_floor_with(
         }
         Method::Baseline => None,
     };
-    let step_model = model.unwrap_or(StepModel::DEFAULT);
-    let results = exec.map(&tests, &|p| {
-        let r = evaluate_trace(p, opts, &step_model, maps.as_ref());
+    Ok(PreparedFloor {
+        floor,
+        tests: tests.into_iter().cloned().collect(),
+        surveys: surveys.len(),
+        maps,
+        model,
+    })
+}
+
+/// Localizes the floor's test walks (`run`, one per walk, on the floor's threads) and gathers
+/// the floor's result.
+fn floor_report(
+    prepared: PreparedFloor,
+    opts: &FloorEvalOptions,
+    pb: &indicatif::ProgressBar,
+    run: impl Fn(&Path) -> Result<TraceEval> + Sync,
+) -> Result<(FloorEval, FloorPlan)> {
+    let PreparedFloor { floor, tests, surveys, model, .. } = prepared;
+    let exec = Threads(opts.threads);
+    let refs: Vec<&PathBuf> = tests.iter().collect();
+    let results = exec.map(&refs, &|p| {
+        let r = run(p);
         pb.inc(1);
         r
     });
@@ -398,12 +490,13 @@ pub fn eval_floor_with(
         seed: opts.config.seed,
         test_every: opts.test_every,
         traces: per_trace.len(),
-        surveys: surveys.len(),
+        surveys,
         summary: f.summary,
         time_to_fix_s: f.time_to_fix_s,
         walks_fixed: f.walks_fixed,
         mean_after_fix_m: f.mean_after_fix_m,
         p90_after_fix_m: f.p90_after_fix_m,
+        floors: f.floors,
         cpu_s: f.cpu_s,
         calibration: model,
         os_heading_diff_median_deg: f.os_heading_diff_median_deg,
@@ -413,6 +506,63 @@ pub fn eval_floor_with(
     Ok((report, floor.plan))
 }
 
+/// `eval-floor --venue`: every floor directory of `venue_dir` under the protocol (each
+/// floor's maps and step model from its own surveys), each test walk localized in the whole
+/// venue — on its own floor with [`FloorMode::Given`], with every floor in question with
+/// [`FloorMode::Unknown`]. Positions are scored on the walk's floor (an estimate on another
+/// floor at the same longitude and latitude), the floor beside them. Method `pf` only.
+pub fn eval_venue(
+    venue_dir: &Path,
+    floor_mode: FloorMode,
+    opts: &FloorEvalOptions,
+    pb: &indicatif::ProgressBar,
+) -> Result<Vec<(FloorEval, FloorPlan)>> {
+    use lodestone_core::phone::venue::VenueMaps;
+    use lodestone_core::venue::FloorInfo;
+    if opts.method != Method::Pf {
+        bail!("--venue localizes with the particle filter: it needs --method pf");
+    }
+    crate::input::input_dir(venue_dir)?;
+    let dirs = ilc::list_floors(venue_dir)?;
+    if dirs.is_empty() {
+        return Err(file_error(venue_dir, "holds no floor directory (a folder with floor_info.json)"));
+    }
+    let mut prepared = Vec::new();
+    let mut floors = Vec::new();
+    for (i, d) in dirs.iter().enumerate() {
+        let p = prepare_floor(opts, d, pb)?;
+        let info = FloorInfo {
+            ordinal: p.floor.ordinal.unwrap_or(i as i32),
+            name: p.floor.name.clone().unwrap_or_else(|| p.floor.plan.floor_id.clone()),
+            elevation_m: None,
+            georeference: Some(p.floor.transform.georeference()),
+        };
+        let maps = p.maps.clone().ok_or_else(|| anyhow::anyhow!("no maps for the particle filter"))?;
+        floors.push((info, maps, p.model.unwrap_or(StepModel::DEFAULT)));
+        prepared.push(p);
+    }
+    let id = venue_dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let venue = Arc::new(VenueMaps::new(id, 0, floors, Vec::new()));
+    let mut out = Vec::new();
+    for p in prepared {
+        let ordinal = p.floor.ordinal.unwrap_or(0);
+        let Some(index) = venue.floor_index(ordinal) else { bail!("floor ordinal {ordinal} appears twice") };
+        let model = p.model.unwrap_or(StepModel::DEFAULT);
+        let engine = Engine::Venue { venue: &venue, floor: index, known: floor_mode == FloorMode::Given };
+        out.push(floor_report(p, opts, pb, |t| evaluate_trace(t, opts, &model, engine))?);
+    }
+    Ok(out)
+}
+
+/// What localizes a test walk.
+#[derive(Clone, Copy)]
+enum Engine<'a> {
+    /// One floor's maps (`None` for the methods without maps).
+    Floor(Option<&'a Arc<PhoneMaps>>),
+    /// A venue, the walk on floor `floor` (index), given to the localizer when `known`.
+    Venue { venue: &'a Arc<lodestone_core::phone::venue::VenueMaps>, floor: usize, known: bool },
+}
+
 /// The figures of a set of test walks, over all their scored waypoints.
 struct WalkFigures {
     summary: Summary,
@@ -420,6 +570,7 @@ struct WalkFigures {
     walks_fixed: f64,
     mean_after_fix_m: Option<f64>,
     p90_after_fix_m: Option<f64>,
+    floors: Option<FloorFigures>,
     cpu_s: f64,
     os_heading_diff_median_deg: Option<f64>,
 }
@@ -443,6 +594,7 @@ impl WalkFigures {
             },
             mean_after_fix_m: after.mean_m,
             p90_after_fix_m: after.p90_m,
+            floors: FloorFigures::of(walks),
             cpu_s: walks.iter().map(|t| t.cpu_s).sum(),
             os_heading_diff_median_deg: lodestone_core::eval::percentile_sorted(&heading, 50.0),
         }
@@ -478,6 +630,7 @@ pub fn pool_floors(per_floor: Vec<FloorEval>) -> Result<MultiFloorEval> {
         walks_fixed: f.walks_fixed,
         mean_after_fix_m: f.mean_after_fix_m,
         p90_after_fix_m: f.p90_after_fix_m,
+        floors: f.floors,
         cpu_s: f.cpu_s,
         calibration: None,
         os_heading_diff_median_deg: f.os_heading_diff_median_deg,
@@ -487,12 +640,7 @@ pub fn pool_floors(per_floor: Vec<FloorEval>) -> Result<MultiFloorEval> {
     Ok(MultiFloorEval { pooled, per_floor })
 }
 
-fn evaluate_trace(
-    path: &Path,
-    opts: &FloorEvalOptions,
-    model: &StepModel,
-    maps: Option<&Arc<PhoneMaps>>,
-) -> Result<TraceEval> {
+fn evaluate_trace(path: &Path, opts: &FloorEvalOptions, model: &StepModel, engine: Engine<'_>) -> Result<TraceEval> {
     let trace = ilc::read_trace(path)?;
     let waypoints = trace.waypoints();
     let Some(first) = waypoints.first() else { bail!("trace has no waypoints") };
@@ -506,22 +654,40 @@ fn evaluate_trace(
         }
         Method::Baseline => (BaselinePdr::replay(&trace.events, first), Vec::new()),
         Method::Pf => {
-            let Some(maps) = maps else { bail!("no maps for the particle filter") };
             let start = (opts.start == Start::Waypoint).then_some(first);
             let times: Vec<TimeNs> = waypoints.iter().map(|w| w.t_ns).collect();
-            let r = replay(
-                &trace.events,
-                start,
-                maps,
-                model,
-                PhoneConfig { particles: opts.config.particles.max(1), ..opts.config },
-                &times,
-            );
+            let cfg = PhoneConfig { particles: opts.config.particles.max(1), ..opts.config };
+            let r = match engine {
+                Engine::Floor(Some(maps)) => replay(&trace.events, start, maps, model, cfg, &times),
+                Engine::Floor(None) => bail!("no maps for the particle filter"),
+                Engine::Venue { venue, floor, known } => {
+                    lodestone_core::phone::replay::replay_venue(&trace.events, start, floor, known, venue, cfg, &times)
+                }
+            };
             clouds = r.clouds;
             (r.estimates, Vec::new())
         }
     };
     let cpu_s = cpu.elapsed().as_secs_f64();
+    let mut estimates = estimates;
+    let mut floor = None;
+    if let Engine::Venue { venue, floor: index, .. } = engine {
+        // An estimate on another floor is scored where it is on the walk's floor.
+        for e in &mut estimates {
+            if let Some(from) = e.floor.and_then(|o| venue.floor_index(o))
+                && let Some(q) = venue.transfer(from, index, Vec2::new(e.x_m, e.y_m))
+            {
+                (e.x_m, e.y_m) = (q.x, q.y);
+            }
+        }
+        let ordinal = venue.floors[index].info.ordinal;
+        let hits = lodestone_core::eval::floor_at_waypoints(&waypoints[1..], &estimates, ordinal);
+        floor = Some(TraceFloor {
+            scored: hits.len(),
+            right: hits.iter().filter(|h| **h).count(),
+            time_to_floor_s: seconds_since(lodestone_core::eval::floor_settled(&estimates, ordinal), t0),
+        });
+    }
     let (points, unscored) = score_at_waypoints(&waypoints[1..], &estimates);
     let fix = first_fix(&estimates);
     let errors_m: Vec<f64> = points.iter().map(|p| p.error_m).collect();
@@ -531,6 +697,7 @@ fn evaluate_trace(
         unscored,
         time_to_fix_s: seconds_since(fix, t0),
         errors_after_fix_m: after_fix(&points, fix).iter().map(|q| q.error_m).collect(),
+        floor,
         cpu_s,
         errors_m,
         os_heading_diff_rad,
@@ -611,8 +778,24 @@ pub fn print_multi_floor_eval(m: &MultiFloorEval) {
     if r.start == Start::Unknown {
         print_fix(r);
     }
+    for f in m.per_floor.iter().chain([r]).filter(|f| f.floors.is_some()) {
+        let name = if std::ptr::eq(f, r) { "pooled" } else { f.floor.as_str() };
+        print_floors(name, f);
+    }
     for s in &r.skipped_traces {
         println!("skipped {}: {}", s.trace, s.error);
+    }
+}
+
+/// The floor figures' line of a human summary.
+fn print_floors(name: &str, r: &FloorEval) {
+    if let Some(f) = r.floors {
+        println!(
+            "floor found {name}: {:.1} % of scored waypoints on the right floor; settled right on {:.0} % of walks, median {} s after the start",
+            100.0 * f.floor_accuracy,
+            100.0 * f.walks_floor_settled,
+            f.time_to_floor_s.map_or("-".into(), |t| format!("{t:.1}"))
+        );
     }
 }
 

@@ -5,7 +5,7 @@ use clap::{Parser, Subcommand};
 use lodestone_core::field::survey::Positioning;
 use lodestone_core::phone::{PhoneConfig, WifiMode};
 use lodestone_core::sim::SimConfig;
-use lodestone_mapping::eval::{self, FloorEvalOptions, Method, Start};
+use lodestone_mapping::eval::{self, FloorEvalOptions, FloorMode, Method, Start};
 use lodestone_mapping::input::{self, output_dir, output_file, write_json};
 use lodestone_mapping::simulate::{self, CarryArg};
 use lodestone_mapping::{demo, import, locate, map, plot};
@@ -158,8 +158,15 @@ enum Command {
     EvalFloor {
         /// Floor directories (path_data_files/, floor_info.json, geojson_map.json); with
         /// several, the figures pool every floor's waypoints and `per_floor` holds each one's.
-        #[arg(required = true, num_args = 1..)]
+        #[arg(required_unless_present = "venue", conflicts_with = "venue", num_args = 1..)]
         floor_dirs: Vec<PathBuf>,
+        /// Evaluate in a whole venue instead: every floor directory of this folder, each test
+        /// walk localized with every floor's maps (`--method pf`).
+        #[arg(long, requires = "floor")]
+        venue: Option<PathBuf>,
+        /// With `--venue`: whether each walk's floor is given to the localizer.
+        #[arg(long, value_enum, requires = "venue")]
+        floor: Option<FloorMode>,
         /// Every K-th trace (sorted by id, the first being index 0) is a test walk.
         #[arg(long, default_value_t = 5, allow_negative_numbers = true, value_parser = count(1, 1_000_000))]
         test_every: usize,
@@ -508,6 +515,8 @@ fn run(cli: Cli) -> Result<()> {
         }
         Command::EvalFloor {
             floor_dirs,
+            venue,
+            floor,
             test_every,
             method,
             start,
@@ -527,6 +536,11 @@ fn run(cli: Cli) -> Result<()> {
             let threads = threads.unwrap_or_else(import::default_threads);
             let pb = lodestone_mapping::progress::bar(0, "eval-floor");
             let mut floors = Vec::new();
+            if let Some(dir) = &venue {
+                let opts =
+                    FloorEvalOptions { floor_dir: dir.clone(), test_every, method, start, threads, config };
+                floors = eval::eval_venue(dir, floor.unwrap_or(FloorMode::Unknown), &opts, &pb)?;
+            }
             for floor_dir in floor_dirs {
                 let opts = FloorEvalOptions { floor_dir, test_every, method, start, threads, config };
                 floors.push(eval::eval_floor_with(&opts, &pb)?);
@@ -546,7 +560,7 @@ fn run(cli: Cli) -> Result<()> {
                     }
                 }
             }
-            if floors.len() == 1 {
+            if floors.len() == 1 && venue.is_none() {
                 let (r, _) = &floors[0];
                 eval::print_floor_eval(r);
                 if let Some(j) = json {

@@ -161,7 +161,11 @@ pub fn map_plot(bundle_path: &Path, out: &Path, bssids: &[String]) -> Result<Vec
 }
 
 /// [`map_plot`] of one floor's maps.
-fn plot_floor(bundle: &lodestone_core::bundle::MapBundle, out: &Path, bssids: &[String]) -> Result<Vec<PathBuf>> {
+fn plot_floor(
+    bundle: &lodestone_core::bundle::MapBundle,
+    out: &Path,
+    bssids: &[String],
+) -> Result<Vec<PathBuf>> {
     use crate::plot::plot_heatmap;
     let plan = &bundle.plan;
     let b = plan.bounds();
@@ -317,7 +321,8 @@ fn venue_id(dir: &Path, floors: &[PathBuf]) -> String {
         let first = lodestone_core::ilc::list_traces(f).ok()?.into_iter().next()?;
         lodestone_core::ilc::read_trace(&first).ok()?.header.get("SiteID").cloned()
     });
-    from_trace.unwrap_or_else(|| dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())
+    from_trace
+        .unwrap_or_else(|| dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())
 }
 
 /// `lodestone map build --venue`: every floor of a dataset folder (floor directories as the
@@ -343,11 +348,15 @@ pub fn map_build_venue(
         let floor = crate::import::read_ilc_floor(fd)?;
         let paths = lodestone_core::ilc::list_traces(fd)?;
         if paths.is_empty() {
-            return Err(input::file_error(&fd.join("path_data_files"), "holds no traces (*.txt or *.txt.gz)"));
+            return Err(input::file_error(
+                &fd.join("path_data_files"),
+                "holds no traces (*.txt or *.txt.gz)",
+            ));
         }
-        let name = floor.name.clone().unwrap_or_else(|| {
-            fd.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
-        });
+        let name = floor
+            .name
+            .clone()
+            .unwrap_or_else(|| fd.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default());
         let ordinal = floor.ordinal.unwrap_or(i as i32);
         eprintln!("floor {name} ({}/{}): {} traces", i + 1, floor_dirs.len(), paths.len());
         let exec = Threads(threads);
@@ -368,7 +377,8 @@ pub fn map_build_venue(
     }
     let id = venue_id(dir, &floor_dirs);
     let version = floors.iter().map(|f| f.map.provenance.created_unix_s).max().unwrap_or(0);
-    let venue = Venue::new(id, version, floors, Vec::new()).map_err(|e| input::file_error(dir, e.to_string()))?;
+    let venue =
+        Venue::new(id, version, floors, Vec::new()).map_err(|e| input::file_error(dir, e.to_string()))?;
     let bytes = venue.encode();
     input::write_file(out, &bytes)?;
     reports.sort_by_key(|r| r.ordinal);

@@ -163,6 +163,7 @@ pub fn dead_reckoning(events: &[SensorEvent], start: &Waypoint, model: &StepMode
     let mut pos = Vec2::new(start.x_m, start.y_m);
     let mut track = OdometryTrack {
         estimates: alloc::vec![PositionEstimate {
+            floor_probability: None,
             t_ns: start.t_ns,
             x_m: pos.x,
             y_m: pos.y,
@@ -193,6 +194,7 @@ pub fn dead_reckoning(events: &[SensorEvent], start: &Waypoint, model: &StepMode
         pos = pos + d;
         travelled += step.length_m * cal.scale;
         track.estimates.push(PositionEstimate {
+            floor_probability: None,
             t_ns: step.t_ns,
             x_m: pos.x,
             y_m: pos.y,

@@ -176,10 +176,10 @@ pub fn json_schema(stream: Stream) -> &'static str {
             r#"{"type":"object","title":"lodestone.Waypoint","properties":{"t_ns":{"type":"integer"},"x_m":{"type":"number"},"y_m":{"type":"number"},"floor":{"type":"integer"}},"required":["t_ns","x_m","y_m"]}"#
         }
         Stream::TruthPose => {
-            r#"{"type":"object","title":"lodestone.TruthPose","properties":{"t_ns":{"type":"integer"},"x_m":{"type":"number"},"y_m":{"type":"number"},"floor":{"type":"integer"},"heading_world_rad":{"type":"number"},"world_from_device_wxyz":{"type":"array","items":{"type":"number"},"minItems":4,"maxItems":4}},"required":["t_ns","x_m","y_m","heading_world_rad"]}"#
+            r#"{"type":"object","title":"lodestone.TruthPose","properties":{"t_ns":{"type":"integer"},"x_m":{"type":"number"},"y_m":{"type":"number"},"floor":{"type":"integer"},"floor_probability":{"type":"number"},"heading_world_rad":{"type":"number"},"world_from_device_wxyz":{"type":"array","items":{"type":"number"},"minItems":4,"maxItems":4}},"required":["t_ns","x_m","y_m","heading_world_rad"]}"#
         }
         Stream::Estimate => {
-            r#"{"type":"object","title":"lodestone.PositionEstimate","properties":{"t_ns":{"type":"integer"},"x_m":{"type":"number"},"y_m":{"type":"number"},"floor":{"type":"integer"},"heading_world_rad":{"type":"number"},"accuracy_m":{"type":"number"},"confidence":{"type":"number"},"fixed":{"type":"boolean"}},"required":["t_ns","x_m","y_m","accuracy_m","confidence"]}"#
+            r#"{"type":"object","title":"lodestone.PositionEstimate","properties":{"t_ns":{"type":"integer"},"x_m":{"type":"number"},"y_m":{"type":"number"},"floor":{"type":"integer"},"floor_probability":{"type":"number"},"heading_world_rad":{"type":"number"},"accuracy_m":{"type":"number"},"confidence":{"type":"number"},"fixed":{"type":"boolean"}},"required":["t_ns","x_m","y_m","accuracy_m","confidence"]}"#
         }
     }
 }
@@ -656,6 +656,7 @@ mod tests {
                     world_from_device_wxyz: Some([1.0, 0.0, 0.0, 0.0]),
                 }));
                 v.push(SensorEvent::Estimate(PositionEstimate {
+                    floor_probability: None,
                     t_ns: t,
                     x_m: 1.5,
                     y_m: 2.5,

@@ -117,6 +117,7 @@ mod tests {
         assert_eq!(later.t_ns(), 102 * s + 1_000_000);
         assert_eq!(c.to_filter(3 * s), 102 * s + 1_000_000);
         let est = |t| PositionEstimate {
+            floor_probability: None,
             t_ns: t,
             x_m: 0.0,
             y_m: 0.0,

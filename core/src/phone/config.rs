@@ -169,6 +169,12 @@ pub struct PhoneConfig {
     /// when that is sooner (0: at `last_seen`): a scan's readings look like ones heard a little
     /// further along the walk (`docs/experiments/wifi-lead.md`).
     pub wifi_lead_s: f64,
+    /// Exponent on a scan's floor evidence beyond its readings' correlation and time weight
+    /// (1; [`super::venue`], `docs/experiments/floor-evidence.md`).
+    pub floor_temper: f64,
+    /// A floor whose probability falls below this is no longer tracked (1e-3; at most 0.5;
+    /// the likeliest floor always stays).
+    pub floor_drop_probability: f64,
 }
 
 /// Most [`PhoneConfig::wifi_lead_s`] can be (s).
@@ -237,6 +243,8 @@ impl Default for PhoneConfig {
             steps_per_update: 2,
             throttled_gap_s: 10.0,
             wifi_lead_s: 1.0,
+            floor_temper: 1.0,
+            floor_drop_probability: 1e-3,
         }
     }
 }

@@ -35,6 +35,7 @@ pub mod motion;
 pub mod ordered;
 pub mod replay;
 mod start;
+pub mod venue;
 pub mod wifi;
 
 pub use config::{
@@ -151,6 +152,11 @@ impl PhoneLocalizer {
 
     pub fn particles(&self) -> &[Particle] {
         self.pf.as_ref().map_or(&[], |p| p.particles())
+    }
+
+    /// The particles and their normalised weights (empty before a start).
+    pub fn cloud(&self) -> (&[Particle], &[f64]) {
+        self.pf.as_ref().map_or((&[], &[]), |p| (p.particles(), p.weight_slice()))
     }
 
     /// Starts (or restarts) tracking at a known position with `sigma_m` spread.
@@ -395,6 +401,7 @@ impl PhoneLocalizer {
         let pf = self.pf.as_ref()?;
         let c = estimate::densest_cluster(pf.particles(), pf.weight_slice(), self.cfg.cluster_radius_m)?;
         let mut e = PositionEstimate {
+            floor_probability: None,
             t_ns: t,
             x_m: c.mean.x,
             y_m: c.mean.y,

@@ -4,6 +4,7 @@
 //! so that a replay and a phone fed the same samples give the same estimates bit for bit.
 
 use super::clock::SensorClock;
+use super::venue::{VenueLocalizer, VenueMaps};
 use super::{PhoneConfig, PhoneLocalizer, PhoneMaps, PhoneStats};
 use crate::event::{PositionEstimate, SensorEvent, TimeNs, Waypoint};
 use crate::gait::track::StepModel;
@@ -72,6 +73,60 @@ pub fn on_filter_clock(events: &[SensorEvent]) -> (Cow<'_, [SensorEvent]>, Senso
     (Cow::Owned(admitted), clock, refused)
 }
 
+/// What a replay drives: a floor's localizer or a venue's.
+trait Localize {
+    fn push(&mut self, ev: &SensorEvent) -> Option<PositionEstimate>;
+    /// Starts at the waypoint's position.
+    fn start(&mut self, s: &Waypoint, sigma_m: f64);
+    fn estimate(&self) -> Option<PositionEstimate>;
+    fn particles(&self) -> &[super::Particle];
+    fn stats(&self) -> PhoneStats;
+}
+
+impl Localize for PhoneLocalizer {
+    fn push(&mut self, ev: &SensorEvent) -> Option<PositionEstimate> {
+        PhoneLocalizer::push(self, ev)
+    }
+    fn start(&mut self, s: &Waypoint, sigma_m: f64) {
+        self.set_position(s.t_ns, Vec2::new(s.x_m, s.y_m), sigma_m);
+    }
+    fn estimate(&self) -> Option<PositionEstimate> {
+        PhoneLocalizer::estimate(self)
+    }
+    fn particles(&self) -> &[super::Particle] {
+        PhoneLocalizer::particles(self)
+    }
+    fn stats(&self) -> PhoneStats {
+        PhoneLocalizer::stats(self)
+    }
+}
+
+/// A venue localizer with the floor its start waypoint is given on, and whether the floor
+/// is known.
+struct OnVenue {
+    loc: VenueLocalizer,
+    floor: usize,
+    floor_known: bool,
+}
+
+impl Localize for OnVenue {
+    fn push(&mut self, ev: &SensorEvent) -> Option<PositionEstimate> {
+        self.loc.push(ev)
+    }
+    fn start(&mut self, s: &Waypoint, sigma_m: f64) {
+        self.loc.set_position(s.t_ns, self.floor, Vec2::new(s.x_m, s.y_m), sigma_m, self.floor_known);
+    }
+    fn estimate(&self) -> Option<PositionEstimate> {
+        self.loc.estimate()
+    }
+    fn particles(&self) -> &[super::Particle] {
+        self.loc.particles()
+    }
+    fn stats(&self) -> PhoneStats {
+        self.loc.stats()
+    }
+}
+
 /// Replays `events` through a new localizer: started at `start` (tracking: at its position,
 /// after the events up to its time) or, without one, globally (`cfg.global` is set). Keeps
 /// the cloud at each of `snapshot_ns` (ascending).
@@ -83,12 +138,43 @@ pub fn replay(
     cfg: PhoneConfig,
     snapshot_ns: &[TimeNs],
 ) -> Replay {
+    let cfg = PhoneConfig { global: start.is_none(), ..cfg };
+    let mut loc = PhoneLocalizer::new(Arc::clone(maps), cfg, model);
+    run(&mut loc, events, start, cfg.start_sigma_m, snapshot_ns)
+}
+
+/// [`replay`] through a venue's localizer: the start waypoint (its position in the frame of
+/// floor `floor`, an index of the venue's floors) on that floor when `floor_known`, else on
+/// any floor where it lies inside the plan. Without a start, a global start on every floor.
+pub fn replay_venue(
+    events: &[SensorEvent],
+    start: Option<&Waypoint>,
+    floor: usize,
+    floor_known: bool,
+    venue: &Arc<VenueMaps>,
+    cfg: PhoneConfig,
+    snapshot_ns: &[TimeNs],
+) -> Replay {
+    let cfg = PhoneConfig { global: start.is_none(), ..cfg };
+    let mut loc = OnVenue { loc: VenueLocalizer::new(Arc::clone(venue), cfg), floor, floor_known };
+    if start.is_none() && floor_known {
+        // A global start on a known floor: only that floor is in question.
+        loc.loc.restrict_to(floor);
+    }
+    run(&mut loc, events, start, cfg.start_sigma_m, snapshot_ns)
+}
+
+fn run<L: Localize>(
+    loc: &mut L,
+    events: &[SensorEvent],
+    start: Option<&Waypoint>,
+    sigma_m: f64,
+    snapshot_ns: &[TimeNs],
+) -> Replay {
     let (events, clock, refused) = on_filter_clock(events);
     let events: &[SensorEvent] = &events;
     let mut clouds = Vec::new();
     let mut next_snap = 0;
-    let cfg = PhoneConfig { global: start.is_none(), ..cfg };
-    let mut loc = PhoneLocalizer::new(Arc::clone(maps), cfg, model);
     let mut out = Vec::new();
     let mut started = start.is_none();
     for ev in release_order(events).into_iter().map(|i| &events[i]) {
@@ -102,7 +188,7 @@ pub fn replay(
             && let Some(s) = start
             && ev.t_ns() > s.t_ns
         {
-            loc.set_position(s.t_ns, Vec2::new(s.x_m, s.y_m), cfg.start_sigma_m);
+            loc.start(s, sigma_m);
             started = true;
             out.extend(loc.estimate());
         }
@@ -113,7 +199,7 @@ pub fn replay(
         }
     }
     if !started && let Some(s) = start {
-        loc.set_position(s.t_ns, Vec2::new(s.x_m, s.y_m), cfg.start_sigma_m);
+        loc.start(s, sigma_m);
         out.extend(loc.estimate());
     }
     if clock.resets() > 0 {

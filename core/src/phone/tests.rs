@@ -139,6 +139,7 @@ fn a_fix_needs_its_conditions_for_the_hold_time() {
     let s = 1_000_000_000;
     let mut at = |t: i64, confidence: f64, accuracy_m: f64| {
         let mut e = PositionEstimate {
+            floor_probability: None,
             t_ns: t,
             x_m: 0.0,
             y_m: 0.0,
@@ -407,6 +408,7 @@ fn injection_draws_stay_within_the_search_radius() {
 #[test]
 fn global_injection_searches_near_a_confident_estimate_only() {
     let estimate = |confidence: f64| PositionEstimate {
+        floor_probability: None,
         t_ns: 0,
         x_m: 12.0,
         y_m: 8.0,

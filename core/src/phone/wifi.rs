@@ -59,6 +59,34 @@ impl WifiModel {
         cfg: &PhoneConfig,
         stats: &mut PhoneStats,
     ) -> Option<Vec<Reading>> {
+        let fresh_since = self.accept(scan, last_imu_t, cfg, stats)?;
+        let mut readings: Vec<Reading> = Vec::new();
+        for e in fresh_entries(scan, fresh_since) {
+            match maps.wifi.index_of(e.bssid) {
+                Some(k) => readings.push((k, e.rssi_dbm as f64, e.last_seen_ns)),
+                None => stats.unknown_bssids += 1,
+            }
+        }
+        if readings.is_empty() {
+            stats.scans_uninformative += 1;
+            return None;
+        }
+        stats.scans_used += 1;
+        stats.wifi_readings += readings.len() as u64;
+        self.mark_used(scan.t_ns, cfg);
+        Some(readings)
+    }
+
+    /// Whether `scan` is to be used at all (not out of order, not a minute away from the IMU
+    /// clock `last_imu_t`, allowed by `cfg.wifi`), and if so since when a reading is fresh
+    /// (the previous scan's time; 5 s before the first scan). Counts what it refuses.
+    pub(crate) fn accept(
+        &mut self,
+        scan: &WifiScan,
+        last_imu_t: Option<TimeNs>,
+        cfg: &PhoneConfig,
+        stats: &mut PhoneStats,
+    ) -> Option<TimeNs> {
         let off_clock =
             last_imu_t.is_some_and(|t| scan.t_ns.saturating_sub(t).unsigned_abs() > 60_000_000_000);
         if self.prev_scan_t.is_some_and(|p| scan.t_ns < p) || off_clock {
@@ -85,30 +113,25 @@ impl WifiModel {
             }
             WifiMode::All => {}
         }
-        let mut readings: Vec<Reading> = Vec::new();
-        for e in &scan.entries {
-            if e.last_seen_ns <= fresh_since || e.last_seen_ns > scan.t_ns.saturating_add(1_000_000_000) {
-                continue;
-            }
-            match maps.wifi.index_of(e.bssid) {
-                Some(k) => readings.push((k, e.rssi_dbm as f64, e.last_seen_ns)),
-                None => stats.unknown_bssids += 1,
-            }
-        }
-        if readings.is_empty() {
-            stats.scans_uninformative += 1;
-            return None;
-        }
-        stats.scans_used += 1;
-        stats.wifi_readings += readings.len() as u64;
+        Some(fresh_since)
+    }
+
+    /// A scan at `t` is used: its weight for the time since the one used before it.
+    pub(crate) fn mark_used(&mut self, t: TimeNs, cfg: &PhoneConfig) {
         let tau = seconds_ns(cfg.wifi_decorrelation_s, 600.0);
         self.time_weight = match self.last_used_t {
-            Some(last) if tau > 0 => (scan.t_ns.saturating_sub(last) as f64 / tau as f64).clamp(1e-3, 1.0),
+            Some(last) if tau > 0 => (t.saturating_sub(last) as f64 / tau as f64).clamp(1e-3, 1.0),
             _ => 1.0,
         };
-        self.last_used_t = Some(scan.t_ns);
-        Some(readings)
+        self.last_used_t = Some(t);
     }
+}
+
+/// The entries of `scan` heard since `fresh_since` (and at most 1 s after the scan's time).
+pub(crate) fn fresh_entries(scan: &WifiScan, fresh_since: TimeNs) -> impl Iterator<Item = &crate::event::WifiEntry> {
+    scan.entries.iter().filter(move |e| {
+        e.last_seen_ns > fresh_since && e.last_seen_ns <= scan.t_ns.saturating_add(1_000_000_000)
+    })
 }
 
 /// Each particle's log-likelihood of a scan's `readings` (untempered): every reading scored

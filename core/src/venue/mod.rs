@@ -185,19 +185,26 @@ impl Venue {
     /// `p` on floor `from` (index) expressed on floor `to`: the same point of the globe; the
     /// same metres when neither floor is georeferenced (floors drawn in one frame).
     pub fn transfer(&self, from: usize, to: usize, p: Vec2) -> Option<Vec2> {
-        if from == to {
-            return Some(p);
-        }
-        match (self.floors.get(from)?.info.georeference, self.floors.get(to)?.info.georeference) {
-            (Some(a), Some(b)) => a.to_other(&b, p),
-            (None, None) => Some(p),
-            _ => None,
-        }
+        let (a, b) = (self.floors.get(from)?, self.floors.get(to)?);
+        transfer_between(a.info.georeference.as_ref(), b.info.georeference.as_ref(), from == to, p)
     }
 
     /// The WGS84 position of `p` on floor `floor` (index), when the floor is georeferenced.
     pub fn to_wgs84(&self, floor: usize, p: Vec2) -> Option<LonLat> {
         Some(self.floors.get(floor)?.info.georeference?.to_wgs84(p))
+    }
+}
+
+/// `p` of a floor georeferenced by `a` on a floor georeferenced by `b`: the same place of the
+/// globe; the same metres on the same floor (`same`) or when neither is georeferenced.
+pub fn transfer_between(a: Option<&Georeference>, b: Option<&Georeference>, same: bool, p: Vec2) -> Option<Vec2> {
+    if same {
+        return Some(p);
+    }
+    match (a, b) {
+        (Some(a), Some(b)) => a.to_other(b, p),
+        (None, None) => Some(p),
+        _ => None,
     }
 }
 

@@ -1,0 +1,481 @@
+//! The localizer of a venue: the floor is part of the state. Each floor still in question
+//! has its own cloud (a [`PhoneLocalizer`] on that floor's maps) and a probability; every
+//! Wi-Fi scan weighs the floors by how well each floor's Wi-Fi maps explain it (which access
+//! points are heard at all, and how strongly), and a floor whose probability falls below
+//! [`PhoneConfig::floor_drop_probability`] is dropped. The estimate is the likeliest floor's,
+//! tagged with that floor's ordinal and probability.
+//!
+//! **The floor evidence of a scan** is the predictive likelihood of its fresh entries on each
+//! floor, averaged over where that floor's cloud is (or, before a floor has a cloud, over its
+//! whole plan): per place, every heard BSSID the floor maps scores log p_detect + log t_ν of
+//! its RSSI; a heard BSSID the floor does not map scores log [`UNMAPPED_DETECTION`] + log of a
+//! uniform RSSI density over [`RSSI_SPAN_DB`]; every mapped BSSID not heard scores
+//! log(1 − p_detect). Unlike the tracking likelihood (which compares places of one floor and
+//! can ignore what a floor does not map), these terms cover every BSSID of every floor, so
+//! floors compare. The scan's evidence is tempered by its readings' correlation and its time
+//! since the previous scan, as the tracking likelihood is, and by
+//! [`PhoneConfig::floor_temper`].
+//!
+//! A single-floor venue runs one cloud and computes no floor evidence: it is the
+//! [`PhoneLocalizer`] with estimates tagged with the floor.
+
+use super::wifi::{WifiModel, fresh_entries, scan_temper};
+use super::{Particle, PhoneConfig, PhoneLocalizer, PhoneMaps, PhoneStats};
+use crate::event::{Bssid, PositionEstimate, SensorEvent, TimeNs, WifiScan};
+use crate::gait::track::StepModel;
+use crate::geometry::Vec2;
+use crate::venue::{Connector, FloorInfo, Venue};
+use alloc::string::String;
+use alloc::sync::Arc;
+use alloc::vec::Vec;
+
+/// Probability that a scan on a floor hears a BSSID the floor's maps do not hold, at one place.
+pub const UNMAPPED_DETECTION: f64 = 0.02;
+/// Width of the RSSI range a heard BSSID the floor does not map is spread over (dB).
+pub const RSSI_SPAN_DB: f64 = 60.0;
+/// Most places a floor's evidence is averaged over (the cloud is sub-sampled by weight).
+pub const EVIDENCE_POINTS: usize = 48;
+/// Most places of a floor's plan its evidence is averaged over before it has a cloud.
+pub const LATTICE_POINTS: usize = 256;
+
+/// One floor as the venue localizer reads it.
+#[derive(Debug)]
+pub struct FloorMaps {
+    pub info: FloorInfo,
+    pub maps: Arc<PhoneMaps>,
+    /// The step model its surveys fitted.
+    pub model: StepModel,
+    /// Places spread over the plan (m): where a floor's evidence is averaged before it has a
+    /// cloud.
+    lattice: Vec<Vec2>,
+}
+
+/// A venue's maps, loaded once and shared.
+#[derive(Debug)]
+pub struct VenueMaps {
+    pub id: String,
+    pub map_version: u64,
+    /// In ascending ordinal.
+    pub floors: Vec<FloorMaps>,
+    pub connectors: Vec<Connector>,
+}
+
+/// Up to [`LATTICE_POINTS`] places inside `maps`' plan, on a square lattice.
+fn plan_lattice(maps: &PhoneMaps) -> Vec<Vec2> {
+    let b = maps.plan.bounds();
+    let area = (b.width() * b.height()).max(1.0);
+    let mut cell = libm::sqrt(area / LATTICE_POINTS as f64).max(1.0);
+    loop {
+        let (nx, ny) = ((b.width() / cell).ceil() as usize, (b.height() / cell).ceil() as usize);
+        let pts: Vec<Vec2> = (0..ny)
+            .flat_map(|j| (0..nx).map(move |i| (i, j)))
+            .map(|(i, j)| Vec2::new(b.min.x + (i as f64 + 0.5) * cell, b.min.y + (j as f64 + 0.5) * cell))
+            .filter(|p| maps.is_inside(*p))
+            .collect();
+        // A plan that fills a small share of its box gets a finer lattice, down to 1 m.
+        if pts.len() >= LATTICE_POINTS / 4 || cell <= 1.0 {
+            return pts;
+        }
+        cell = (cell * 0.7).max(1.0);
+    }
+}
+
+impl VenueMaps {
+    /// The maps of `floors` (each floor's info, maps and step model), sorted by ordinal.
+    pub fn new(
+        id: String,
+        map_version: u64,
+        floors: Vec<(FloorInfo, Arc<PhoneMaps>, StepModel)>,
+        connectors: Vec<Connector>,
+    ) -> VenueMaps {
+        let mut floors: Vec<FloorMaps> = floors
+            .into_iter()
+            .map(|(info, maps, model)| FloorMaps { lattice: plan_lattice(&maps), info, maps, model })
+            .collect();
+        floors.sort_by_key(|f| f.info.ordinal);
+        VenueMaps { id, map_version, floors, connectors }
+    }
+
+    /// The maps of a decoded venue; each floor's step model from its provenance.
+    pub fn from_venue(v: Venue) -> VenueMaps {
+        let floors = v
+            .floors
+            .into_iter()
+            .map(|f| {
+                let model = f.map.provenance.step_model.unwrap_or(StepModel::DEFAULT);
+                (f.info, Arc::new(PhoneMaps::from_bundle(f.map)), model)
+            })
+            .collect();
+        VenueMaps::new(v.id, v.map_version, floors, v.connectors)
+    }
+
+    /// The index of the floor with `ordinal`.
+    pub fn floor_index(&self, ordinal: i32) -> Option<usize> {
+        self.floors.binary_search_by_key(&ordinal, |f| f.info.ordinal).ok()
+    }
+
+    /// `p` on floor `from` expressed on floor `to` (indices): the same place on the globe, or
+    /// the same metres when neither floor is georeferenced.
+    pub fn transfer(&self, from: usize, to: usize, p: Vec2) -> Option<Vec2> {
+        let (a, b) = (self.floors.get(from)?, self.floors.get(to)?);
+        crate::venue::transfer_between(a.info.georeference.as_ref(), b.info.georeference.as_ref(), from == to, p)
+    }
+
+    /// The scan correlation the floors' surveys measured, averaged (the one temper of a
+    /// scan's floor evidence).
+    fn scan_correlation(&self, cfg: &PhoneConfig) -> f64 {
+        let rho: Vec<f64> = self.floors.iter().filter_map(|f| f.maps.scan_correlation).collect();
+        cfg.wifi_correlation.unwrap_or(if rho.is_empty() {
+            super::DEFAULT_WIFI_CORRELATION
+        } else {
+            rho.iter().sum::<f64>() / rho.len() as f64
+        })
+    }
+}
+
+/// A floor still in question.
+#[derive(Debug)]
+struct Track {
+    loc: PhoneLocalizer,
+    /// Log-probability of the floor, normalised over the tracks.
+    log_p: f64,
+}
+
+/// The venue localizer.
+#[derive(Debug)]
+pub struct VenueLocalizer {
+    venue: Arc<VenueMaps>,
+    cfg: PhoneConfig,
+    /// Per floor (index of [`VenueMaps::floors`]): its cloud and probability, `None` once ruled
+    /// out (or before a start).
+    tracks: Vec<Option<Track>>,
+    /// The scans the floor evidence uses (the trackers' own rules).
+    gate: WifiModel,
+    gate_stats: PhoneStats,
+    last_imu_t: Option<TimeNs>,
+    best: Option<usize>,
+    last: Option<PositionEstimate>,
+    rho: f64,
+}
+
+/// log t_ν(r; 0, var) with its normalising constant.
+fn student_t_log_density(r: f64, var: f64, nu: f64) -> f64 {
+    let c = libm::lgamma(0.5 * (nu + 1.0)) - libm::lgamma(0.5 * nu) - 0.5 * libm::log(nu * core::f64::consts::PI);
+    c - 0.5 * libm::log(var) - 0.5 * (nu + 1.0) * libm::log(1.0 + r * r / (var * nu))
+}
+
+/// log of the mean of exp(v) (−∞ for none).
+fn log_mean_exp(v: &[f64]) -> f64 {
+    let m = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if !m.is_finite() {
+        return m;
+    }
+    m + libm::log(v.iter().map(|x| libm::exp(x - m)).sum::<f64>() / v.len() as f64)
+}
+
+/// The floor evidence (untempered log-likelihood) of the fresh entries `heard` (BSSID, RSSI
+/// dBm) on the floor of `maps`, averaged over `points` (see the module docs).
+pub fn floor_scan_loglik(maps: &PhoneMaps, heard: &[(Bssid, f64)], points: &[Vec2], cfg: &PhoneConfig) -> f64 {
+    if points.is_empty() {
+        return f64::NEG_INFINITY;
+    }
+    let fields = maps.wifi.fields();
+    let mut detected = alloc::vec![false; fields.len()];
+    let mut mapped: Vec<(usize, f64)> = Vec::with_capacity(heard.len());
+    let mut unmapped = 0usize;
+    for &(b, z) in heard {
+        match maps.wifi.index_of(b) {
+            Some(k) if !detected[k] => {
+                detected[k] = true;
+                mapped.push((k, z));
+            }
+            Some(_) => {}
+            None => unmapped += 1,
+        }
+    }
+    let unmapped_ll = unmapped as f64 * (libm::log(UNMAPPED_DETECTION) - libm::log(RSSI_SPAN_DB));
+    let per_point: Vec<f64> = points
+        .iter()
+        .map(|&p| {
+            let mut ll = unmapped_ll;
+            for (k, f) in fields.iter().enumerate() {
+                let pr = f.predict(p);
+                let pd = pr.p_detect.clamp(UNMAPPED_DETECTION, 1.0 - UNMAPPED_DETECTION);
+                if !detected[k] {
+                    ll += libm::log1p(-pd);
+                }
+            }
+            for &(k, z) in &mapped {
+                let pr = fields[k].predict(p);
+                let pd = pr.p_detect.clamp(UNMAPPED_DETECTION, 1.0 - UNMAPPED_DETECTION);
+                ll += libm::log(pd)
+                    + student_t_log_density(z - pr.mean_dbm, pr.var_db2 + cfg.wifi_extra_var_db2, cfg.wifi_nu);
+            }
+            ll
+        })
+        .collect();
+    log_mean_exp(&per_point)
+}
+
+/// Up to `n` particles' positions, drawn systematically by weight (a fixed offset: no draw).
+fn weighted_points(particles: &[Particle], weights: &[f64], n: usize) -> Vec<Vec2> {
+    if particles.is_empty() {
+        return Vec::new();
+    }
+    if weights.len() != particles.len() || particles.len() <= n {
+        return particles.iter().map(|q| q.p).collect();
+    }
+    let step = 1.0 / n as f64;
+    let (mut u, mut acc, mut i) = (0.5 * step, weights[0], 0);
+    let mut out = Vec::with_capacity(n);
+    for _ in 0..n {
+        while acc < u && i + 1 < particles.len() {
+            i += 1;
+            acc += weights[i];
+        }
+        out.push(particles[i].p);
+        u += step;
+    }
+    out
+}
+
+impl VenueLocalizer {
+    /// A localizer over `venue`'s floors. With `cfg.global` every floor starts in question,
+    /// each with its own global start; otherwise nothing runs until
+    /// [`set_position`](Self::set_position).
+    pub fn new(venue: Arc<VenueMaps>, cfg: PhoneConfig) -> VenueLocalizer {
+        let rho = venue.scan_correlation(&cfg);
+        let mut v = VenueLocalizer {
+            tracks: (0..venue.floors.len()).map(|_| None).collect(),
+            venue,
+            cfg,
+            gate: WifiModel::default(),
+            gate_stats: PhoneStats::default(),
+            last_imu_t: None,
+            best: None,
+            last: None,
+            rho,
+        };
+        if cfg.global {
+            let all: Vec<usize> = (0..v.venue.floors.len()).collect();
+            v.open(&all);
+        }
+        v
+    }
+
+    fn open(&mut self, floors: &[usize]) {
+        let log_p = -libm::log(floors.len().max(1) as f64);
+        for &i in floors {
+            let f = &self.venue.floors[i];
+            let loc = PhoneLocalizer::new(Arc::clone(&f.maps), self.cfg, &f.model);
+            self.tracks[i] = Some(Track { loc, log_p });
+        }
+        self.best = floors.first().copied();
+    }
+
+    /// Keeps only floor `floor` (index) in question, with its cloud as it is.
+    pub fn restrict_to(&mut self, floor: usize) {
+        if floor >= self.tracks.len() {
+            return;
+        }
+        for (i, t) in self.tracks.iter_mut().enumerate() {
+            if i != floor {
+                *t = None;
+            }
+        }
+        if self.tracks[floor].is_none() {
+            self.open(&[floor]);
+        }
+        if let Some(t) = &mut self.tracks[floor] {
+            t.log_p = 0.0;
+        }
+        self.best = Some(floor);
+    }
+
+    pub fn venue(&self) -> &Arc<VenueMaps> {
+        &self.venue
+    }
+
+    /// Starts (or restarts) tracking at `p` (m) with `sigma_m` spread, `p` given in the frame
+    /// of floor `floor` (index). With `floor_known` the walker is on that floor; otherwise on
+    /// any floor where that place lies inside the plan (the same longitude and latitude),
+    /// each equally likely.
+    pub fn set_position(&mut self, t_ns: TimeNs, floor: usize, p: Vec2, sigma_m: f64, floor_known: bool) {
+        self.tracks.iter_mut().for_each(|t| *t = None);
+        let Some(_) = self.venue.floors.get(floor) else { return };
+        let mut at: Vec<(usize, Vec2)> = if floor_known {
+            alloc::vec![(floor, p)]
+        } else {
+            (0..self.venue.floors.len())
+                .filter_map(|i| Some((i, self.venue.transfer(floor, i, p)?)))
+                .filter(|(i, q)| self.venue.floors[*i].maps.is_inside(*q))
+                .collect()
+        };
+        if at.is_empty() {
+            at.push((floor, p));
+        }
+        let idx: Vec<usize> = at.iter().map(|a| a.0).collect();
+        self.open(&idx);
+        for (i, q) in at {
+            if let Some(t) = &mut self.tracks[i] {
+                t.loc.set_position(t_ns, q, sigma_m);
+            }
+        }
+        self.last = None;
+        self.best = self.likeliest();
+        self.last = self.best_estimate(t_ns);
+    }
+
+    /// The floors in question: (index, probability), in ascending ordinal.
+    pub fn floor_probabilities(&self) -> Vec<(usize, f64)> {
+        self.tracks.iter().enumerate().filter_map(|(i, t)| Some((i, libm::exp(t.as_ref()?.log_p)))).collect()
+    }
+
+    fn likeliest(&self) -> Option<usize> {
+        let mut best: Option<(usize, f64)> = None;
+        for (i, t) in self.tracks.iter().enumerate() {
+            if let Some(t) = t
+                && best.is_none_or(|(_, lp)| t.log_p > lp)
+            {
+                best = Some((i, t.log_p));
+            }
+        }
+        best.map(|b| b.0)
+    }
+
+    /// The likeliest floor's localizer.
+    pub fn localizer(&self) -> Option<&PhoneLocalizer> {
+        self.tracks.get(self.best?)?.as_ref().map(|t| &t.loc)
+    }
+
+    pub fn estimate(&self) -> Option<PositionEstimate> {
+        self.last
+    }
+
+    pub fn particles(&self) -> &[Particle] {
+        self.localizer().map_or(&[], PhoneLocalizer::particles)
+    }
+
+    /// The likeliest floor's counters.
+    pub fn stats(&self) -> PhoneStats {
+        self.localizer().map(PhoneLocalizer::stats).unwrap_or_default()
+    }
+
+    /// The likeliest floor (index), when any is in question.
+    pub fn floor(&self) -> Option<usize> {
+        self.best
+    }
+
+    /// Moves every floor's cloud by one step ([`PhoneLocalizer::apply_step`]).
+    pub fn apply_step(&mut self, t: TimeNs, length: f64, heading: f64) -> Result<(), crate::event::EventError> {
+        for tr in self.tracks.iter_mut().flatten() {
+            tr.loc.apply_step(t, length, heading)?;
+        }
+        let best = self.best;
+        if let Some(e) = best.and_then(|b| self.tracks[b].as_ref()?.loc.estimate()) {
+            self.last = Some(self.tag(best.unwrap_or(0), e));
+        }
+        Ok(())
+    }
+
+    /// `e` of floor `i`, tagged with the floor and its probability, in time order.
+    fn tag(&self, i: usize, mut e: PositionEstimate) -> PositionEstimate {
+        e.floor = Some(self.venue.floors[i].info.ordinal);
+        e.floor_probability = self.tracks[i].as_ref().map(|t| libm::exp(t.log_p));
+        if let Some(l) = self.last {
+            e.t_ns = e.t_ns.max(l.t_ns);
+        }
+        e
+    }
+
+    fn best_estimate(&self, t: TimeNs) -> Option<PositionEstimate> {
+        let b = self.best?;
+        let mut e = self.tracks[b].as_ref()?.loc.estimate()?;
+        e.t_ns = e.t_ns.max(t);
+        Some(self.tag(b, e))
+    }
+
+    /// Feeds one event to every floor in question; returns the likeliest floor's new estimate
+    /// (or its last one when the likeliest floor changed).
+    pub fn push(&mut self, ev: &SensorEvent) -> Option<PositionEstimate> {
+        if ev.validate().is_ok() && matches!(ev, SensorEvent::Accel(_) | SensorEvent::Gyro(_) | SensorEvent::Mag(_)) {
+            self.last_imu_t = Some(self.last_imu_t.map_or(ev.t_ns(), |l| l.max(ev.t_ns())));
+        }
+        if let SensorEvent::Wifi(scan) = ev
+            && ev.validate().is_ok()
+        {
+            self.weigh_floors(scan);
+        }
+        let mut out = Vec::with_capacity(self.tracks.len());
+        for (i, tr) in self.tracks.iter_mut().enumerate() {
+            if let Some(tr) = tr {
+                out.push((i, tr.loc.push(ev)));
+            }
+        }
+        let before = self.best;
+        self.best = self.likeliest();
+        let b = self.best?;
+        let e = out.into_iter().find(|(i, _)| *i == b).and_then(|(_, e)| e);
+        let e = match e {
+            Some(e) => Some(self.tag(b, e)),
+            None if before != self.best => self.best_estimate(ev.t_ns()),
+            None => None,
+        };
+        if e.is_some() {
+            self.last = e;
+        }
+        e
+    }
+
+    /// A scan's floor evidence on every floor in question; drops the floors it rules out.
+    fn weigh_floors(&mut self, scan: &WifiScan) {
+        if self.tracks.iter().flatten().count() < 2 {
+            return;
+        }
+        let Some(fresh_since) = self.gate.accept(scan, self.last_imu_t, &self.cfg, &mut self.gate_stats) else {
+            return;
+        };
+        let heard: Vec<(Bssid, f64)> = fresh_entries(scan, fresh_since).map(|e| (e.bssid, e.rssi_dbm as f64)).collect();
+        if heard.is_empty() {
+            return;
+        }
+        self.gate.mark_used(scan.t_ns, &self.cfg);
+        let temper = self.cfg.floor_temper * scan_temper(heard.len(), self.rho) * self.gate.time_weight();
+        for (i, tr) in self.tracks.iter_mut().enumerate() {
+            let Some(tr) = tr else { continue };
+            let f = &self.venue.floors[i];
+            let (ps, ws) = tr.loc.cloud();
+            let points =
+                if ps.is_empty() { f.lattice.clone() } else { weighted_points(ps, ws, EVIDENCE_POINTS) };
+            tr.log_p += temper * floor_scan_loglik(&f.maps, &heard, &points, &self.cfg);
+        }
+        self.normalise_floors();
+    }
+
+    fn normalise_floors(&mut self) {
+        let lps: Vec<f64> = self.tracks.iter().flatten().map(|t| t.log_p).collect();
+        let m = lps.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if !m.is_finite() {
+            // Nothing explains the scan anywhere: keep the floors as they were.
+            let n = lps.len().max(1) as f64;
+            self.tracks.iter_mut().flatten().for_each(|t| t.log_p = -libm::log(n));
+            return;
+        }
+        let lse = m + libm::log(lps.iter().map(|l| libm::exp(l - m)).sum::<f64>());
+        let drop = libm::log(self.cfg.floor_drop_probability.clamp(0.0, 0.5));
+        for t in self.tracks.iter_mut() {
+            if let Some(tr) = t {
+                tr.log_p -= lse;
+                // (The likeliest floor, at log-probability 0 before normalising, stays.)
+                if tr.log_p < drop && tr.log_p + lse < m {
+                    *t = None;
+                }
+            }
+        }
+        // Renormalise over the floors kept.
+        let lps: Vec<f64> = self.tracks.iter().flatten().map(|t| t.log_p).collect();
+        let m = lps.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let lse = m + libm::log(lps.iter().map(|l| libm::exp(l - m)).sum::<f64>());
+        self.tracks.iter_mut().flatten().for_each(|t| t.log_p -= lse);
+    }
+}
