@@ -393,7 +393,11 @@ struct PreparedFloor {
     model: Option<StepModel>,
 }
 
-fn prepare_floor(opts: &FloorEvalOptions, floor_dir: &Path, pb: &indicatif::ProgressBar) -> Result<PreparedFloor> {
+fn prepare_floor(
+    opts: &FloorEvalOptions,
+    floor_dir: &Path,
+    pb: &indicatif::ProgressBar,
+) -> Result<PreparedFloor> {
     if opts.test_every == 0 || (opts.test_every == 1 && opts.method != Method::Baseline) {
         bail!(
             "--test-every must be at least 2 for --method {} (every trace a test walk leaves no survey)",
@@ -640,7 +644,12 @@ pub fn pool_floors(per_floor: Vec<FloorEval>) -> Result<MultiFloorEval> {
     Ok(MultiFloorEval { pooled, per_floor })
 }
 
-fn evaluate_trace(path: &Path, opts: &FloorEvalOptions, model: &StepModel, engine: Engine<'_>) -> Result<TraceEval> {
+fn evaluate_trace(
+    path: &Path,
+    opts: &FloorEvalOptions,
+    model: &StepModel,
+    engine: Engine<'_>,
+) -> Result<TraceEval> {
     let trace = ilc::read_trace(path)?;
     let waypoints = trace.waypoints();
     let Some(first) = waypoints.first() else { bail!("trace has no waypoints") };
@@ -660,9 +669,15 @@ fn evaluate_trace(path: &Path, opts: &FloorEvalOptions, model: &StepModel, engin
             let r = match engine {
                 Engine::Floor(Some(maps)) => replay(&trace.events, start, maps, model, cfg, &times),
                 Engine::Floor(None) => bail!("no maps for the particle filter"),
-                Engine::Venue { venue, floor, known } => {
-                    lodestone_core::phone::replay::replay_venue(&trace.events, start, floor, known, venue, cfg, &times)
-                }
+                Engine::Venue { venue, floor, known } => lodestone_core::phone::replay::replay_venue(
+                    &trace.events,
+                    start,
+                    floor,
+                    known,
+                    venue,
+                    cfg,
+                    &times,
+                ),
             };
             clouds = r.clouds;
             (r.estimates, Vec::new())

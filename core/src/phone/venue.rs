@@ -118,7 +118,12 @@ impl VenueMaps {
     /// the same metres when neither floor is georeferenced.
     pub fn transfer(&self, from: usize, to: usize, p: Vec2) -> Option<Vec2> {
         let (a, b) = (self.floors.get(from)?, self.floors.get(to)?);
-        crate::venue::transfer_between(a.info.georeference.as_ref(), b.info.georeference.as_ref(), from == to, p)
+        crate::venue::transfer_between(
+            a.info.georeference.as_ref(),
+            b.info.georeference.as_ref(),
+            from == to,
+            p,
+        )
     }
 
     /// The scan correlation the floors' surveys measured, averaged (the one temper of a
@@ -160,7 +165,8 @@ pub struct VenueLocalizer {
 
 /// log t_ν(r; 0, var) with its normalising constant.
 fn student_t_log_density(r: f64, var: f64, nu: f64) -> f64 {
-    let c = libm::lgamma(0.5 * (nu + 1.0)) - libm::lgamma(0.5 * nu) - 0.5 * libm::log(nu * core::f64::consts::PI);
+    let c =
+        libm::lgamma(0.5 * (nu + 1.0)) - libm::lgamma(0.5 * nu) - 0.5 * libm::log(nu * core::f64::consts::PI);
     c - 0.5 * libm::log(var) - 0.5 * (nu + 1.0) * libm::log(1.0 + r * r / (var * nu))
 }
 
@@ -175,7 +181,12 @@ fn log_mean_exp(v: &[f64]) -> f64 {
 
 /// The floor evidence (untempered log-likelihood) of the fresh entries `heard` (BSSID, RSSI
 /// dBm) on the floor of `maps`, averaged over `points` (see the module docs).
-pub fn floor_scan_loglik(maps: &PhoneMaps, heard: &[(Bssid, f64)], points: &[Vec2], cfg: &PhoneConfig) -> f64 {
+pub fn floor_scan_loglik(
+    maps: &PhoneMaps,
+    heard: &[(Bssid, f64)],
+    points: &[Vec2],
+    cfg: &PhoneConfig,
+) -> f64 {
     if points.is_empty() {
         return f64::NEG_INFINITY;
     }
@@ -209,7 +220,11 @@ pub fn floor_scan_loglik(maps: &PhoneMaps, heard: &[(Bssid, f64)], points: &[Vec
                 let pr = fields[k].predict(p);
                 let pd = pr.p_detect.clamp(UNMAPPED_DETECTION, 1.0 - UNMAPPED_DETECTION);
                 ll += libm::log(pd)
-                    + student_t_log_density(z - pr.mean_dbm, pr.var_db2 + cfg.wifi_extra_var_db2, cfg.wifi_nu);
+                    + student_t_log_density(
+                        z - pr.mean_dbm,
+                        pr.var_db2 + cfg.wifi_extra_var_db2,
+                        cfg.wifi_nu,
+                    );
             }
             ll
         })
@@ -316,11 +331,15 @@ impl VenueLocalizer {
         }
         let idx: Vec<usize> = at.iter().map(|a| a.0).collect();
         self.open(&idx);
-        for (i, q) in at {
+        for &(i, q) in &at {
+            let level = self.venue.floors[i].maps.walkable.as_ref().map_or(1, |w| w.level(q));
+            let prior = self.cfg.path_prior_weight(level);
             if let Some(t) = &mut self.tracks[i] {
                 t.loc.set_position(t_ns, q, sigma_m);
+                t.log_p = libm::log(prior);
             }
         }
+        self.normalise_floors();
         self.last = None;
         self.best = self.likeliest();
         self.last = self.best_estimate(t_ns);
@@ -367,7 +386,12 @@ impl VenueLocalizer {
     }
 
     /// Moves every floor's cloud by one step ([`PhoneLocalizer::apply_step`]).
-    pub fn apply_step(&mut self, t: TimeNs, length: f64, heading: f64) -> Result<(), crate::event::EventError> {
+    pub fn apply_step(
+        &mut self,
+        t: TimeNs,
+        length: f64,
+        heading: f64,
+    ) -> Result<(), crate::event::EventError> {
         for tr in self.tracks.iter_mut().flatten() {
             tr.loc.apply_step(t, length, heading)?;
         }
@@ -398,7 +422,9 @@ impl VenueLocalizer {
     /// Feeds one event to every floor in question; returns the likeliest floor's new estimate
     /// (or its last one when the likeliest floor changed).
     pub fn push(&mut self, ev: &SensorEvent) -> Option<PositionEstimate> {
-        if ev.validate().is_ok() && matches!(ev, SensorEvent::Accel(_) | SensorEvent::Gyro(_) | SensorEvent::Mag(_)) {
+        if ev.validate().is_ok()
+            && matches!(ev, SensorEvent::Accel(_) | SensorEvent::Gyro(_) | SensorEvent::Mag(_))
+        {
             self.last_imu_t = Some(self.last_imu_t.map_or(ev.t_ns(), |l| l.max(ev.t_ns())));
         }
         if let SensorEvent::Wifi(scan) = ev
@@ -432,22 +458,46 @@ impl VenueLocalizer {
         if self.tracks.iter().flatten().count() < 2 {
             return;
         }
-        let Some(fresh_since) = self.gate.accept(scan, self.last_imu_t, &self.cfg, &mut self.gate_stats) else {
+        let Some(fresh_since) = self.gate.accept(scan, self.last_imu_t, &self.cfg, &mut self.gate_stats)
+        else {
             return;
         };
-        let heard: Vec<(Bssid, f64)> = fresh_entries(scan, fresh_since).map(|e| (e.bssid, e.rssi_dbm as f64)).collect();
+        let heard: Vec<(Bssid, f64)> =
+            fresh_entries(scan, fresh_since).map(|e| (e.bssid, e.rssi_dbm as f64)).collect();
         if heard.is_empty() {
             return;
         }
         self.gate.mark_used(scan.t_ns, &self.cfg);
         let temper = self.cfg.floor_temper * scan_temper(heard.len(), self.rho) * self.gate.time_weight();
-        for (i, tr) in self.tracks.iter_mut().enumerate() {
+        // Where the walker is, whatever the floor: every floor's cloud in proportion to the
+        // floor's probability (a floor cannot move its own cloud to where its maps suit the
+        // scan best), each point then taken to every floor at its longitude and latitude.
+        // Floors without a cloud yet (a global start's first scan) are averaged over their
+        // plan instead.
+        let mut shared: Vec<(usize, Vec2)> = Vec::new();
+        for (i, tr) in self.tracks.iter().enumerate() {
             let Some(tr) = tr else { continue };
-            let f = &self.venue.floors[i];
             let (ps, ws) = tr.loc.cloud();
-            let points =
-                if ps.is_empty() { f.lattice.clone() } else { weighted_points(ps, ws, EVIDENCE_POINTS) };
-            tr.log_p += temper * floor_scan_loglik(&f.maps, &heard, &points, &self.cfg);
+            let k = libm::round(EVIDENCE_POINTS as f64 * libm::exp(tr.log_p)) as usize;
+            if !ps.is_empty() && k > 0 {
+                shared.extend(weighted_points(ps, ws, k).into_iter().map(|p| (i, p)));
+            }
+        }
+        let clouds = self.tracks.iter().flatten().all(|t| !t.loc.particles().is_empty());
+        for i in 0..self.tracks.len() {
+            if self.tracks[i].is_none() {
+                continue;
+            }
+            let f = &self.venue.floors[i];
+            let points: Vec<Vec2> = if clouds && !shared.is_empty() {
+                shared.iter().filter_map(|&(from, p)| self.venue.transfer(from, i, p)).collect()
+            } else {
+                f.lattice.clone()
+            };
+            let ll = floor_scan_loglik(&f.maps, &heard, &points, &self.cfg);
+            if let Some(tr) = &mut self.tracks[i] {
+                tr.log_p += temper * ll;
+            }
         }
         self.normalise_floors();
     }

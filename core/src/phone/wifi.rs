@@ -128,7 +128,10 @@ impl WifiModel {
 }
 
 /// The entries of `scan` heard since `fresh_since` (and at most 1 s after the scan's time).
-pub(crate) fn fresh_entries(scan: &WifiScan, fresh_since: TimeNs) -> impl Iterator<Item = &crate::event::WifiEntry> {
+pub(crate) fn fresh_entries(
+    scan: &WifiScan,
+    fresh_since: TimeNs,
+) -> impl Iterator<Item = &crate::event::WifiEntry> {
     scan.entries.iter().filter(move |e| {
         e.last_seen_ns > fresh_since && e.last_seen_ns <= scan.t_ns.saturating_add(1_000_000_000)
     })

@@ -197,7 +197,12 @@ impl Venue {
 
 /// `p` of a floor georeferenced by `a` on a floor georeferenced by `b`: the same place of the
 /// globe; the same metres on the same floor (`same`) or when neither is georeferenced.
-pub fn transfer_between(a: Option<&Georeference>, b: Option<&Georeference>, same: bool, p: Vec2) -> Option<Vec2> {
+pub fn transfer_between(
+    a: Option<&Georeference>,
+    b: Option<&Georeference>,
+    same: bool,
+    p: Vec2,
+) -> Option<Vec2> {
     if same {
         return Some(p);
     }
