@@ -131,7 +131,7 @@ fn the_clock_going_back_restarts_at_the_last_position() {
     let s = session(small());
     let half = walk.len() / 2;
     let before = replay(&s, &walk[..half]);
-    let last = *before.last().unwrap();
+    let last = before.last().unwrap().clone();
     let last_accel = walk[..half]
         .iter()
         .rev()

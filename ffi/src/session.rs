@@ -1,21 +1,21 @@
 //! `PositioningSession`: a map bundle, the phone's sensor streams in, positions out.
 //!
-//! Thin over `lodestone_core::phone::PhoneLocalizer`: this module validates what the app
+//! Thin over `lodestone_core::phone::venue::VenueLocalizer`: this module validates what the app
 //! pushes (finite values, per-stream time order), counts what it refuses, and serialises
 //! access from the sensor thread, the Wi-Fi receiver and the UI behind one mutex. Listeners are
 //! called after the lock is released, so a listener may call back into the session.
 
 use crate::error::LodestoneError;
-use lodestone_core::bundle::MapBundle;
 use lodestone_core::event::{
     MacAddress, PositionEstimate, PressureSample, RotationVectorSample, SensorEvent, UncalibratedSample,
     Vec3Sample, WifiEntry, WifiScan,
 };
-use lodestone_core::gait::track::StepModel;
 use lodestone_core::geometry::Vec2;
+use lodestone_core::phone::PhoneConfig;
 use lodestone_core::phone::clock::SensorClock;
 use lodestone_core::phone::ordered::OrderedLocalizer;
-use lodestone_core::phone::{PhoneConfig, PhoneLocalizer, PhoneMaps};
+use lodestone_core::phone::venue::{VenueLocalizer, VenueMaps};
+use lodestone_core::venue::Venue;
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicI64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, OnceLock, Weak};
@@ -129,14 +129,21 @@ impl BleSighting {
 }
 
 /// A position on the floor plan.
-#[derive(Debug, Clone, Copy, PartialEq, uniffi::Record)]
+#[derive(Debug, Clone, PartialEq, uniffi::Record)]
 pub struct Position {
     /// Time of the estimate (ns, the sensors' clock).
     pub t_ns: i64,
-    /// Metres east / north in the floor plan's frame.
+    /// Metres east / north in the frame of the floor's plan.
     pub x_m: f64,
     pub y_m: f64,
+    /// The floor's ordinal (0 the ground floor, negative below; IMDF's `level.ordinal`) and
+    /// name, and the probability that it is the floor.
     pub floor: Option<i32>,
+    pub floor_name: Option<String>,
+    pub floor_probability: Option<f64>,
+    /// WGS84 latitude and longitude (degrees) of (x, y), when the map is georeferenced.
+    pub latitude_deg: Option<f64>,
+    pub longitude_deg: Option<f64>,
     /// Walking heading, radians counter-clockwise from east; `null` until known.
     pub heading_rad: Option<f64>,
     /// Radius (m) of the likely area around (x, y).
@@ -150,18 +157,55 @@ pub struct Position {
 }
 
 impl From<PositionEstimate> for Position {
+    /// An estimate as logged: its floor's ordinal, no name or WGS84 position.
     fn from(e: PositionEstimate) -> Self {
         Position {
             t_ns: e.t_ns,
             x_m: e.x_m,
             y_m: e.y_m,
             floor: e.floor,
+            floor_name: None,
+            floor_probability: e.floor_probability,
+            latitude_deg: None,
+            longitude_deg: None,
             heading_rad: e.heading_world_rad,
             accuracy_m: e.accuracy_m,
             confidence: e.confidence,
             fixed: e.fixed,
         }
     }
+}
+
+impl Position {
+    /// The app's view of an estimate on `venue`: the floor's name and the WGS84 position.
+    pub(crate) fn of(e: PositionEstimate, venue: &VenueMaps) -> Self {
+        let floor = e.floor.and_then(|o| venue.floor_index(o)).map(|i| &venue.floors[i].info);
+        let ll = floor.and_then(|f| f.georeference).map(|g| g.to_wgs84(Vec2::new(e.x_m, e.y_m)));
+        Position {
+            t_ns: e.t_ns,
+            x_m: e.x_m,
+            y_m: e.y_m,
+            floor: e.floor,
+            floor_name: floor.map(|f| f.name.clone()),
+            floor_probability: e.floor_probability,
+            latitude_deg: ll.map(|l| l.lat_deg),
+            longitude_deg: ll.map(|l| l.lon_deg),
+            heading_rad: e.heading_world_rad,
+            accuracy_m: e.accuracy_m,
+            confidence: e.confidence,
+            fixed: e.fixed,
+        }
+    }
+}
+
+/// A floor of the session's map.
+#[derive(Debug, Clone, PartialEq, uniffi::Record)]
+pub struct Floor {
+    /// 0 the ground floor, negative below it (IMDF's `level.ordinal`).
+    pub ordinal: i32,
+    pub name: String,
+    /// Height above the venue's reference (m), when the map knows it.
+    pub elevation_m: Option<f64>,
 }
 
 /// What the session accepted and refused, and what its filter did.
@@ -234,9 +278,8 @@ const WRONG_MAP_SCANS: u64 = 5;
 
 struct State {
     loc: OrderedLocalizer,
-    maps: Arc<PhoneMaps>,
+    venue: Arc<VenueMaps>,
     cfg: PhoneConfig,
-    model: StepModel,
     /// Per-stream time order and clock resets: the app's clock to the filter's.
     clock: SensorClock,
     stats: SessionStats,
@@ -247,7 +290,7 @@ struct State {
 
 impl State {
     fn fresh(&mut self) {
-        self.loc = ordered(PhoneLocalizer::new(Arc::clone(&self.maps), self.cfg, &self.model));
+        self.loc = ordered(VenueLocalizer::new(Arc::clone(&self.venue), self.cfg));
         self.clock = SensorClock::default();
         self.unmapped_run = 0;
     }
@@ -284,16 +327,16 @@ impl State {
     }
 
     fn position(&self, e: PositionEstimate) -> Position {
-        Position::from(self.clock.to_caller(e))
+        Position::of(self.clock.to_caller(e), &self.venue)
     }
 
     /// Counts scans that share no BSSID with the map; five in a row make the map suspect.
     fn check_map(&mut self, scan: &WifiScan) {
-        let wifi = &self.maps.wifi;
-        if scan.entries.is_empty() || wifi.fields().is_empty() {
+        let floors = &self.venue.floors;
+        if scan.entries.is_empty() || floors.iter().all(|f| f.maps.wifi.fields().is_empty()) {
             return;
         }
-        if scan.entries.iter().any(|e| wifi.index_of(e.bssid).is_some()) {
+        if scan.entries.iter().any(|e| floors.iter().any(|f| f.maps.wifi.index_of(e.bssid).is_some())) {
             self.unmapped_run = 0;
         } else {
             self.unmapped_run += 1;
@@ -303,7 +346,78 @@ impl State {
     }
 }
 
-fn ordered(loc: PhoneLocalizer) -> OrderedLocalizer {
+impl State {
+    /// The index of the floor with `ordinal`, or a typed error naming the floors.
+    fn floor_index(&self, ordinal: i32) -> Result<usize, LodestoneError> {
+        self.venue.floor_index(ordinal).ok_or_else(|| {
+            let have: Vec<String> =
+                self.venue.floors.iter().map(|f| format!("{} ({})", f.info.ordinal, f.info.name)).collect();
+            LodestoneError::input(format!("the map has no floor {ordinal}; it has {}", have.join(", ")))
+        })
+    }
+}
+
+impl PositioningSession {
+    /// A start at (x, y) on floor `floor` (ordinal; `None`: the likeliest floor's frame, the
+    /// floor unknown when there are several).
+    fn start(
+        &self,
+        t_ns: i64,
+        floor: Option<i32>,
+        x_m: f64,
+        y_m: f64,
+        accuracy_m: f64,
+    ) -> Result<Vec<Position>, LodestoneError> {
+        let (index, known) = {
+            let st = self.core.lock();
+            match floor {
+                Some(o) => (st.floor_index(o)?, true),
+                None => (st.loc.localizer().floor().unwrap_or(0), st.venue.floors.len() == 1),
+            }
+        };
+        self.start_at(t_ns, index, known, x_m, y_m, accuracy_m)
+    }
+
+    /// A start at (x, y) in the frame of floor `index`, on it when `known`.
+    fn start_at(
+        &self,
+        t_ns: i64,
+        index: usize,
+        known: bool,
+        x_m: f64,
+        y_m: f64,
+        accuracy_m: f64,
+    ) -> Result<Vec<Position>, LodestoneError> {
+        if !(x_m.is_finite() && y_m.is_finite() && accuracy_m.is_finite() && accuracy_m > 0.0) {
+            return Err(LodestoneError::input("position and a positive accuracy must be finite"));
+        }
+        let mut st = self.core.lock();
+        if st.stopped {
+            return Err(LodestoneError::Stopped);
+        }
+        // Metres of this floor plan: far outside it is another frame or unit (degrees,
+        // millimetres, another floor's origin).
+        let b = st.venue.floors[index].maps.plan.bounds();
+        let size = (b.max.x - b.min.x).max(b.max.y - b.min.y);
+        let margin = size.max(50.0);
+        let outside = x_m < b.min.x - margin
+            || x_m > b.max.x + margin
+            || y_m < b.min.y - margin
+            || y_m > b.max.y + margin;
+        if outside || accuracy_m > 2.0 * margin + size {
+            return Err(LodestoneError::input(format!(
+                "position ({x_m}, {y_m}) ± {accuracy_m} m is far outside the floor plan \
+                 ({:.0}..{:.0}, {:.0}..{:.0} m): wrong units or another plan's frame?",
+                b.min.x, b.max.x, b.min.y, b.max.y
+            )));
+        }
+        let t = st.clock.to_filter(t_ns);
+        let es = st.loc.set_position(t, index, Vec2::new(x_m, y_m), accuracy_m, known);
+        Ok(st.to_app(es))
+    }
+}
+
+fn ordered(loc: VenueLocalizer) -> OrderedLocalizer {
     OrderedLocalizer::new(loc, OrderedLocalizer::DEFAULT_HOLD_NS)
 }
 
@@ -439,7 +553,7 @@ pub(crate) fn resolve(handle: i64) -> Result<Arc<SessionCore>, LodestoneError> {
         .ok_or(LodestoneError::StaleHandle { handle })
 }
 
-/// A positioning session on one floor's map. Thread-safe: push from the sensor thread while
+/// A positioning session on a map: one floor's or a venue's. Thread-safe: push from the sensor thread while
 /// the UI thread reads [`estimate`](Self::estimate).
 #[derive(uniffi::Object)]
 pub struct PositioningSession {
@@ -459,15 +573,12 @@ impl PositioningSession {
     #[uniffi::constructor]
     pub fn new(map_bundle: Vec<u8>, config: SessionConfig) -> Result<Arc<Self>, LodestoneError> {
         let cfg = config.to_core()?;
-        let bundle = MapBundle::decode(&map_bundle)?;
-        let model = bundle.provenance.step_model.unwrap_or_default();
-        let maps = Arc::new(PhoneMaps::from_bundle(bundle));
-        let loc = ordered(PhoneLocalizer::new(Arc::clone(&maps), cfg, &model));
+        let venue = Arc::new(VenueMaps::from_venue(Venue::decode(&map_bundle)?));
+        let loc = ordered(VenueLocalizer::new(Arc::clone(&venue), cfg));
         let state = State {
             loc,
-            maps,
+            venue,
             cfg,
-            model,
             clock: SensorClock::default(),
             stats: SessionStats::default(),
             unmapped_run: 0,
@@ -570,41 +681,68 @@ impl PositioningSession {
     }
 
     /// Starts (or restarts) tracking at a known position: a user's tap on the map or an
-    /// external fix, `accuracy_m` its radius. Applied in time order with the samples: the
-    /// first position follows once the sensors have reached `t_ns` (or [`flush`](Self::flush)).
+    /// external fix, `accuracy_m` its radius, in metres of the plan of the likeliest floor (the
+    /// only one of a single-floor map). With one floor the floor is known; with several, the
+    /// walker may be on any floor whose plan holds that place (the same longitude and
+    /// latitude) and the Wi-Fi scans decide. Applied in time order with the samples: the first
+    /// position follows once the sensors have reached `t_ns` (or [`flush`](Self::flush)).
     pub fn set_position(&self, t_ns: i64, x_m: f64, y_m: f64, accuracy_m: f64) -> Result<(), LodestoneError> {
-        if !(x_m.is_finite() && y_m.is_finite() && accuracy_m.is_finite() && accuracy_m > 0.0) {
-            return Err(LodestoneError::input("position and a positive accuracy must be finite"));
-        }
-        let ps: Vec<Position> = {
-            let mut st = self.core.lock();
-            if st.stopped {
-                return Err(LodestoneError::Stopped);
-            }
-            // Metres of this floor plan: far outside it is another frame or unit (degrees,
-            // millimetres, another floor's origin).
-            let b = st.maps.plan.bounds();
-            let size = (b.max.x - b.min.x).max(b.max.y - b.min.y);
-            let margin = size.max(50.0);
-            let outside = x_m < b.min.x - margin
-                || x_m > b.max.x + margin
-                || y_m < b.min.y - margin
-                || y_m > b.max.y + margin;
-            if outside || accuracy_m > 2.0 * margin + size {
-                return Err(LodestoneError::input(format!(
-                    "position ({x_m}, {y_m}) ± {accuracy_m} m is far outside the floor plan \
-                     ({:.0}..{:.0}, {:.0}..{:.0} m): wrong units or another plan's frame?",
-                    b.min.x, b.max.x, b.min.y, b.max.y
-                )));
-            }
-            let t = st.clock.to_filter(t_ns);
-            let es = st.loc.set_position(t, Vec2::new(x_m, y_m), accuracy_m);
-            st.to_app(es)
-        };
+        let ps = self.start(t_ns, None, x_m, y_m, accuracy_m)?;
         self.core.notify(ps);
         Ok(())
     }
 
+    /// [`set_position`](Self::set_position) on a known floor (`floor`: its ordinal), in metres
+    /// of that floor's plan.
+    pub fn set_position_on_floor(
+        &self,
+        t_ns: i64,
+        floor: i32,
+        x_m: f64,
+        y_m: f64,
+        accuracy_m: f64,
+    ) -> Result<(), LodestoneError> {
+        let ps = self.start(t_ns, Some(floor), x_m, y_m, accuracy_m)?;
+        self.core.notify(ps);
+        Ok(())
+    }
+
+    /// [`set_position`](Self::set_position) at a WGS84 place (degrees; a GNSS fix at the
+    /// entrance), on floor `floor` (its ordinal) or, with `null`, on any floor whose plan holds
+    /// it. Needs a georeferenced map.
+    pub fn set_position_wgs84(
+        &self,
+        t_ns: i64,
+        latitude_deg: f64,
+        longitude_deg: f64,
+        accuracy_m: f64,
+        floor: Option<i32>,
+    ) -> Result<(), LodestoneError> {
+        if !((-90.0..=90.0).contains(&latitude_deg) && (-180.0..=180.0).contains(&longitude_deg)) {
+            return Err(LodestoneError::input(format!(
+                "latitude {latitude_deg}° / longitude {longitude_deg}° are not on the globe"
+            )));
+        }
+        let (index, p) = {
+            let st = self.core.lock();
+            let index = match floor {
+                Some(o) => st.floor_index(o)?,
+                None => 0,
+            };
+            let g = st.venue.floors[index].info.georeference.ok_or_else(|| {
+                LodestoneError::input("the map has no georeference: give the position in the plan's metres")
+            })?;
+            let ll = lodestone_core::venue::LonLat { lon_deg: longitude_deg, lat_deg: latitude_deg };
+            let p = g
+                .to_floor(ll)
+                .ok_or_else(|| LodestoneError::input("the map's georeference is degenerate"))?;
+            (index, p)
+        };
+        let ordinal = floor.map(|_| self.core.lock().venue.floors[index].info.ordinal);
+        let ps = self.start_at(t_ns, index, ordinal.is_some(), p.x, p.y, accuracy_m)?;
+        self.core.notify(ps);
+        Ok(())
+    }
     /// Processes every sample still held by the time-ordering stage (samples of different
     /// sensors are held until all have reached the same time, at most 2 s of sensor time):
     /// call it when the data stops, e.g. at the end of a replay or when the app pauses.
@@ -669,6 +807,29 @@ impl PositioningSession {
             buffered: st.loc.buffered() as u64,
             ..st.stats
         }
+    }
+
+    /// The map's floors, in ascending ordinal (one for a single-floor map).
+    pub fn floors(&self) -> Vec<Floor> {
+        let st = self.core.lock();
+        st.venue
+            .floors
+            .iter()
+            .map(|f| Floor {
+                ordinal: f.info.ordinal,
+                name: f.info.name.clone(),
+                elevation_m: f.info.elevation_m,
+            })
+            .collect()
+    }
+
+    /// The venue's id and map version, as the map bundle carries them.
+    pub fn venue_id(&self) -> String {
+        self.core.lock().venue.id.clone()
+    }
+
+    pub fn map_version(&self) -> u64 {
+        self.core.lock().venue.map_version
     }
 
     /// Opaque id of this session for `NativeSensors.pushImuBatch` (the JNI fast path). It stops

@@ -332,15 +332,17 @@ fn a_batched_replay_equals_locate_bit_for_bit() {
 
     let b = lodestone_core::bundle::MapBundle::decode(bundle).unwrap();
     assert!(b.provenance.wifi_scan_correlation.is_some(), "the bundle carries its surveys' scan correlation");
-    let maps = Arc::new(lodestone_core::phone::PhoneMaps::from_bundle(b));
-    let model = lodestone_core::gait::track::StepModel::DEFAULT;
+    let venue = Arc::new(lodestone_core::phone::venue::VenueMaps::from_venue(
+        lodestone_core::venue::Venue::decode(bundle).unwrap(),
+    ));
     let pcfg = lodestone_core::phone::PhoneConfig {
         particles: cfg.particles as usize,
         seed: cfg.seed,
         ..Default::default()
     };
-    let want = lodestone_core::phone::replay::replay(walk, Some(&start), &maps, &model, pcfg, &[]).estimates;
-    let want: Vec<Position> = want.into_iter().map(Position::from).collect();
+    let want =
+        lodestone_core::phone::replay::replay_venue(walk, Some(&start), 0, true, &venue, pcfg, &[]).estimates;
+    let want: Vec<Position> = want.into_iter().map(|e| Position::of(e, &venue)).collect();
     assert!(want.len() > 50, "{} estimates", want.len());
     assert_eq!(got.len(), want.len());
     assert_eq!(got, want);

@@ -1,10 +1,10 @@
 //! `lodestone locate`: a log localized with a map bundle, the estimates written to a log.
 
-use crate::input::{self, Needs, read_bundle};
+use crate::input::{self, Needs};
 use anyhow::Result;
 use lodestone_core::event::{SensorEvent, waypoints_of};
-use lodestone_core::phone::PhoneMaps;
-use lodestone_core::phone::replay::{Replay, replay};
+use lodestone_core::phone::replay::{Replay, replay_venue};
+use lodestone_core::phone::venue::VenueMaps;
 use serde::Serialize;
 use std::path::Path;
 use std::sync::Arc;
@@ -31,20 +31,21 @@ pub struct LocateReport {
     pub cpu_s: f64,
 }
 
-/// `lodestone locate`: runs the particle filter over a log with a map bundle and writes the
-/// estimates (`/estimate/pose`) to an MCAP log.
+/// `lodestone locate`: runs the particle filter over a log with a map bundle (one floor's or a
+/// venue's) and writes the estimates (`/estimate/pose`, with their floor) to an MCAP log. A
+/// start waypoint with a floor the venue has starts on that floor; without one, in the frame
+/// of the venue's first floor, on any floor whose plan holds it.
 pub fn locate(bundle_path: &Path, log_path: &Path, out: &Path, opts: &LocateOptions) -> Result<LocateReport> {
-    let bundle = read_bundle(bundle_path)?;
+    let venue = Arc::new(VenueMaps::from_venue(input::read_venue(bundle_path)?));
     let needs: &[Needs] =
         if opts.start_at_waypoint { &[Needs::Sensors, Needs::Waypoints] } else { &[Needs::Sensors] };
     let log = input::read_log_with(log_path, needs)?;
     let start = if opts.start_at_waypoint { waypoints_of(&log.events).first().copied() } else { None };
-    // The step model the phone SDK builds its localizer with from a bundle.
-    let model = bundle.provenance.step_model.unwrap_or_default();
-    let maps = Arc::new(PhoneMaps::from_bundle(bundle));
+    let floor = start.and_then(|s| s.floor).and_then(|o| venue.floor_index(o));
+    let known = floor.is_some() || venue.floors.len() == 1;
     let cpu = cpu_time::ThreadTime::now();
     let Replay { estimates, stats, .. } =
-        replay(&log.events, start.as_ref(), &maps, &model, opts.config, &[]);
+        replay_venue(&log.events, start.as_ref(), floor.unwrap_or(0), known, &venue, opts.config, &[]);
     let cpu_s = cpu.elapsed().as_secs_f64();
     // The estimates keep the sensor log's time base and floor.
     let meta = match &log.meta {

@@ -14,7 +14,7 @@
 //! passed straight to the localizer (whose own checks refuse stale IMU samples) and counted.
 //! Memory is bounded: beyond `MAX_BUFFERED` items the oldest are released.
 
-use super::PhoneLocalizer;
+use super::venue::VenueLocalizer;
 use crate::event::{PositionEstimate, SensorEvent, TimeNs};
 use crate::geometry::Vec2;
 use alloc::collections::BTreeMap;
@@ -38,7 +38,7 @@ pub fn sort_key(ev: &SensorEvent) -> (TimeNs, u8) {
 #[derive(Debug, Clone)]
 enum Item {
     Event(SensorEvent),
-    SetPosition { p: Vec2, sigma_m: f64 },
+    SetPosition { floor: usize, p: Vec2, sigma_m: f64, known: bool },
 }
 
 /// Counters of the ordering stage.
@@ -50,10 +50,10 @@ pub struct OrderingStats {
     pub forced: u64,
 }
 
-/// A [`PhoneLocalizer`] fed through a time-ordering buffer.
+/// A [`VenueLocalizer`] fed through a time-ordering buffer.
 #[derive(Debug)]
 pub struct OrderedLocalizer {
-    loc: PhoneLocalizer,
+    loc: VenueLocalizer,
     buf: BTreeMap<(TimeNs, u8, u64), Item>,
     seq: u64,
     last_t: [Option<TimeNs>; CONTINUOUS],
@@ -68,7 +68,7 @@ impl OrderedLocalizer {
     /// Default hold: 2 s of sensor time.
     pub const DEFAULT_HOLD_NS: TimeNs = 2_000_000_000;
 
-    pub fn new(loc: PhoneLocalizer, hold_ns: TimeNs) -> Self {
+    pub fn new(loc: VenueLocalizer, hold_ns: TimeNs) -> Self {
         OrderedLocalizer {
             loc,
             buf: BTreeMap::new(),
@@ -82,11 +82,11 @@ impl OrderedLocalizer {
         }
     }
 
-    pub fn localizer(&self) -> &PhoneLocalizer {
+    pub fn localizer(&self) -> &VenueLocalizer {
         &self.loc
     }
 
-    pub fn localizer_mut(&mut self) -> &mut PhoneLocalizer {
+    pub fn localizer_mut(&mut self) -> &mut VenueLocalizer {
         &mut self.loc
     }
 
@@ -109,10 +109,19 @@ impl OrderedLocalizer {
         self.insert(t, rank, Item::Event(ev))
     }
 
-    /// "The phone is at `p` (± `sigma_m`) at `t_ns`": applied in time order, after the events
-    /// of that instant (so, like a sample, it waits for the other streams to catch up).
-    pub fn set_position(&mut self, t_ns: TimeNs, p: Vec2, sigma_m: f64) -> Vec<PositionEstimate> {
-        self.insert(t_ns, COMMAND_RANK, Item::SetPosition { p, sigma_m })
+    /// "The phone is at `p` (± `sigma_m`; in the frame of floor `floor`, an index of the
+    /// venue's floors, and on that floor when `known`) at `t_ns`": applied in time order, after
+    /// the events of that instant (so, like a sample, it waits for the other streams to catch
+    /// up). See [`VenueLocalizer::set_position`].
+    pub fn set_position(
+        &mut self,
+        t_ns: TimeNs,
+        floor: usize,
+        p: Vec2,
+        sigma_m: f64,
+        known: bool,
+    ) -> Vec<PositionEstimate> {
+        self.insert(t_ns, COMMAND_RANK, Item::SetPosition { floor, p, sigma_m, known })
     }
 
     /// Releases everything held (end of a log, the app pausing).
@@ -170,8 +179,8 @@ impl OrderedLocalizer {
                     out.push(e);
                 }
             }
-            Item::SetPosition { p, sigma_m } => {
-                self.loc.set_position(t, p, sigma_m);
+            Item::SetPosition { floor, p, sigma_m, known } => {
+                self.loc.set_position(t, floor, p, sigma_m, known);
                 if let Some(e) = self.loc.estimate() {
                     out.push(e);
                 }
@@ -186,14 +195,15 @@ mod tests {
     use crate::event::{Stream, Vec3Sample};
 
     /// A localizer over the office plan without signal maps: ordering needs no more.
-    fn bare_localizer() -> PhoneLocalizer {
+    fn bare_localizer() -> VenueLocalizer {
         let maps = alloc::sync::Arc::new(crate::phone::PhoneMaps::new(
             crate::sim::office::office_plan(),
             Default::default(),
             None,
             None,
         ));
-        PhoneLocalizer::new(maps, Default::default(), &Default::default())
+        let venue = crate::phone::venue::VenueMaps::single(maps, Default::default());
+        VenueLocalizer::new(alloc::sync::Arc::new(venue), Default::default())
     }
 
     #[test]

@@ -96,6 +96,13 @@ impl VenueMaps {
         VenueMaps { id, map_version, floors, connectors }
     }
 
+    /// A venue of one floor (ordinal 0, named after the plan, no georeference).
+    pub fn single(maps: Arc<PhoneMaps>, model: StepModel) -> VenueMaps {
+        let name = maps.plan.floor_id.clone();
+        let info = FloorInfo { ordinal: 0, name: name.clone(), elevation_m: None, georeference: None };
+        VenueMaps::new(name, 0, alloc::vec![(info, maps, model)], Vec::new())
+    }
+
     /// The maps of a decoded venue; each floor's step model from its provenance.
     pub fn from_venue(v: Venue) -> VenueMaps {
         let floors = v
@@ -255,8 +262,8 @@ fn weighted_points(particles: &[Particle], weights: &[f64], n: usize) -> Vec<Vec
 }
 
 impl VenueLocalizer {
-    /// A localizer over `venue`'s floors. With `cfg.global` every floor starts in question,
-    /// each with its own global start; otherwise nothing runs until
+    /// A localizer over `venue`'s floors, every floor in question: with `cfg.global` each
+    /// starts globally from the first informative scan; otherwise the positions start with
     /// [`set_position`](Self::set_position).
     pub fn new(venue: Arc<VenueMaps>, cfg: PhoneConfig) -> VenueLocalizer {
         let rho = venue.scan_correlation(&cfg);
@@ -271,10 +278,10 @@ impl VenueLocalizer {
             last: None,
             rho,
         };
-        if cfg.global {
-            let all: Vec<usize> = (0..v.venue.floors.len()).collect();
-            v.open(&all);
-        }
+        // Every floor from the start: before a known start the trackers only warm up their
+        // orientation and gait on the samples; a global start draws on each floor.
+        let all: Vec<usize> = (0..v.venue.floors.len()).collect();
+        v.open(&all);
         v
     }
 
@@ -316,8 +323,9 @@ impl VenueLocalizer {
     /// any floor where that place lies inside the plan (the same longitude and latitude),
     /// each equally likely.
     pub fn set_position(&mut self, t_ns: TimeNs, floor: usize, p: Vec2, sigma_m: f64, floor_known: bool) {
-        self.tracks.iter_mut().for_each(|t| *t = None);
-        let Some(_) = self.venue.floors.get(floor) else { return };
+        if floor >= self.venue.floors.len() {
+            return;
+        }
         let mut at: Vec<(usize, Vec2)> = if floor_known {
             alloc::vec![(floor, p)]
         } else {
@@ -329,8 +337,20 @@ impl VenueLocalizer {
         if at.is_empty() {
             at.push((floor, p));
         }
-        let idx: Vec<usize> = at.iter().map(|a| a.0).collect();
-        self.open(&idx);
+        // The floors of the start keep their trackers (warmed up on the samples so far).
+        for (i, t) in self.tracks.iter_mut().enumerate() {
+            if !at.iter().any(|a| a.0 == i) {
+                *t = None;
+            }
+        }
+        let closed: Vec<usize> = at.iter().map(|a| a.0).filter(|&i| self.tracks[i].is_none()).collect();
+        for i in closed {
+            let f = &self.venue.floors[i];
+            self.tracks[i] =
+                Some(Track { loc: PhoneLocalizer::new(Arc::clone(&f.maps), self.cfg, &f.model), log_p: 0.0 });
+        }
+        // Each floor as likely as its path prior makes the start: people walk where the
+        // surveys walked.
         for &(i, q) in &at {
             let level = self.venue.floors[i].maps.walkable.as_ref().map_or(1, |w| w.level(q));
             let prior = self.cfg.path_prior_weight(level);
@@ -340,8 +360,8 @@ impl VenueLocalizer {
             }
         }
         self.normalise_floors();
-        self.last = None;
         self.best = self.likeliest();
+        self.last = None;
         self.last = self.best_estimate(t_ns);
     }
 
