@@ -37,6 +37,10 @@ echo "== a map of the simulated office"
 "$BIN/lodestone" demo --out "$T/demo" >/dev/null
 "$BIN/lodestone" map build --floorplan "$T/demo/floorplan.geojson" --out "$T/office.lsmap" "$T/demo/survey.mcap" >/dev/null
 export LODESTONE_TEST_MAP="$T/office.lsmap"
+# The same map as two floors of a georeferenced venue.
+"$BIN/lodestone" map venue --out "$T/office-venue.lsmap" --origin 47.3769,8.5417 \
+    0:Ground="$T/office.lsmap" 1:First="$T/office.lsmap" >/dev/null
+export LODESTONE_TEST_VENUE="$T/office-venue.lsmap"
 # What the Kotlin replay must reproduce: locate on the demo's test walk (seed 0, 1000 particles).
 "$BIN/lodestone" locate --map "$T/office.lsmap" --log "$T/demo/test.mcap" --out "$T/estimates.mcap" --start waypoint --seed 0 >/dev/null
 export LODESTONE_PARITY_LOG="$T/demo/test.mcap" LODESTONE_PARITY_ESTIMATES="$T/estimates.mcap"

@@ -232,6 +232,28 @@ enum MapCmd {
         #[arg(required_unless_present = "venue", conflicts_with = "venue")]
         surveys: Vec<PathBuf>,
     },
+    /// Assemble floor bundles into one venue bundle.
+    Venue {
+        /// The venue bundle to write (`.lsmap`).
+        #[arg(long)]
+        out: PathBuf,
+        /// The venue's id [default: the first floor's plan id].
+        #[arg(long)]
+        id: Option<String>,
+        /// The map version (increase it with every release of the venue's maps) [default: the
+        /// newest floor bundle's build time, s since 1970].
+        #[arg(long)]
+        map_version: Option<u64>,
+        /// Where every floor frame's origin lies, as LAT,LON (degrees, WGS84): the floors
+        /// share one frame, its +y axis `--bearing-deg` clockwise from north.
+        #[arg(long, value_parser = lat_lon)]
+        origin: Option<(f64, f64)>,
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, requires = "origin")]
+        bearing_deg: f64,
+        /// The floors, each ORDINAL:NAME=MAP.lsmap (0 the ground floor, negative below).
+        #[arg(required = true, value_parser = floor_spec)]
+        floors: Vec<(i32, String, PathBuf)>,
+    },
     /// Heat maps (SVG) of the strongest BSSIDs' maps, of the path prior and of the magnetic field.
     Plot {
         /// The map bundle (`map build`).
@@ -421,6 +443,23 @@ fn run(cli: Cli) -> Result<()> {
             if let Some(j) = json {
                 write_json(&j, &r)?;
             }
+        }
+        Command::Map(MapCmd::Venue { out, id, map_version, origin, bearing_deg, floors }) => {
+            let georef = origin.map(|(lat, lon)| {
+                lodestone_core::venue::Georeference::from_anchor(
+                    lodestone_core::venue::LonLat { lon_deg: lon, lat_deg: lat },
+                    bearing_deg.to_radians(),
+                )
+            });
+            let (v, bytes) = map::map_venue(&out, id, map_version, georef, &floors)?;
+            println!(
+                "venue {} version {}: {} floors -> {} ({:.2} MB)",
+                v.id,
+                v.map_version,
+                v.floors.len(),
+                out.display(),
+                bytes as f64 / 1e6
+            );
         }
         Command::Map(MapCmd::Plot { bundle, out, bssid }) => {
             let files = map::map_plot(&bundle, &out, &bssid)?;
@@ -651,4 +690,28 @@ mod tests {
         let e = anyhow::anyhow!("disk full").context("writing x.mcap");
         assert_eq!(render(&e), "writing x.mcap: disk full");
     }
+}
+
+/// `LAT,LON` in degrees on the globe.
+fn lat_lon(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s.split_once(',').ok_or("expected LAT,LON (degrees)")?;
+    let (lat, lon): (f64, f64) = (
+        a.trim().parse().map_err(|_| "latitude: not a number")?,
+        b.trim().parse().map_err(|_| "longitude: not a number")?,
+    );
+    if !(-90.0..=90.0).contains(&lat) || !(-180.0..=180.0).contains(&lon) {
+        return Err(format!("{lat}, {lon}: not a latitude and longitude in degrees"));
+    }
+    Ok((lat, lon))
+}
+
+/// `ORDINAL:NAME=MAP.lsmap`.
+fn floor_spec(s: &str) -> Result<(i32, String, PathBuf), String> {
+    let (head, path) = s.split_once('=').ok_or("expected ORDINAL:NAME=MAP.lsmap")?;
+    let (ord, name) = head.split_once(':').ok_or("expected ORDINAL:NAME=MAP.lsmap")?;
+    let ord: i32 = ord.trim().parse().map_err(|_| format!("{ord}: the ordinal is not an integer"))?;
+    if name.trim().is_empty() || path.is_empty() {
+        return Err("expected ORDINAL:NAME=MAP.lsmap with a name and a file".into());
+    }
+    Ok((ord, name.trim().to_string(), PathBuf::from(path)))
 }

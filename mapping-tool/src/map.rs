@@ -405,3 +405,31 @@ pub fn print_venue_build(r: &VenueBuildReport, out: &Path) {
         r.bytes as f64 / 1e6
     );
 }
+
+/// `lodestone map venue`: floor bundles (ordinal, name, file) assembled into one venue bundle
+/// written to `out`, every floor georeferenced by `georef` when given. Returns the venue and
+/// the file's size (bytes).
+pub fn map_venue(
+    out: &Path,
+    id: Option<String>,
+    map_version: Option<u64>,
+    georef: Option<lodestone_core::venue::Georeference>,
+    floors: &[(i32, String, PathBuf)],
+) -> Result<(lodestone_core::venue::Venue, u64)> {
+    use lodestone_core::venue::{FloorInfo, Venue, VenueFloor};
+    input::output_file(out)?;
+    let mut vf = Vec::new();
+    for (ordinal, name, path) in floors {
+        let map = read_bundle(path)?;
+        let info =
+            FloorInfo { ordinal: *ordinal, name: name.clone(), elevation_m: None, georeference: georef };
+        vf.push(VenueFloor { info, map });
+    }
+    let id = id.unwrap_or_else(|| vf.first().map(|f| f.map.plan.floor_id.clone()).unwrap_or_default());
+    let version =
+        map_version.unwrap_or_else(|| vf.iter().map(|f| f.map.provenance.created_unix_s).max().unwrap_or(0));
+    let v = Venue::new(id, version, vf, Vec::new()).map_err(|e| input::file_error(out, e.to_string()))?;
+    let bytes = v.encode();
+    input::write_file(out, &bytes)?;
+    Ok((v, bytes.len() as u64))
+}

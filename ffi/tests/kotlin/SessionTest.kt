@@ -21,6 +21,36 @@ import kotlinx.coroutines.Dispatchers
 class SessionTest {
     private val map: ByteArray = File(System.getenv("LODESTONE_TEST_MAP") ?: error("LODESTONE_TEST_MAP not set")).readBytes()
     private val config = sessionConfigDefault().copy(particles = 300u)
+    /** Two floors of the office (ordinals 0 "Ground", 1 "First"), georeferenced at 47.3769 N 8.5417 E. */
+    private val venue: ByteArray = File(System.getenv("LODESTONE_TEST_VENUE") ?: error("LODESTONE_TEST_VENUE not set")).readBytes()
+
+    @Test
+    fun aVenueGivesFloorAndLatitudeLongitude() {
+        PositioningSession(venue, config).use { s ->
+            assertEquals(listOf(0 to "Ground", 1 to "First"), s.floors().map { it.ordinal to it.name })
+            assertEquals("office", s.venueId())
+            s.setPositionOnFloor(1_000_000_000L, 1, 20.0, 11.5, 1.0)
+            s.flush()
+            val p = s.estimate()!!
+            assertEquals(1, p.floor)
+            assertEquals("First", p.floorName)
+            assertEquals(1.0, p.floorProbability!!, 1e-12)
+            // x m east and y m north of the origin (WGS84 metres per degree at 47.3769°), to 1 mm.
+            assertEquals(47.3769 + p.yM / 111_178.19, p.latitudeDeg!!, 1e-8)
+            assertEquals(8.5417 + p.xM / 75_519.51, p.longitudeDeg!!, 1e-8)
+            assertEquals(20.0, p.xM, 1.0)
+            assertThrows(LodestoneException.InvalidInput::class.java) {
+                s.setPositionOnFloor(2_000_000_000L, 7, 20.0, 11.5, 1.0)
+            }
+        }
+        PositioningSession(map, config).use { s ->
+            s.setPosition(1_000_000_000L, 20.0, 11.5, 1.0)
+            s.flush()
+            val p = s.estimate()!!
+            assertEquals(0, p.floor)
+            assertNull("a map without georeference has no latitude", p.latitudeDeg)
+        }
+    }
 
     /** A phone held flat, walking at 1.8 steps/s: vertical bounce plus sway, 50 Hz. */
     private fun walkAccel(n: Int, t0: Long = 1_000_000_000L): Pair<LongArray, FloatArray> {
@@ -214,7 +244,9 @@ class SessionTest {
         s.flush()
         assertTrue("${want.size} estimates", want.size > 100)
         assertEquals(want.size, got.size)
-        assertEquals(want, got)
+        // A log keeps the floor's ordinal; its name and the WGS84 position come from the map.
+        assertTrue(got.all { it.floorName == "office" })
+        assertEquals(want, got.map { it.copy(floorName = null) })
         s.close()
     }
 

@@ -8,6 +8,9 @@ import unittest
 import lodestone_ffi as lo
 
 MAP = open(os.environ["LODESTONE_TEST_MAP"], "rb").read()
+# Two floors of the office (ordinals 0 "Ground" and 1 "First"), georeferenced at 47.3769 N
+# 8.5417 E, north-up.
+VENUE = open(os.environ["LODESTONE_TEST_VENUE"], "rb").read()
 
 
 def walk(n, t0=1_000_000_000):
@@ -80,6 +83,29 @@ class SessionTest(unittest.TestCase):
         t1.join(); t2.join()
         self.assertEqual(s.stats().events_accepted, 3000)
         self.assertGreater(len(heard), 0)
+
+
+    def test_venue_positions_carry_floor_and_wgs84(self):
+        s = lo.PositioningSession(VENUE, config())
+        self.assertEqual([(f.ordinal, f.name) for f in s.floors()], [(0, "Ground"), (1, "First")])
+        self.assertEqual(s.venue_id(), "office")
+        s.set_position_on_floor(1_000_000_000, 1, 20.0, 11.5, 1.0)
+        s.flush()
+        p = s.estimate()
+        self.assertEqual((p.floor, p.floor_name, p.floor_probability), (1, "First", 1.0))
+        # x m east and y m north of the origin (WGS84 metres per degree at 47.3769°), to 1 mm.
+        self.assertAlmostEqual(p.latitude_deg, 47.3769 + p.y_m / 111_178.19, delta=1e-8)
+        self.assertAlmostEqual(p.longitude_deg, 8.5417 + p.x_m / 75_519.51, delta=1e-8)
+        self.assertAlmostEqual(p.x_m, 20.0, delta=1.0)
+        with self.assertRaises(lo.LodestoneError.InvalidInput):
+            s.set_position_on_floor(2_000_000_000, 7, 20.0, 11.5, 1.0)
+        # A GNSS fix at the entrance, floor unknown: both floors hold the place.
+        s.set_position_wgs84(3_000_000_000, p.latitude_deg, p.longitude_deg, 2.0, None)
+        s.flush()
+        q = s.estimate()
+        self.assertAlmostEqual(q.x_m, 20.0, delta=3.0)
+        self.assertIn(q.floor, (0, 1))
+        self.assertAlmostEqual(q.floor_probability, 0.5, delta=1e-9)
 
 
 if __name__ == "__main__":
