@@ -222,7 +222,8 @@ pub struct PositionEstimate {
     /// Walking heading, counter-clockwise from east; NaN-free: `None` when unknown.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heading_world_rad: Option<f64>,
-    /// Radius (m) that contains the true position with the confidence below.
+    /// Radius (m) around the position that holds the true position 68 % of the time (the
+    /// meaning of Android's `Location.getAccuracy`).
     pub accuracy_m: f64,
     /// Confidence in [0, 1].
     pub confidence: f64,

@@ -125,9 +125,13 @@ pub struct PhoneConfig {
     pub global_settle_confidence: f64,
     /// Particles within this distance of the densest cell make the estimate (m; 3).
     pub cluster_radius_m: f64,
+    /// The accuracy radius ([`crate::event::PositionEstimate::accuracy_m`], the radius holding
+    /// the truth 68 % of the time) over the cloud's RMS distance from the estimate (1.85,
+    /// `docs/experiments/accuracy-radius.md`).
+    pub accuracy_scale: f64,
     /// Global mode: the localizer declares a fix ([`crate::event::PositionEstimate::fixed`])
     /// once its estimates have held at least `fix_confidence` (0.5) of the cloud's weight in
-    /// their cluster, with an accuracy radius of at most `fix_accuracy_m` (m; 6), for
+    /// their cluster, with the cloud's RMS distance from them at most `fix_accuracy_m` (m; 6), for
     /// `fix_hold_s` (s; 0) without a break (`docs/experiments/declared-fix.md`). A fix, once
     /// declared, holds until the next start. A known start is a fix from the first estimate
     /// on.
@@ -188,6 +192,12 @@ pub const MAX_STEPS_PER_UPDATE: usize = 4;
 pub const DEFAULT_WIFI_CORRELATION: f64 = 0.13;
 
 impl PhoneConfig {
+    /// [`accuracy_scale`](Self::accuracy_scale) when usable (finite, 0.1 to 10), else 1.
+    pub fn accuracy_factor(&self) -> f64 {
+        let k = self.accuracy_scale;
+        if k.is_finite() && (0.1..=10.0).contains(&k) { k } else { 1.0 }
+    }
+
     /// The path prior's weight for a step that ends in a walkable-grid cell marked `level`
     /// ([`crate::field::walkable::WalkableGrid`]: 0 off the walkable cells, `OPEN` in the open
     /// space away from the surveys' paths, anything else near them), clamped to [1e-6, 1].
@@ -231,6 +241,7 @@ impl Default for PhoneConfig {
             injection_radius_m: 5.0,
             global_settle_confidence: 0.5,
             cluster_radius_m: 3.0,
+            accuracy_scale: 1.85,
             fix_confidence: 0.5,
             fix_accuracy_m: 6.0,
             fix_hold_s: 0.0,

@@ -1,7 +1,8 @@
 //! The estimate drawn from the cloud: the densest cluster (1.5 m grid, the best 3×3
 //! neighbourhood, the weighted mean of the particles within `cluster_radius_m` of it), not
-//! the mean of a multi-modal cloud; its accuracy radius is the whole cloud's RMS distance from
-//! that mean (at least 0.5 m) and its confidence the cluster's share of the weight.
+//! the mean of a multi-modal cloud; its spread is the whole cloud's RMS distance from that
+//! mean (at least 0.5 m; the localizer scales it into the 68 % accuracy radius) and its
+//! confidence the cluster's share of the weight.
 
 use super::Particle;
 use crate::geometry::Vec2;

@@ -303,7 +303,7 @@ impl PhoneLocalizer {
             self.stats.recoveries += 1;
             // (The cloud's own last estimate, not one carried by steps since.)
             let (c, s) = match self.base.map(|b| b.0).or(self.last) {
-                Some(e) => (Vec2::new(e.x_m, e.y_m), e.accuracy_m.max(2.0)),
+                Some(e) => (Vec2::new(e.x_m, e.y_m), (e.accuracy_m / self.cfg.accuracy_factor()).max(2.0)),
                 None => (pf.particles()[0].p, 3.0),
             };
             self.restart_at(t, c, s);
@@ -407,7 +407,7 @@ impl PhoneLocalizer {
             y_m: c.mean.y,
             floor: None,
             heading_world_rad: self.walking_heading(c.heading_bias),
-            accuracy_m: c.accuracy_m,
+            accuracy_m: c.accuracy_m * self.cfg.accuracy_factor(),
             confidence: c.confidence,
             fixed: false,
         };
@@ -422,7 +422,9 @@ impl PhoneLocalizer {
     fn declare_fix(&mut self, e: &mut PositionEstimate) {
         if !self.fixed {
             let cfg = &self.cfg;
-            if e.confidence >= cfg.fix_confidence && e.accuracy_m <= cfg.fix_accuracy_m {
+            if e.confidence >= cfg.fix_confidence
+                && e.accuracy_m <= cfg.fix_accuracy_m * cfg.accuracy_factor()
+            {
                 let since = *self.fix_since.get_or_insert(e.t_ns);
                 self.fixed = e.t_ns.saturating_sub(since) >= config::seconds_ns(cfg.fix_hold_s, 600.0);
             } else {

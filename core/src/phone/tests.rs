@@ -116,7 +116,8 @@ fn a_fix_is_declared_when_the_cloud_gathers_and_a_known_start_is_one() {
     assert!(global[first..].iter().all(|e| e.fixed), "a declared fix holds");
     let e = global[first];
     assert!(e.confidence >= PhoneConfig::default().fix_confidence);
-    assert!(e.accuracy_m <= PhoneConfig::default().fix_accuracy_m);
+    let d = PhoneConfig::default();
+    assert!(e.accuracy_m <= d.fix_accuracy_m * d.accuracy_factor());
     // A rule no cloud meets declares nothing.
     let never = PhoneConfig { global: true, fix_confidence: 1.1, ..PhoneConfig::default() };
     assert!(estimates(never, None).iter().all(|e| !e.fixed));
@@ -133,6 +134,8 @@ fn a_fix_needs_its_conditions_for_the_hold_time() {
         fix_confidence: 0.8,
         fix_accuracy_m: 4.0,
         fix_hold_s: 2.0,
+        // (Accuracy radii below are the cloud's spread.)
+        accuracy_scale: 1.0,
         ..PhoneConfig::default()
     };
     let mut loc = localizer(&m, cfg);
@@ -433,7 +436,7 @@ fn global_injection_searches_near_a_confident_estimate_only() {
 /// The estimate's accuracy radius is the weighted RMS distance of the whole cloud from the
 /// estimate (computed from moments in one pass; checked here against the direct sum).
 #[test]
-fn accuracy_radius_is_the_clouds_rms_distance_from_the_estimate() {
+fn accuracy_radius_is_the_scaled_rms_distance_of_the_cloud_from_the_estimate() {
     let m = maps(1);
     let mut loc = localizer(&m, PhoneConfig::default());
     loc.set_position(0, Vec2::new(20.0, 11.5), 2.0);
@@ -443,7 +446,8 @@ fn accuracy_radius_is_the_clouds_rms_distance_from_the_estimate() {
     let direct =
         libm::sqrt(ps.iter().map(|q| q.p.distance(c) * q.p.distance(c)).sum::<f64>() / ps.len() as f64);
     assert!(direct > 1.0, "a 2 m start spread: {direct}");
-    assert!((e.accuracy_m - direct).abs() < 1e-9, "{} vs {direct}", e.accuracy_m);
+    let k = PhoneConfig::default().accuracy_scale;
+    assert!((e.accuracy_m - k * direct).abs() < 1e-9, "{} vs {k} × {direct}", e.accuracy_m);
 }
 
 /// The motion pass's interleaved magnitude levels give the magnetic map's own look-up, bit
