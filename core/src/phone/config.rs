@@ -176,6 +176,10 @@ pub struct PhoneConfig {
     /// Exponent on a scan's floor evidence beyond its readings' correlation and time weight
     /// (1; [`super::venue`], `docs/experiments/floor-evidence.md`).
     pub floor_temper: f64,
+    /// Exponent on each floor's motion evidence (how well its walls, paths and magnetic map
+    /// fit the steps: the log of the weight each motion update keeps; 0.3; 0: off;
+    /// `docs/experiments/floor-evidence.md`).
+    pub floor_motion_temper: f64,
     /// A floor whose probability falls below this is no longer tracked (1e-3; at most 0.5;
     /// the likeliest floor always stays).
     pub floor_drop_probability: f64,
@@ -255,6 +259,7 @@ impl Default for PhoneConfig {
             throttled_gap_s: 10.0,
             wifi_lead_s: 1.0,
             floor_temper: 1.0,
+            floor_motion_temper: 0.3,
             floor_drop_probability: 1e-3,
         }
     }

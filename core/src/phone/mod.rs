@@ -57,6 +57,9 @@ use history::History;
 use motion::PedestrianMotion;
 use wifi::WifiModel;
 
+/// The motion evidence of an update in which every particle died (a log-likelihood).
+pub const DEAD_CLOUD_LOG_EVIDENCE: f64 = -7.0;
+
 /// One hypothesis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Particle {
@@ -111,6 +114,10 @@ pub struct PhoneLocalizer {
     fix_since: Option<TimeNs>,
     /// The stream of the start's and the Wi-Fi proposal's draws (the filter has its own).
     init_rng: FilterRng,
+    /// Log of the cloud's total weight after each motion update since the last
+    /// [`take_motion_evidence`](Self::take_motion_evidence), summed: how well the walk fits
+    /// this floor's walls, paths and magnetic map.
+    motion_evidence: f64,
 }
 
 impl PhoneLocalizer {
@@ -137,7 +144,14 @@ impl PhoneLocalizer {
             fixed: false,
             fix_since: None,
             init_rng: FilterRng::seed_from_u64(cfg.seed ^ 0x005E_ED0F_1A17),
+            motion_evidence: 0.0,
         }
+    }
+
+    /// The motion updates' evidence since the last call (log of the weight the updates kept,
+    /// summed; a cloud that died entirely counts [`DEAD_CLOUD_LOG_EVIDENCE`]), and resets it.
+    pub fn take_motion_evidence(&mut self) -> f64 {
+        core::mem::take(&mut self.motion_evidence)
     }
 
     pub fn stats(&self) -> PhoneStats {
@@ -290,15 +304,16 @@ impl PhoneLocalizer {
         for (t, pos) in moved.inner {
             self.history.push_inner(t, pos);
         }
-        self.settle(moved.t);
+        self.motion_evidence += self.settle(moved.t).unwrap_or(DEAD_CLOUD_LOG_EVIDENCE);
         self.record(moved.t);
         self.extract(moved.t)
     }
 
-    /// After a weight change: recover from total death, normalise, resample.
-    fn settle(&mut self, t: TimeNs) {
-        let Some(pf) = &mut self.pf else { return };
-        if pf.normalise().is_none() {
+    /// After a weight change: recover from total death, normalise, resample. Returns the log
+    /// of the total weight before normalising (`None` when every particle died).
+    fn settle(&mut self, t: TimeNs) -> Option<f64> {
+        let pf = self.pf.as_mut()?;
+        let Some(lse) = pf.normalise() else {
             // Every hypothesis died: start again around the last good estimate.
             self.stats.recoveries += 1;
             // (The cloud's own last estimate, not one carried by steps since.)
@@ -307,13 +322,14 @@ impl PhoneLocalizer {
                 None => (pf.particles()[0].p, 3.0),
             };
             self.restart_at(t, c, s);
-            return;
-        }
+            return None;
+        };
         if pf.resample_if_needed(false) {
             // Particle j now descends from particle ancestors[j]: its past positions are
             // that particle's.
             self.history.follow_lineage(pf.ancestors());
         }
+        Some(lse)
     }
 
     /// A Wi-Fi scan: its fresh readings of mapped BSSIDs weigh the cloud (or, in global mode

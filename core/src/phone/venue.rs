@@ -453,10 +453,20 @@ impl VenueLocalizer {
             self.weigh_floors(scan);
         }
         let mut out = Vec::with_capacity(self.tracks.len());
+        let several = self.tracks.iter().flatten().count() > 1;
+        let mut moved = false;
         for (i, tr) in self.tracks.iter_mut().enumerate() {
             if let Some(tr) = tr {
                 out.push((i, tr.loc.push(ev)));
+                let ev = tr.loc.take_motion_evidence();
+                if several && ev != 0.0 {
+                    tr.log_p += self.cfg.floor_motion_temper * ev;
+                    moved = true;
+                }
             }
+        }
+        if moved && self.cfg.floor_motion_temper != 0.0 {
+            self.normalise_floors();
         }
         let before = self.best;
         self.best = self.likeliest();
