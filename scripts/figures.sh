@@ -3,10 +3,14 @@
 # modes (seed 0), beside the peers' mean errors on the same waypoints. About 7 minutes on
 # 2 cores.
 #   bash scripts/figures.sh [ILC_DIR]        ILC_DIR defaults to $LODESTONE_ILC_DIR or ../shared/data/ilc
+#   bash scripts/figures.sh --venue [ILC_DIR]  the floor table instead: site1 as one venue, the
+#                                            floor unknown (about 2 minutes)
 # $LODESTONE is the binary (default: a release build); $FIGURES_DIR keeps the JSON results
 # (default: a temporary directory); results already there are reused.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+VENUE=0
+if [ "${1:-}" = "--venue" ]; then VENUE=1; shift; fi
 ILC="${1:-${LODESTONE_ILC_DIR:-../shared/data/ilc}}"
 if [ ! -d "$ILC/site1" ]; then
     echo "figures.sh: $ILC/site1 not found (the ILC 2.0 data: README, 'The command line on the public data')" >&2
@@ -19,6 +23,30 @@ fi
 OUT="${FIGURES_DIR:-$(mktemp -d)}"
 mkdir -p "$OUT"
 FLOORS="B1 F1 F2 F3 F4"
+if [ "$VENUE" = 1 ]; then
+    for mode in "vun:" "vthr:--wifi throttled"; do
+        name="${mode%%:*}"
+        json="$OUT/$name.json"
+        [ -s "$json" ] && continue
+        # shellcheck disable=SC2086
+        "$LODESTONE" eval-floor --venue "$ILC/site1" --floor unknown --method pf ${mode#*:} --json "$json.tmp" >/dev/null
+        mv "$json.tmp" "$json"
+    done
+    python3 - "$OUT" <<'PY'
+import json, statistics, sys
+out = sys.argv[1]
+runs = {m: json.load(open(f"{out}/{m}.json")) for m in ("vun", "vthr")}
+print("| floor | right floor, every scan | time to floor s | pf, floor unknown | right floor, throttled "
+      "| pf, throttled, floor unknown |")
+print("|---|---|---|---|---|---|")
+for i, name in enumerate([f["floor"].split("/")[-1] for f in runs["vun"]["per_floor"]] + ["pooled"]):
+    r = {m: (runs[m]["per_floor"][i] if name != "pooled" else runs[m]) for m in runs}
+    pct = lambda m: f"{100 * r[m]['floor_accuracy']:.1f} %"
+    print(f"| {name} | {pct('vun')} | {r['vun']['time_to_floor_s']:.1f} | {r['vun']['mean_m']:.2f} | "
+          f"{pct('vthr')} | {r['vthr']['mean_m']:.2f} |")
+PY
+    exit 0
+fi
 dirs=()
 for floor in $FLOORS; do dirs+=("$ILC/site1/$floor"); done
 # One multi-floor run per mode: its per_floor entries are the single-floor results.

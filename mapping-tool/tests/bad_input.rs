@@ -364,6 +364,32 @@ fn table(f: &Files) -> Vec<Row> {
         a
     });
 
+    // map build --venue, map venue
+    let empty_venue = f.path("empty-venue");
+    std::fs::create_dir_all(&empty_venue).unwrap();
+    let build_venue = |dir: &Path| os(&["map", "build", "--venue"], &[dir], &["--out"], &[&out_map]);
+    for (what, dir, cause) in [
+        ("missing folder", &missing_floor, "no such directory"),
+        ("a file as the folder", &log.to_path_buf(), "not a directory"),
+        ("a folder without floors", &empty_venue, "holds no floor directory"),
+    ] {
+        r.push(Row {
+            what: format!("map build --venue: {what}"),
+            args: build_venue(dir),
+            names: dir.display().to_string(),
+            cause,
+        });
+    }
+    let assemble = |map: &Path, out: &Path| {
+        let mut spec = OsString::from("0:Ground=");
+        spec.push(map.as_os_str());
+        let mut a = os(&["map", "venue", "--out"], &[out], &[], &[]);
+        a.push(spec);
+        a
+    };
+    rows_for(&mut r, f, "map venue FLOOR", bundle, Kind::Bundle, &|p| assemble(p, &out_map));
+    output_rows(&mut r, f, "map venue --out", &|p| assemble(bundle, p));
+
     // map plot
     rows_for(&mut r, f, "map plot BUNDLE", bundle, Kind::Bundle, &|p| {
         os(&["map", "plot"], &[p], &["--out"], &[&out_dir])
@@ -408,6 +434,20 @@ fn table(f: &Files) -> Vec<Row> {
         names: log.display().to_string(),
         cause: "not a directory",
     });
+    let eval_venue =
+        |dir: &Path| os(&["eval-floor", "--venue"], &[dir], &["--floor", "unknown", "--method", "pf"], &[]);
+    for (what, dir, cause) in [
+        ("missing folder", &missing_floor, "no such directory"),
+        ("a file as the folder", &log.to_path_buf(), "not a directory"),
+        ("a folder without floors", &empty_venue, "holds no floor directory"),
+    ] {
+        r.push(Row {
+            what: format!("eval-floor --venue: {what}"),
+            args: eval_venue(dir),
+            names: dir.display().to_string(),
+            cause,
+        });
+    }
     rows_for(&mut r, f, "eval-floor --config", cfg, Kind::Config, &|p| {
         eval_floor(floor, &os(&["--config"], &[p], &[], &[]))
     });

@@ -1,11 +1,12 @@
 //! The evaluation protocol on all five floors of the public data's site1 (B1, F1–F4), pooled as
-//! `eval-floor B1 F1 F2 F3 F4` pools them, against the peers' errors on the same waypoints
+//! `eval-floor B1 F1 F2 F3 F4` pools them and as one venue (`eval-floor --venue site1`), against the peers' errors on the same waypoints
 //! (`peers/site1-per-waypoint.csv`). Skipped, with a message, when the data is absent; with
 //! `LODESTONE_REQUIRE_ILC=1` a missing floor fails.
 
 use lodestone_core::phone::PhoneConfig;
 use lodestone_mapping::eval::{
-    FLOOR_EVAL_CONTRACT_FIELDS, FloorEvalOptions, Method, MultiFloorEval, Start, eval_floor, pool_floors,
+    FLOOR_EVAL_CONTRACT_FIELDS, FloorEvalOptions, FloorMode, Method, MultiFloorEval, Start, eval_floor,
+    eval_venue, pool_floors,
 };
 use lodestone_tests::ilc_site1_floors_or_skip;
 use std::collections::BTreeMap;
@@ -124,4 +125,66 @@ fn five_floors_from_an_unknown_start_declare_their_fixes() {
         assert!(t.errors_m.ends_with(&t.errors_after_fix_m), "{}", t.trace);
         assert!(t.time_to_fix_s.is_some() || t.errors_after_fix_m.is_empty(), "{}", t.trace);
     }
+}
+
+/// Share of the scored waypoints whose estimate's accuracy radius holds them.
+fn within_accuracy(r: &MultiFloorEval) -> f64 {
+    let (mut n, mut inside) = (0usize, 0usize);
+    for t in &r.pooled.per_trace {
+        for w in &t.waypoints[1..] {
+            let k = t.estimates.partition_point(|e| e.t_ns <= w.t_ns);
+            let Some(e) = k.checked_sub(1).map(|i| &t.estimates[i]) else { continue };
+            n += 1;
+            inside += ((e.x_m - w.x_m).hypot(e.y_m - w.y_m) <= e.accuracy_m) as usize;
+        }
+    }
+    inside as f64 / n as f64
+}
+
+/// site1's five floors as one venue, each walk's floor unknown (known start, every scan):
+/// the floor right at ≥ 99 % of the scored waypoints, settled right within a median of 5 s,
+/// the position within 0.2 m of the same run told the floor; the accuracy radius holds the
+/// truth about 68 % of the time. Measured at seed 0: 99.72 % right (B1 100, F1 99.3, F2 99.1,
+/// F3 100, F4 100), 117 of 117 walks settled, median 1.9 s; 2.384 m against 2.382 m told
+/// the floor; 67.7 % within the radius (docs/experiments/floor-evidence.md,
+/// docs/experiments/accuracy-radius.md).
+#[test]
+fn site1_as_one_venue_finds_each_walks_floor() {
+    let Some(floors) = ilc_site1_floors_or_skip("site1_as_one_venue_finds_each_walks_floor") else { return };
+    let site = floors[0].parent().unwrap().to_path_buf();
+    let opts = FloorEvalOptions {
+        floor_dir: site.clone(),
+        test_every: 5,
+        method: Method::Pf,
+        start: Start::Waypoint,
+        threads: 2,
+        config: PhoneConfig::default(),
+    };
+    let pb = indicatif::ProgressBar::hidden();
+    let run = |mode| {
+        let per_floor = eval_venue(&site, mode, &opts, &pb).unwrap().into_iter().map(|(r, _)| r).collect();
+        pool_floors(per_floor).unwrap()
+    };
+    let unknown = run(FloorMode::Unknown);
+    check_contract(&unknown);
+    let json = serde_json::to_value(&unknown).unwrap();
+    for key in ["floor_accuracy", "time_to_floor_s"] {
+        assert!(json.get(key).is_some(), "missing {key} in the venue result");
+    }
+    let f = unknown.pooled.floors.expect("a venue evaluation reports the floors");
+    assert!(f.floor_accuracy >= 0.99, "{:.2} % on the right floor", 100.0 * f.floor_accuracy);
+    let ttf = f.time_to_floor_s.unwrap();
+    assert!(ttf <= 5.0, "median time to the right floor {ttf:.1} s");
+    assert!(
+        f.walks_floor_settled >= 0.98,
+        "{:.1} % of the walks settled right",
+        100.0 * f.walks_floor_settled
+    );
+    let given = run(FloorMode::Given);
+    let g = given.pooled.floors.unwrap();
+    assert_eq!((g.floor_accuracy, g.walks_floor_settled), (1.0, 1.0), "a given floor is the floor");
+    let (mu, mg) = (unknown.pooled.summary.mean_m.unwrap(), given.pooled.summary.mean_m.unwrap());
+    assert!((mu - mg).abs() <= 0.2, "floor unknown {mu:.3} m, given {mg:.3} m");
+    let inside = within_accuracy(&given);
+    assert!((0.60..=0.76).contains(&inside), "{:.1} % within the accuracy radius", 100.0 * inside);
 }
