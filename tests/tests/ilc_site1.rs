@@ -67,11 +67,15 @@ fn check_contract(r: &MultiFloorEval) {
 
 /// Dead reckoning and the particle filter from the first waypoint, held to the bounds the
 /// project set itself: pdr at or below the dataset's P_cal on every floor and 4.0 m pooled;
-/// the filter below R_wifi on every floor, 2.7 m pooled, p90 5.5 m. Measured at seed 0: pdr
-/// pooled 3.76 m (B1 3.17, F1 3.91, F2 3.29, F3 4.18, F4 4.11); pf pooled 2.38 m, p90 4.69
-/// (B1 2.63, F1 2.57, F2 2.26, F3 2.49, F4 2.04). The peers on these waypoints: P_cal 4.53 m
-/// pooled (B1 3.72, F1 5.49, F2 4.26, F3 4.37, F4 4.76), R_wifi 3.17 m (3.24, 3.61, 2.55, 3.21,
-/// 3.12).
+/// the filter below R_wifi on every floor, 2.7 m pooled, p90 5.5 m, its accuracy radius
+/// holding the truth about 68 % of the time; with each walk's floor unknown, the floor right
+/// at ≥ 99 % of the scored waypoints, settled right within a median of 5 s, the position
+/// within 0.2 m of the run told the floor. Measured at seed 0: pdr pooled 3.76 m (B1 3.17,
+/// F1 3.91, F2 3.29, F3 4.18, F4 4.11); pf pooled 2.38 m, p90 4.69 (B1 2.63, F1 2.57, F2 2.26,
+/// F3 2.49, F4 2.04), 67.7 % within the radius; the floor unknown 99.72 % right, 117 of 117
+/// walks settled, median 1.9 s, 2.384 m (docs/experiments/floor-evidence.md,
+/// docs/experiments/accuracy-radius.md). The peers on these waypoints: P_cal 4.53 m pooled
+/// (B1 3.72, F1 5.49, F2 4.26, F3 4.37, F4 4.76), R_wifi 3.17 m (3.24, 3.61, 2.55, 3.21, 3.12).
 #[test]
 fn five_floors_beat_the_peers() {
     let Some(floors) = ilc_site1_floors_or_skip("five_floors_beat_the_peers") else { return };
@@ -84,7 +88,10 @@ fn five_floors_beat_the_peers() {
         let m = f.summary.mean_m.unwrap();
         assert!(m <= p_cal[&f.floor], "pdr on {}: {m:.2} m against P_cal {:.2} m", f.floor, p_cal[&f.floor]);
     }
-    let pf = five_floors(&floors, Method::Pf, Start::Waypoint);
+    // The filter runs site1 as one venue: told each walk's floor (the one-floor evaluation's
+    // figures to the digit), then with the floor unknown.
+    let site = floors[0].parent().unwrap().to_path_buf();
+    let pf = venue(&site, FloorMode::Given);
     check_contract(&pf);
     let (mean, p90) = (pf.pooled.summary.mean_m.unwrap(), pf.pooled.summary.p90_m.unwrap());
     assert!(mean <= 2.7 && p90 <= 5.5, "pf pooled {mean:.2} m, p90 {p90:.2} m");
@@ -94,6 +101,44 @@ fn five_floors_beat_the_peers() {
         // A known start is a fix from the start.
         assert_eq!(f.walks_fixed, 1.0, "{}", f.floor);
     }
+    let g = pf.pooled.floors.expect("a venue evaluation reports the floors");
+    assert_eq!((g.floor_accuracy, g.walks_floor_settled), (1.0, 1.0), "a given floor is the floor");
+    let inside = within_accuracy(&pf);
+    assert!((0.60..=0.76).contains(&inside), "{:.1} % within the accuracy radius", 100.0 * inside);
+
+    let unknown = venue(&site, FloorMode::Unknown);
+    check_contract(&unknown);
+    let json = serde_json::to_value(&unknown).unwrap();
+    for key in ["floor_accuracy", "time_to_floor_s"] {
+        assert!(json.get(key).is_some(), "missing {key} in the venue result");
+    }
+    let f = unknown.pooled.floors.expect("a venue evaluation reports the floors");
+    assert!(f.floor_accuracy >= 0.99, "{:.2} % on the right floor", 100.0 * f.floor_accuracy);
+    let ttf = f.time_to_floor_s.unwrap();
+    assert!(ttf <= 5.0, "median time to the right floor {ttf:.1} s");
+    assert!(
+        f.walks_floor_settled >= 0.98,
+        "{:.1} % of the walks settled right",
+        100.0 * f.walks_floor_settled
+    );
+    let mu = unknown.pooled.summary.mean_m.unwrap();
+    assert!((mu - mean).abs() <= 0.2, "floor unknown {mu:.3} m, given {mean:.3} m");
+}
+
+/// site1 as one venue under the protocol (seed 0, every scan, known start, two threads),
+/// pooled over its floors.
+fn venue(site: &std::path::Path, mode: FloorMode) -> MultiFloorEval {
+    let opts = FloorEvalOptions {
+        floor_dir: site.to_path_buf(),
+        test_every: 5,
+        method: Method::Pf,
+        start: Start::Waypoint,
+        threads: 2,
+        config: PhoneConfig::default(),
+    };
+    let pb = indicatif::ProgressBar::hidden();
+    let per_floor = eval_venue(site, mode, &opts, &pb).unwrap().into_iter().map(|(r, _)| r).collect();
+    pool_floors(per_floor).unwrap()
 }
 
 /// The global start: no position at the start, a fix declared by the localizer. Measured at
@@ -139,52 +184,4 @@ fn within_accuracy(r: &MultiFloorEval) -> f64 {
         }
     }
     inside as f64 / n as f64
-}
-
-/// site1's five floors as one venue, each walk's floor unknown (known start, every scan):
-/// the floor right at ≥ 99 % of the scored waypoints, settled right within a median of 5 s,
-/// the position within 0.2 m of the same run told the floor; the accuracy radius holds the
-/// truth about 68 % of the time. Measured at seed 0: 99.72 % right (B1 100, F1 99.3, F2 99.1,
-/// F3 100, F4 100), 117 of 117 walks settled, median 1.9 s; 2.384 m against 2.382 m told
-/// the floor; 67.7 % within the radius (docs/experiments/floor-evidence.md,
-/// docs/experiments/accuracy-radius.md).
-#[test]
-fn site1_as_one_venue_finds_each_walks_floor() {
-    let Some(floors) = ilc_site1_floors_or_skip("site1_as_one_venue_finds_each_walks_floor") else { return };
-    let site = floors[0].parent().unwrap().to_path_buf();
-    let opts = FloorEvalOptions {
-        floor_dir: site.clone(),
-        test_every: 5,
-        method: Method::Pf,
-        start: Start::Waypoint,
-        threads: 2,
-        config: PhoneConfig::default(),
-    };
-    let pb = indicatif::ProgressBar::hidden();
-    let run = |mode| {
-        let per_floor = eval_venue(&site, mode, &opts, &pb).unwrap().into_iter().map(|(r, _)| r).collect();
-        pool_floors(per_floor).unwrap()
-    };
-    let unknown = run(FloorMode::Unknown);
-    check_contract(&unknown);
-    let json = serde_json::to_value(&unknown).unwrap();
-    for key in ["floor_accuracy", "time_to_floor_s"] {
-        assert!(json.get(key).is_some(), "missing {key} in the venue result");
-    }
-    let f = unknown.pooled.floors.expect("a venue evaluation reports the floors");
-    assert!(f.floor_accuracy >= 0.99, "{:.2} % on the right floor", 100.0 * f.floor_accuracy);
-    let ttf = f.time_to_floor_s.unwrap();
-    assert!(ttf <= 5.0, "median time to the right floor {ttf:.1} s");
-    assert!(
-        f.walks_floor_settled >= 0.98,
-        "{:.1} % of the walks settled right",
-        100.0 * f.walks_floor_settled
-    );
-    let given = run(FloorMode::Given);
-    let g = given.pooled.floors.unwrap();
-    assert_eq!((g.floor_accuracy, g.walks_floor_settled), (1.0, 1.0), "a given floor is the floor");
-    let (mu, mg) = (unknown.pooled.summary.mean_m.unwrap(), given.pooled.summary.mean_m.unwrap());
-    assert!((mu - mg).abs() <= 0.2, "floor unknown {mu:.3} m, given {mg:.3} m");
-    let inside = within_accuracy(&given);
-    assert!((0.60..=0.76).contains(&inside), "{:.1} % within the accuracy radius", 100.0 * inside);
 }
