@@ -35,9 +35,15 @@ target/release/lodestone demo --out "$T/demo" >/dev/null
 cp "$T/demo/floorplan.geojson" "$C/geojson_plan/office.geojson"
 target/release/lodestone map build --floorplan "$T/demo/floorplan.geojson" --out "$C/map_bundle/office.lsmap" \
     "$T/demo/survey.mcap" >/dev/null
-# The same bundle's payload behind a valid checksum (first byte 1: see fuzzing::map_bundle).
-cargo run --release --locked -q -p lodestone-ffi --example bundle_payload -- "$C/map_bundle/office.lsmap" \
-    "$C/map_bundle/office.payload"
+# The same map as a two-floor georeferenced venue.
+target/release/lodestone map venue --out "$C/map_bundle/office-venue.lsmap" --origin 47.3769,8.5417 \
+    0:Ground="$C/map_bundle/office.lsmap" 1:First="$C/map_bundle/office.lsmap" >/dev/null
+# Each bundle's payload behind a valid checksum (first byte the format version: see
+# fuzzing::map_bundle).
+for b in office office-venue; do
+    cargo run --release --locked -q -p lodestone-ffi --example bundle_payload -- "$C/map_bundle/$b.lsmap" \
+        "$C/map_bundle/$b.payload"
+done
 head -c 4096 /dev/urandom >"$C/sdk_push/random" 2>/dev/null || true
 
 # AddressSanitizer keeps freed memory in a quarantine (256 MB by default), which alone would
