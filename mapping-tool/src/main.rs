@@ -649,6 +649,30 @@ fn phone_config(
     Ok(cfg)
 }
 
+/// `LAT,LON` in degrees on the globe.
+fn lat_lon(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s.split_once(',').ok_or("expected LAT,LON (degrees)")?;
+    let (lat, lon): (f64, f64) = (
+        a.trim().parse().map_err(|_| "latitude: not a number")?,
+        b.trim().parse().map_err(|_| "longitude: not a number")?,
+    );
+    if !(-90.0..=90.0).contains(&lat) || !(-180.0..=180.0).contains(&lon) {
+        return Err(format!("{lat}, {lon}: not a latitude and longitude in degrees"));
+    }
+    Ok((lat, lon))
+}
+
+/// `ORDINAL:NAME=MAP.lsmap`.
+fn floor_spec(s: &str) -> Result<(i32, String, PathBuf), String> {
+    let (head, path) = s.split_once('=').ok_or("expected ORDINAL:NAME=MAP.lsmap")?;
+    let (ord, name) = head.split_once(':').ok_or("expected ORDINAL:NAME=MAP.lsmap")?;
+    let ord: i32 = ord.trim().parse().map_err(|_| format!("{ord}: the ordinal is not an integer"))?;
+    if name.trim().is_empty() || path.is_empty() {
+        return Err("expected ORDINAL:NAME=MAP.lsmap with a name and a file".into());
+    }
+    Ok((ord, name.trim().to_string(), PathBuf::from(path)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -690,28 +714,4 @@ mod tests {
         let e = anyhow::anyhow!("disk full").context("writing x.mcap");
         assert_eq!(render(&e), "writing x.mcap: disk full");
     }
-}
-
-/// `LAT,LON` in degrees on the globe.
-fn lat_lon(s: &str) -> Result<(f64, f64), String> {
-    let (a, b) = s.split_once(',').ok_or("expected LAT,LON (degrees)")?;
-    let (lat, lon): (f64, f64) = (
-        a.trim().parse().map_err(|_| "latitude: not a number")?,
-        b.trim().parse().map_err(|_| "longitude: not a number")?,
-    );
-    if !(-90.0..=90.0).contains(&lat) || !(-180.0..=180.0).contains(&lon) {
-        return Err(format!("{lat}, {lon}: not a latitude and longitude in degrees"));
-    }
-    Ok((lat, lon))
-}
-
-/// `ORDINAL:NAME=MAP.lsmap`.
-fn floor_spec(s: &str) -> Result<(i32, String, PathBuf), String> {
-    let (head, path) = s.split_once('=').ok_or("expected ORDINAL:NAME=MAP.lsmap")?;
-    let (ord, name) = head.split_once(':').ok_or("expected ORDINAL:NAME=MAP.lsmap")?;
-    let ord: i32 = ord.trim().parse().map_err(|_| format!("{ord}: the ordinal is not an integer"))?;
-    if name.trim().is_empty() || path.is_empty() {
-        return Err("expected ORDINAL:NAME=MAP.lsmap with a name and a file".into());
-    }
-    Ok((ord, name.trim().to_string(), PathBuf::from(path)))
 }
