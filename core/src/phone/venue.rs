@@ -66,7 +66,7 @@ fn plan_lattice(maps: &PhoneMaps) -> Vec<Vec2> {
     let area = (b.width() * b.height()).max(1.0);
     let mut cell = libm::sqrt(area / LATTICE_POINTS as f64).max(1.0);
     loop {
-        let (nx, ny) = ((b.width() / cell).ceil() as usize, (b.height() / cell).ceil() as usize);
+        let (nx, ny) = (libm::ceil(b.width() / cell) as usize, libm::ceil(b.height() / cell) as usize);
         let pts: Vec<Vec2> = (0..ny)
             .flat_map(|j| (0..nx).map(move |i| (i, j)))
             .map(|(i, j)| Vec2::new(b.min.x + (i as f64 + 0.5) * cell, b.min.y + (j as f64 + 0.5) * cell))
