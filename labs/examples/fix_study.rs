@@ -7,25 +7,10 @@
 //! Rows `floor,trace,kind,t_s,x_m,y_m,accuracy_m,confidence,fixed`: kind `E` an estimate, `W` a
 //! waypoint (accuracy, confidence and fixed empty); `t_s` from the walk's first sample.
 //! Settings as `NAME=VALUE` of `PhoneConfig` after the floors (JSON values).
-use lodestone_core::phone::PhoneConfig;
 use lodestone_mapping::eval::{FloorEvalOptions, Method, Start, eval_floor};
-use std::path::PathBuf;
 
 fn main() -> anyhow::Result<()> {
-    let mut floors = Vec::new();
-    let mut cfg = PhoneConfig {
-        seed: std::env::var("SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(0),
-        ..PhoneConfig::default()
-    };
-    for a in std::env::args().skip(1) {
-        if let Some((k, v)) = a.split_once('=') {
-            let mut json = serde_json::to_value(cfg)?;
-            json[k] = serde_json::from_str(v)?;
-            cfg = serde_json::from_value(json)?;
-        } else {
-            floors.push(PathBuf::from(a));
-        }
-    }
+    let (floors, cfg) = lodestone_labs::study_args()?;
     println!("floor,trace,kind,t_s,x_m,y_m,accuracy_m,confidence,fixed");
     for floor_dir in floors {
         let opts = FloorEvalOptions {

@@ -8,25 +8,11 @@
 //! estimate (its floor's ordinal and probability), `W` a scored waypoint (the estimate's floor
 //! there, its position error and accuracy radius); `floor` is the walk's floor, `t_s` from the walk's first sample.
 //! Settings as `NAME=VALUE` of `PhoneConfig` after the folder (JSON values).
-use lodestone_core::phone::PhoneConfig;
 use lodestone_mapping::eval::{FloorEvalOptions, FloorMode, Method, Start, eval_venue};
-use std::path::PathBuf;
 
 fn main() -> anyhow::Result<()> {
-    let mut dir = None;
-    let mut cfg = PhoneConfig {
-        seed: std::env::var("SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(0),
-        ..PhoneConfig::default()
-    };
-    for a in std::env::args().skip(1) {
-        if let Some((k, v)) = a.split_once('=') {
-            let mut json = serde_json::to_value(cfg)?;
-            json[k] = serde_json::from_str(v)?;
-            cfg = serde_json::from_value(json)?;
-        } else {
-            dir = Some(PathBuf::from(a));
-        }
-    }
+    let (paths, cfg) = lodestone_labs::study_args()?;
+    let dir = paths.into_iter().next();
     let Some(dir) = dir else { anyhow::bail!("usage: floor_study VENUE_DIR [NAME=VALUE]...") };
     let start =
         if std::env::var("START").is_ok_and(|s| s == "unknown") { Start::Unknown } else { Start::Waypoint };

@@ -13,6 +13,26 @@ use lodestone_core::phone::replay::replay;
 use lodestone_core::phone::{PhoneConfig, PhoneMaps, PhoneStats};
 use std::sync::Arc;
 
+/// A study's command line: paths, and `NAME=VALUE` settings of [`PhoneConfig`] (JSON values)
+/// on top of the defaults with the seed `$SEED` (0 without it).
+pub fn study_args() -> anyhow::Result<(Vec<std::path::PathBuf>, PhoneConfig)> {
+    let mut paths = Vec::new();
+    let mut cfg = PhoneConfig {
+        seed: std::env::var("SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(0),
+        ..PhoneConfig::default()
+    };
+    for a in std::env::args().skip(1) {
+        if let Some((k, v)) = a.split_once('=') {
+            let mut json = serde_json::to_value(cfg)?;
+            json[k] = serde_json::from_str(v)?;
+            cfg = serde_json::from_value(json)?;
+        } else {
+            paths.push(std::path::PathBuf::from(a));
+        }
+    }
+    Ok((paths, cfg))
+}
+
 /// The particle filter over one walk: started at `start` (tracking) or globally.
 pub fn run_pf(
     events: &[SensorEvent],

@@ -245,9 +245,10 @@ enum MapCmd {
         #[arg(long)]
         map_version: Option<u64>,
         /// Where every floor frame's origin lies, as LAT,LON (degrees, WGS84): the floors
-        /// share one frame, its +y axis `--bearing-deg` clockwise from north.
+        /// share one frame.
         #[arg(long, value_parser = lat_lon)]
         origin: Option<(f64, f64)>,
+        /// With `--origin`: the frame's +y axis, degrees clockwise from north.
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, requires = "origin")]
         bearing_deg: f64,
         /// The floors, each ORDINAL:NAME=MAP.lsmap (0 the ground floor, negative below).

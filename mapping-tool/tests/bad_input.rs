@@ -368,18 +368,22 @@ fn table(f: &Files) -> Vec<Row> {
     let empty_venue = f.path("empty-venue");
     std::fs::create_dir_all(&empty_venue).unwrap();
     let build_venue = |dir: &Path| os(&["map", "build", "--venue"], &[dir], &["--out"], &[&out_map]);
-    for (what, dir, cause) in [
-        ("missing folder", &missing_floor, "no such directory"),
-        ("a file as the folder", &log.to_path_buf(), "not a directory"),
-        ("a folder without floors", &empty_venue, "holds no floor directory"),
-    ] {
-        r.push(Row {
-            what: format!("map build --venue: {what}"),
-            args: build_venue(dir),
-            names: dir.display().to_string(),
-            cause,
-        });
-    }
+    let venue_folders = [
+        ("missing folder", missing_floor.clone(), "no such directory"),
+        ("a file as the folder", log.to_path_buf(), "not a directory"),
+        ("a folder without floors", empty_venue.clone(), "holds no floor directory"),
+    ];
+    let folder_rows = |r: &mut Vec<Row>, what: &str, make: &dyn Fn(&Path) -> Vec<OsString>| {
+        for (label, dir, cause) in &venue_folders {
+            r.push(Row {
+                what: format!("{what}: {label}"),
+                args: make(dir),
+                names: dir.display().to_string(),
+                cause,
+            });
+        }
+    };
+    folder_rows(&mut r, "map build --venue", &build_venue);
     let assemble = |map: &Path, out: &Path| {
         let mut spec = OsString::from("0:Ground=");
         spec.push(map.as_os_str());
@@ -436,18 +440,7 @@ fn table(f: &Files) -> Vec<Row> {
     });
     let eval_venue =
         |dir: &Path| os(&["eval-floor", "--venue"], &[dir], &["--floor", "unknown", "--method", "pf"], &[]);
-    for (what, dir, cause) in [
-        ("missing folder", &missing_floor, "no such directory"),
-        ("a file as the folder", &log.to_path_buf(), "not a directory"),
-        ("a folder without floors", &empty_venue, "holds no floor directory"),
-    ] {
-        r.push(Row {
-            what: format!("eval-floor --venue: {what}"),
-            args: eval_venue(dir),
-            names: dir.display().to_string(),
-            cause,
-        });
-    }
+    folder_rows(&mut r, "eval-floor --venue", &eval_venue);
     rows_for(&mut r, f, "eval-floor --config", cfg, Kind::Config, &|p| {
         eval_floor(floor, &os(&["--config"], &[p], &[], &[]))
     });

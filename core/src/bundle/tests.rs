@@ -4,8 +4,9 @@ use crate::field::wifi::{CoarseGrids, FieldHead};
 use crate::geometry::{Polygon, Vec2, WallKind};
 use alloc::vec;
 
-fn plan() -> FloorPlan {
-    let sq = |x0: f64, y0: f64, s: f64| Polygon {
+/// The square of side `s` (m) with its south-west corner at (x0, y0).
+pub(crate) fn square(x0: f64, y0: f64, s: f64) -> Polygon {
+    Polygon {
         exterior: vec![
             Vec2::new(x0, y0),
             Vec2::new(x0 + s, y0),
@@ -13,7 +14,11 @@ fn plan() -> FloorPlan {
             Vec2::new(x0, y0 + s),
         ],
         holes: vec![],
-    };
+    }
+}
+
+fn plan() -> FloorPlan {
+    let sq = square;
     FloorPlan::new(
         "test/F1".into(),
         vec![sq(0.0, 0.0, 20.0)],

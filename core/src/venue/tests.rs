@@ -1,4 +1,5 @@
 use super::*;
+use crate::bundle::tests::square;
 use crate::bundle::{BundleError, MapBundle};
 use alloc::string::ToString;
 use alloc::vec;
@@ -9,18 +10,6 @@ fn floor(ordinal: i32, name: &str, georeference: Option<Georeference>) -> VenueF
     VenueFloor {
         info: FloorInfo { ordinal, name: name.into(), elevation_m: Some(4.5 * ordinal as f64), georeference },
         map,
-    }
-}
-
-fn square(x0: f64, y0: f64, s: f64) -> Polygon {
-    Polygon {
-        exterior: vec![
-            Vec2::new(x0, y0),
-            Vec2::new(x0 + s, y0),
-            Vec2::new(x0 + s, y0 + s),
-            Vec2::new(x0, y0 + s),
-        ],
-        holes: vec![],
     }
 }
 
