@@ -634,7 +634,8 @@ impl PositioningSession {
         self.core.push_one(rotation_vector(t_ns, x, y, z, w))
     }
 
-    /// Barometer sample (hPa), `TYPE_PRESSURE`.
+    /// Barometer sample (hPa), `TYPE_PRESSURE`: on a venue with connectors, the height change
+    /// through stairs, escalators and lifts decides the floor (relative pressure only).
     pub fn push_pressure(&self, t_ns: i64, hpa: f32) -> Result<(), LodestoneError> {
         self.core.push_one(SensorEvent::Pressure(PressureSample { t_ns, hpa }))
     }

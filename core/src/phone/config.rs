@@ -180,6 +180,14 @@ pub struct PhoneConfig {
     /// fit the steps: the log of the weight each motion update keeps; 0.3; 0: off;
     /// `docs/experiments/floor-evidence.md`).
     pub floor_motion_temper: f64,
+    /// Entering a connector opens each floor it joins at this probability against the floor
+    /// the walker is on (0.05).
+    pub floor_change_probability: f64,
+    /// Error of the barometer's height change over a transit (m; 1.0): sensor noise and the
+    /// drift of the weather over a minute.
+    pub baro_sigma_m: f64,
+    /// Height of a storey for floors whose elevation the venue does not give (m; 4.0).
+    pub storey_height_m: f64,
     /// A floor whose probability falls below this is no longer tracked (1e-3; at most 0.5;
     /// the likeliest floor always stays).
     pub floor_drop_probability: f64,
@@ -260,6 +268,9 @@ impl Default for PhoneConfig {
             wifi_lead_s: 1.0,
             floor_temper: 1.0,
             floor_motion_temper: 0.3,
+            floor_change_probability: 0.05,
+            baro_sigma_m: 1.0,
+            storey_height_m: 4.0,
             floor_drop_probability: 1e-3,
         }
     }

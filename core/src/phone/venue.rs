@@ -16,6 +16,15 @@
 //! since the previous scan, as the tracking likelihood is, and by
 //! [`PhoneConfig::floor_temper`].
 //!
+//! **Floor changes** go through the venue's connectors: when the likeliest floor's estimate
+//! enters a connector's footprint, the floors it joins open (a cloud each, where the
+//! connector stands there, at [`PhoneConfig::floor_change_probability`]) and stay in question
+//! until the walker leaves it; meanwhile the barometer, when there is one, weighs each floor
+//! by the height change since the connector was entered (the smoothed pressure's change ×
+//! [`METRES_PER_HPA`]; relative over the transit, so the weather's drift and the phone's
+//! offset cancel) against the floors' elevation differences, with
+//! [`PhoneConfig::baro_sigma_m`].
+//!
 //! A single-floor venue runs one cloud and computes no floor evidence: it is the
 //! [`PhoneLocalizer`] with estimates tagged with the floor.
 
@@ -151,7 +160,25 @@ struct Track {
     loc: PhoneLocalizer,
     /// Log-probability of the floor, normalised over the tracks.
     log_p: f64,
+    /// The barometer's current term in `log_p` (replaced, not added, at each pressure
+    /// sample: successive samples measure one height change).
+    baro_ll: f64,
 }
+
+/// A walk through a connector: where it was entered, and the pressure there.
+#[derive(Debug, Clone, Copy)]
+struct Transit {
+    connector: usize,
+    /// The floor (index) it was entered from.
+    from: usize,
+    /// The smoothed pressure when it was entered (hPa), once one was measured.
+    p_ref_hpa: Option<f64>,
+}
+
+/// Height change per hPa near sea level (m): dz = −dp / (ρ g), ρ = 1.2 kg/m³.
+pub const METRES_PER_HPA: f64 = 8.5;
+/// Time constant of the pressure's smoothing (s).
+const PRESSURE_TAU_S: f64 = 1.0;
 
 /// The venue localizer.
 #[derive(Debug)]
@@ -168,6 +195,9 @@ pub struct VenueLocalizer {
     best: Option<usize>,
     last: Option<PositionEstimate>,
     rho: f64,
+    /// The pressure, smoothed (hPa), and its time.
+    pressure: Option<(TimeNs, f64)>,
+    transit: Option<Transit>,
 }
 
 /// log t_ν(r; 0, var) with its normalising constant.
@@ -239,6 +269,13 @@ pub fn floor_scan_loglik(
     log_mean_exp(&per_point)
 }
 
+/// The mean of a polygon's exterior vertices (m).
+fn polygon_centre(p: &crate::geometry::Polygon) -> Vec2 {
+    let n = p.exterior.len().max(1) as f64;
+    let (sx, sy) = p.exterior.iter().fold((0.0, 0.0), |(x, y), q| (x + q.x, y + q.y));
+    Vec2::new(sx / n, sy / n)
+}
+
 /// Up to `n` particles' positions, drawn systematically by weight (a fixed offset: no draw).
 fn weighted_points(particles: &[Particle], weights: &[f64], n: usize) -> Vec<Vec2> {
     if particles.is_empty() {
@@ -277,6 +314,8 @@ impl VenueLocalizer {
             best: None,
             last: None,
             rho,
+            pressure: None,
+            transit: None,
         };
         // Every floor from the start: before a known start the trackers only warm up their
         // orientation and gait on the samples; a global start draws on each floor.
@@ -290,7 +329,7 @@ impl VenueLocalizer {
         for &i in floors {
             let f = &self.venue.floors[i];
             let loc = PhoneLocalizer::new(Arc::clone(&f.maps), self.cfg, &f.model);
-            self.tracks[i] = Some(Track { loc, log_p });
+            self.tracks[i] = Some(Track { loc, log_p, baro_ll: 0.0 });
         }
         self.best = floors.first().copied();
     }
@@ -346,8 +385,11 @@ impl VenueLocalizer {
         let closed: Vec<usize> = at.iter().map(|a| a.0).filter(|&i| self.tracks[i].is_none()).collect();
         for i in closed {
             let f = &self.venue.floors[i];
-            self.tracks[i] =
-                Some(Track { loc: PhoneLocalizer::new(Arc::clone(&f.maps), self.cfg, &f.model), log_p: 0.0 });
+            self.tracks[i] = Some(Track {
+                loc: PhoneLocalizer::new(Arc::clone(&f.maps), self.cfg, &f.model),
+                log_p: 0.0,
+                baro_ll: 0.0,
+            });
         }
         // Each floor as likely as its path prior makes the start: people walk where the
         // surveys walked.
@@ -361,6 +403,7 @@ impl VenueLocalizer {
         }
         self.normalise_floors();
         self.best = self.likeliest();
+        self.transit = None;
         self.last = None;
         self.last = self.best_estimate(t_ns);
     }
@@ -442,6 +485,7 @@ impl VenueLocalizer {
     /// Feeds one event to every floor in question; returns the likeliest floor's new estimate
     /// (or its last one when the likeliest floor changed).
     pub fn push(&mut self, ev: &SensorEvent) -> Option<PositionEstimate> {
+        let before = self.best;
         if ev.validate().is_ok()
             && matches!(ev, SensorEvent::Accel(_) | SensorEvent::Gyro(_) | SensorEvent::Mag(_))
         {
@@ -451,6 +495,11 @@ impl VenueLocalizer {
             && ev.validate().is_ok()
         {
             self.weigh_floors(scan);
+        }
+        if let SensorEvent::Pressure(p) = ev
+            && ev.validate().is_ok()
+        {
+            self.pressure_sample(p.t_ns, p.hpa as f64);
         }
         let mut out = Vec::with_capacity(self.tracks.len());
         let several = self.tracks.iter().flatten().count() > 1;
@@ -468,19 +517,127 @@ impl VenueLocalizer {
         if moved && self.cfg.floor_motion_temper != 0.0 {
             self.normalise_floors();
         }
-        let before = self.best;
+        let b0 = self.likeliest()?;
+        let e0 = out.into_iter().find(|(i, _)| *i == b0).and_then(|(_, e)| e);
+        if let Some(l) = e0.or_else(|| self.tracks[b0].as_ref()?.loc.estimate()) {
+            self.follow_connectors(b0, l);
+        }
         self.best = self.likeliest();
         let b = self.best?;
-        let e = out.into_iter().find(|(i, _)| *i == b).and_then(|(_, e)| e);
-        let e = match e {
-            Some(e) => Some(self.tag(b, e)),
-            None if before != self.best => self.best_estimate(ev.t_ns()),
-            None => None,
+        let e = match e0 {
+            Some(e) if b == b0 => Some(self.tag(b, e)),
+            _ if before != self.best => self.best_estimate(ev.t_ns()),
+            _ => None,
         };
         if e.is_some() {
             self.last = e;
         }
         e
+    }
+
+    /// The connector (index) whose footprint on floor `floor` holds `p`, if any.
+    fn connector_at(&self, floor: usize, p: Vec2) -> Option<usize> {
+        let ordinal = self.venue.floors[floor].info.ordinal;
+        self.venue.connectors.iter().position(|c| c.on(ordinal).is_some_and(|poly| poly.contains(p)))
+    }
+
+    /// After the likeliest floor `b`'s estimate `e`: entering a connector opens the floors it
+    /// joins (a tracker each, started where the connector stands there, at
+    /// [`PhoneConfig::floor_change_probability`]); leaving it ends the transit.
+    fn follow_connectors(&mut self, b: usize, e: PositionEstimate) {
+        if self.venue.connectors.is_empty() {
+            return;
+        }
+        let p = Vec2::new(e.x_m, e.y_m);
+        let here = self.connector_at(b, p);
+        match (here, self.transit) {
+            (Some(c), None) => {
+                self.transit = Some(Transit { connector: c, from: b, p_ref_hpa: self.pressure.map(|x| x.1) });
+                let conn = &self.venue.connectors[c];
+                let lp_b = self.tracks[b].as_ref().map_or(0.0, |t| t.log_p);
+                let open: Vec<(usize, Vec2)> = conn
+                    .footprints
+                    .iter()
+                    .filter_map(|fp| {
+                        let i = self.venue.floor_index(fp.ordinal)?;
+                        if self.tracks[i].is_some() {
+                            return None;
+                        }
+                        // Where the walker would be there: the same place, else the middle of
+                        // the connector's footprint.
+                        let q = self
+                            .venue
+                            .transfer(b, i, p)
+                            .filter(|q| fp.polygon.contains(*q))
+                            .unwrap_or_else(|| polygon_centre(&fp.polygon));
+                        Some((i, q))
+                    })
+                    .collect();
+                let prior = libm::log(self.cfg.floor_change_probability.clamp(1e-6, 0.5));
+                for (i, q) in open {
+                    let f = &self.venue.floors[i];
+                    let mut loc = PhoneLocalizer::new(Arc::clone(&f.maps), self.cfg, &f.model);
+                    loc.set_position(e.t_ns, q, e.accuracy_m.max(1.0));
+                    self.tracks[i] = Some(Track { loc, log_p: lp_b + prior, baro_ll: 0.0 });
+                }
+                self.normalise_floors();
+            }
+            (None, Some(_)) if self.leaving(b, p) => {
+                // The barometer's terms stay in the floors' weights: the height it measured
+                // is the floor's.
+                self.tracks.iter_mut().flatten().for_each(|t| t.baro_ll = 0.0);
+                self.transit = None;
+                self.normalise_floors();
+            }
+            _ => {}
+        }
+    }
+
+    /// Whether the walker at `p` on floor `b` has left the transit's connector (by more
+    /// than its cluster radius, so that a cloud at the footprint's edge does not flicker).
+    fn leaving(&self, b: usize, p: Vec2) -> bool {
+        let Some(t) = self.transit else { return false };
+        let ordinal = self.venue.floors[b].info.ordinal;
+        let Some(poly) = self.venue.connectors[t.connector].on(ordinal) else { return true };
+        let r = self.cfg.cluster_radius_m;
+        !poly.contains(p) && poly.edges().all(|s| s.distance_to(p) > r)
+    }
+
+    /// A barometer sample: smoothed, and during a transit the floors weighed by the height
+    /// change since the connector was entered against their elevations.
+    fn pressure_sample(&mut self, t: TimeNs, hpa: f64) {
+        let smoothed = match self.pressure {
+            Some((t0, p0)) if t > t0 => {
+                let a = 1.0 - libm::exp(-((t - t0) as f64 * 1e-9) / PRESSURE_TAU_S);
+                p0 + a * (hpa - p0)
+            }
+            Some((_, p0)) => p0,
+            None => hpa,
+        };
+        self.pressure = Some((t, smoothed));
+        let Some(tr) = &mut self.transit else { return };
+        let p_ref = *tr.p_ref_hpa.get_or_insert(smoothed);
+        let from = tr.from;
+        let rise_m = (p_ref - smoothed) * METRES_PER_HPA;
+        let sigma = self.cfg.baro_sigma_m.max(0.05);
+        let z_from = self.elevation(from);
+        for i in 0..self.tracks.len() {
+            let z = self.elevation(i);
+            if let Some(t) = &mut self.tracks[i] {
+                let r = (rise_m - (z - z_from)) / sigma;
+                let ll = -0.5 * r * r;
+                t.log_p += ll - t.baro_ll;
+                t.baro_ll = ll;
+            }
+        }
+        self.normalise_floors();
+    }
+
+    /// Floor `i`'s elevation (m): the venue's, else its ordinal times
+    /// [`PhoneConfig::storey_height_m`].
+    fn elevation(&self, i: usize) -> f64 {
+        let info = &self.venue.floors[i].info;
+        info.elevation_m.unwrap_or(info.ordinal as f64 * self.cfg.storey_height_m)
     }
 
     /// A scan's floor evidence on every floor in question; drops the floors it rules out.
@@ -543,11 +700,21 @@ impl VenueLocalizer {
         }
         let lse = m + libm::log(lps.iter().map(|l| libm::exp(l - m)).sum::<f64>());
         let drop = libm::log(self.cfg.floor_drop_probability.clamp(0.0, 0.5));
-        for t in self.tracks.iter_mut() {
+        // The floors of a connector being walked stay in question until it is left.
+        let joined: Vec<usize> = self
+            .transit
+            .map(|t| {
+                self.venue.connectors[t.connector]
+                    .ordinals()
+                    .filter_map(|o| self.venue.floor_index(o))
+                    .collect()
+            })
+            .unwrap_or_default();
+        for (i, t) in self.tracks.iter_mut().enumerate() {
             if let Some(tr) = t {
                 tr.log_p -= lse;
                 // (The likeliest floor, at log-probability 0 before normalising, stays.)
-                if tr.log_p < drop && tr.log_p + lse < m {
+                if tr.log_p < drop && tr.log_p + lse < m && !joined.contains(&i) {
                     *t = None;
                 }
             }
@@ -557,5 +724,113 @@ impl VenueLocalizer {
         let m = lps.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let lse = m + libm::log(lps.iter().map(|l| libm::exp(l - m)).sum::<f64>());
         self.tracks.iter_mut().flatten().for_each(|t| t.log_p -= lse);
+    }
+}
+
+#[cfg(all(test, feature = "sim"))]
+mod tests {
+    use super::*;
+    use crate::event::PressureSample;
+    use crate::venue::{ConnectorKind, Footprint};
+
+    /// Two floors of the office (no signal maps), 3.5 m apart, stairs of 4 m × 4 m around
+    /// (20, 11.5) when `stairs`.
+    fn two_floors(stairs: bool) -> Arc<VenueMaps> {
+        let maps =
+            Arc::new(PhoneMaps::new(crate::sim::office::office_plan(), Default::default(), None, None));
+        let floor = |ordinal: i32| {
+            let info = FloorInfo {
+                ordinal,
+                name: alloc::format!("F{ordinal}"),
+                elevation_m: Some(3.5 * ordinal as f64),
+                georeference: None,
+            };
+            (info, Arc::clone(&maps), StepModel::DEFAULT)
+        };
+        let square = crate::geometry::Polygon {
+            exterior: alloc::vec![
+                Vec2::new(18.0, 9.5),
+                Vec2::new(22.0, 9.5),
+                Vec2::new(22.0, 13.5),
+                Vec2::new(18.0, 13.5)
+            ],
+            holes: Vec::new(),
+        };
+        let connectors = if stairs {
+            alloc::vec![Connector {
+                id: "stairs".into(),
+                kind: ConnectorKind::Stairs,
+                footprints: alloc::vec![
+                    Footprint { ordinal: 0, polygon: square.clone() },
+                    Footprint { ordinal: 1, polygon: square },
+                ],
+            }]
+        } else {
+            Vec::new()
+        };
+        Arc::new(VenueMaps::new("office".into(), 1, alloc::vec![floor(0), floor(1)], connectors))
+    }
+
+    /// Standing at (x, y) on the ground floor, 10 Hz pressure: `hpa(t_s)` for 30 s. The
+    /// likeliest floor's ordinal after each second.
+    fn ride(venue: Arc<VenueMaps>, x: f64, hpa: impl Fn(f64) -> f64) -> Vec<Option<i32>> {
+        ride_on(venue, x, hpa).0
+    }
+
+    fn ride_on(
+        venue: Arc<VenueMaps>,
+        x: f64,
+        hpa: impl Fn(f64) -> f64,
+    ) -> (Vec<Option<i32>>, VenueLocalizer) {
+        let mut loc = VenueLocalizer::new(Arc::clone(&venue), PhoneConfig::default());
+        loc.set_position(0, 0, Vec2::new(x, 11.5), 0.3, true);
+        let mut floors = Vec::new();
+        for k in 1..=300 {
+            let t = k as i64 * 100_000_000;
+            loc.push(&SensorEvent::Pressure(PressureSample { t_ns: t, hpa: hpa(k as f64 * 0.1) as f32 }));
+            if k % 10 == 0 {
+                floors.push(loc.floor().map(|i| venue.floors[i].info.ordinal));
+            }
+        }
+        (floors, loc)
+    }
+
+    /// The pressure of climbing one storey (3.5 m) from 5 s to 15 s, on a drifting weather
+    /// reference (+0.5 hPa per hour) and a phone offset of −2 hPa.
+    fn climb(t: f64) -> f64 {
+        let rise = 3.5 * ((t - 5.0) / 10.0).clamp(0.0, 1.0);
+        1011.0 + 0.5 * t / 3600.0 - rise / METRES_PER_HPA
+    }
+
+    #[test]
+    fn a_climb_in_the_stairs_changes_the_floor() {
+        let (floors, mut loc) = ride_on(two_floors(true), 20.0, climb);
+        // Up the storey (from 15 s) the first floor; both in question while in the stairs.
+        assert!(floors[..5].iter().all(|f| *f == Some(0)), "{floors:?}");
+        assert!(floors[16..].iter().all(|f| *f == Some(1)), "{floors:?}");
+        assert_eq!(loc.floor_probabilities().len(), 2);
+        // Walking out of the stairs ends the transit; the climb's evidence stays.
+        for k in 0..12 {
+            loc.apply_step(30_000_000_000 + k * 500_000_000, 0.7, 0.0).unwrap();
+        }
+        let t = 37_000_000_000;
+        loc.push(&SensorEvent::Pressure(PressureSample { t_ns: t, hpa: climb(37.0) as f32 }));
+        assert!(loc.transit.is_none(), "still in the stairs at {:?}", loc.estimate());
+        let p = loc.floor_probabilities();
+        assert!(p.iter().any(|&(i, p)| i == 1 && p > 0.9), "{p:?}");
+        assert_eq!(loc.estimate().and_then(|e| e.floor), Some(1));
+    }
+
+    #[test]
+    fn no_floor_changes_without_a_climb_a_connector_or_inside_one() {
+        // Standing in the stairs with the pressure still: the ground floor stays.
+        let still = ride(two_floors(true), 20.0, |t| 1011.0 + 0.5 * t / 3600.0);
+        assert!(still.iter().all(|f| *f == Some(0)), "{still:?}");
+        // The same climb away from the stairs (a lift the map does not know, or the weather):
+        // no connector, no new floor.
+        let away = ride(two_floors(true), 5.0, climb);
+        assert!(away.iter().all(|f| *f == Some(0)), "{away:?}");
+        let none = ride(two_floors(false), 20.0, climb);
+        assert!(none.iter().all(|f| *f == Some(0)), "{none:?}");
     }
 }
