@@ -671,17 +671,21 @@ impl VenueLocalizer {
             }
         }
         let clouds = self.tracks.iter().flatten().all(|t| !t.loc.particles().is_empty());
-        for i in 0..self.tracks.len() {
-            if self.tracks[i].is_none() {
-                continue;
-            }
+        let mut evidence: Vec<(usize, f64)> = Vec::new();
+        for i in (0..self.tracks.len()).filter(|&i| self.tracks[i].is_some()) {
             let f = &self.venue.floors[i];
             let points: Vec<Vec2> = if clouds && !shared.is_empty() {
                 shared.iter().filter_map(|&(from, p)| self.venue.transfer(from, i, p)).collect()
             } else {
                 f.lattice.clone()
             };
-            let ll = floor_scan_loglik(&f.maps, &heard, &points, &self.cfg);
+            evidence.push((i, floor_scan_loglik(&f.maps, &heard, &points, &self.cfg)));
+        }
+        // A scan no floor explains at all (or a degenerate map's NaN) tells nothing.
+        if evidence.iter().any(|e| e.1.is_nan()) || evidence.iter().all(|e| e.1 == f64::NEG_INFINITY) {
+            return;
+        }
+        for (i, ll) in evidence {
             if let Some(tr) = &mut self.tracks[i] {
                 tr.log_p += temper * ll;
             }
@@ -693,7 +697,7 @@ impl VenueLocalizer {
         let lps: Vec<f64> = self.tracks.iter().flatten().map(|t| t.log_p).collect();
         let m = lps.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         if !m.is_finite() {
-            // Nothing explains the scan anywhere: keep the floors as they were.
+            // No floor keeps any weight: every floor in question equally likely again.
             let n = lps.len().max(1) as f64;
             self.tracks.iter_mut().flatten().for_each(|t| t.log_p = -libm::log(n));
             return;
