@@ -145,15 +145,7 @@ fn bad_headers_are_named() {
 /// A valid header (compressed, checksummed) around a raw payload, so that the decoder gets
 /// past the checksum to the section parser.
 fn seal(payload: &[u8]) -> Vec<u8> {
-    let stored = miniz_oxide::deflate::compress_to_vec(payload, 1);
-    let mut w = Writer(MAGIC.to_vec());
-    w.u16(FORMAT_VERSION);
-    w.u16(FLAG_DEFLATE);
-    w.u64(stored.len() as u64);
-    w.u64(payload.len() as u64);
-    w.u32(crc32(&stored));
-    w.0.extend_from_slice(&stored);
-    w.0
+    frame(FORMAT_VERSION, payload)
 }
 
 /// The raw payload of an encoded bundle.
