@@ -358,7 +358,9 @@ pub fn map_build_venue(
             .clone()
             .unwrap_or_else(|| fd.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default());
         let ordinal = floor.ordinal.unwrap_or(i as i32);
-        eprintln!("floor {name} ({}/{}): {} traces", i + 1, floor_dirs.len(), paths.len());
+        if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+            eprintln!("floor {name} ({}/{}): {} traces", i + 1, floor_dirs.len(), paths.len());
+        }
         let exec = Threads(threads);
         let events = crate::eval::read_traces(&paths, threads)?;
         let refs: Vec<&[SensorEvent]> = events.iter().map(|e| e.as_slice()).collect();
