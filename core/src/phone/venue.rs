@@ -6,8 +6,9 @@
 //! tagged with that floor's ordinal and probability.
 //!
 //! **The floor evidence of a scan** is the predictive likelihood of its fresh entries on each
-//! floor, averaged over where that floor's cloud is (or, before a floor has a cloud, over its
-//! whole plan): per place, every heard BSSID the floor maps scores log p_detect + log t_ν of
+//! floor, averaged over where the walker is — every floor's cloud in proportion to its floor's
+//! probability, each point taken to every floor at its longitude and latitude (or, before the
+//! floors have clouds, over each floor's plan): per place, every heard BSSID the floor maps scores log p_detect + log t_ν of
 //! its RSSI; a heard BSSID the floor does not map scores log [`UNMAPPED_DETECTION`] + log of a
 //! uniform RSSI density over [`RSSI_SPAN_DB`]; every mapped BSSID not heard scores
 //! log(1 − p_detect). Unlike the tracking likelihood (which compares places of one floor and
@@ -198,13 +199,30 @@ pub struct VenueLocalizer {
     /// The pressure, smoothed (hPa), and its time.
     pressure: Option<(TimeNs, f64)>,
     transit: Option<Transit>,
+    /// Each floor's estimate from the event being pushed.
+    out: Vec<Option<PositionEstimate>>,
 }
 
-/// log t_ν(r; 0, var) with its normalising constant.
-fn student_t_log_density(r: f64, var: f64, nu: f64) -> f64 {
-    let c =
-        libm::lgamma(0.5 * (nu + 1.0)) - libm::lgamma(0.5 * nu) - 0.5 * libm::log(nu * core::f64::consts::PI);
-    c - 0.5 * libm::log(var) - 0.5 * (nu + 1.0) * libm::log(1.0 + r * r / (var * nu))
+/// The Student-t density of ν degrees of freedom with its normalising constant (found once).
+struct StudentT {
+    nu: f64,
+    /// log Γ((ν+1)/2) − log Γ(ν/2) − ½ log(νπ).
+    log_c: f64,
+}
+
+impl StudentT {
+    fn new(nu: f64) -> StudentT {
+        let log_c = libm::lgamma(0.5 * (nu + 1.0))
+            - libm::lgamma(0.5 * nu)
+            - 0.5 * libm::log(nu * core::f64::consts::PI);
+        StudentT { nu, log_c }
+    }
+
+    /// log t_ν(r; 0, var).
+    fn log_density(&self, r: f64, var: f64) -> f64 {
+        let nu = self.nu;
+        self.log_c - 0.5 * libm::log(var) - 0.5 * (nu + 1.0) * libm::log(1.0 + r * r / (var * nu))
+    }
 }
 
 /// log of the mean of exp(v) (−∞ for none).
@@ -242,26 +260,22 @@ pub fn floor_scan_loglik(
         }
     }
     let unmapped_ll = unmapped as f64 * (libm::log(UNMAPPED_DETECTION) - libm::log(RSSI_SPAN_DB));
+    let t = StudentT::new(cfg.wifi_nu);
+    let p_detect = |pr: crate::field::wifi::WifiPrediction| {
+        pr.p_detect.clamp(UNMAPPED_DETECTION, 1.0 - UNMAPPED_DETECTION)
+    };
     let per_point: Vec<f64> = points
         .iter()
         .map(|&p| {
             let mut ll = unmapped_ll;
-            for (k, f) in fields.iter().enumerate() {
-                let pr = f.predict(p);
-                let pd = pr.p_detect.clamp(UNMAPPED_DETECTION, 1.0 - UNMAPPED_DETECTION);
-                if !detected[k] {
-                    ll += libm::log1p(-pd);
-                }
+            // Non-detections first, then the readings (each field predicted once per place).
+            for (f, _) in fields.iter().zip(&detected).filter(|(_, d)| !**d) {
+                ll += libm::log1p(-p_detect(f.predict(p)));
             }
             for &(k, z) in &mapped {
                 let pr = fields[k].predict(p);
-                let pd = pr.p_detect.clamp(UNMAPPED_DETECTION, 1.0 - UNMAPPED_DETECTION);
-                ll += libm::log(pd)
-                    + student_t_log_density(
-                        z - pr.mean_dbm,
-                        pr.var_db2 + cfg.wifi_extra_var_db2,
-                        cfg.wifi_nu,
-                    );
+                ll += libm::log(p_detect(pr))
+                    + t.log_density(z - pr.mean_dbm, pr.var_db2 + cfg.wifi_extra_var_db2);
             }
             ll
         })
@@ -316,6 +330,7 @@ impl VenueLocalizer {
             rho,
             pressure: None,
             transit: None,
+            out: Vec::new(),
         };
         // Every floor from the start: before a known start the trackers only warm up their
         // orientation and gait on the samples; a global start draws on each floor.
@@ -324,12 +339,16 @@ impl VenueLocalizer {
         v
     }
 
+    /// A new tracker on floor `i` (index) at log-probability `log_p`.
+    fn track(&self, i: usize, log_p: f64) -> Track {
+        let f = &self.venue.floors[i];
+        Track { loc: PhoneLocalizer::new(Arc::clone(&f.maps), self.cfg, &f.model), log_p, baro_ll: 0.0 }
+    }
+
     fn open(&mut self, floors: &[usize]) {
         let log_p = -libm::log(floors.len().max(1) as f64);
         for &i in floors {
-            let f = &self.venue.floors[i];
-            let loc = PhoneLocalizer::new(Arc::clone(&f.maps), self.cfg, &f.model);
-            self.tracks[i] = Some(Track { loc, log_p, baro_ll: 0.0 });
+            self.tracks[i] = Some(self.track(i, log_p));
         }
         self.best = floors.first().copied();
     }
@@ -384,12 +403,7 @@ impl VenueLocalizer {
         }
         let closed: Vec<usize> = at.iter().map(|a| a.0).filter(|&i| self.tracks[i].is_none()).collect();
         for i in closed {
-            let f = &self.venue.floors[i];
-            self.tracks[i] = Some(Track {
-                loc: PhoneLocalizer::new(Arc::clone(&f.maps), self.cfg, &f.model),
-                log_p: 0.0,
-                baro_ll: 0.0,
-            });
+            self.tracks[i] = Some(self.track(i, 0.0));
         }
         // Each floor as likely as its path prior makes the start: people walk where the
         // surveys walked.
@@ -486,27 +500,24 @@ impl VenueLocalizer {
     /// (or its last one when the likeliest floor changed).
     pub fn push(&mut self, ev: &SensorEvent) -> Option<PositionEstimate> {
         let before = self.best;
-        if ev.validate().is_ok()
-            && matches!(ev, SensorEvent::Accel(_) | SensorEvent::Gyro(_) | SensorEvent::Mag(_))
-        {
-            self.last_imu_t = Some(self.last_imu_t.map_or(ev.t_ns(), |l| l.max(ev.t_ns())));
+        if ev.validate().is_ok() {
+            match ev {
+                SensorEvent::Accel(_) | SensorEvent::Gyro(_) | SensorEvent::Mag(_) => {
+                    self.last_imu_t = Some(self.last_imu_t.map_or(ev.t_ns(), |l| l.max(ev.t_ns())));
+                }
+                SensorEvent::Wifi(scan) => self.weigh_floors(scan),
+                SensorEvent::Pressure(p) => self.pressure_sample(p.t_ns, p.hpa as f64),
+                _ => {}
+            }
         }
-        if let SensorEvent::Wifi(scan) = ev
-            && ev.validate().is_ok()
-        {
-            self.weigh_floors(scan);
-        }
-        if let SensorEvent::Pressure(p) = ev
-            && ev.validate().is_ok()
-        {
-            self.pressure_sample(p.t_ns, p.hpa as f64);
-        }
-        let mut out = Vec::with_capacity(self.tracks.len());
         let several = self.tracks.iter().flatten().count() > 1;
         let mut moved = false;
+        // (One estimate slot per floor, kept between pushes: no allocation per sample.)
+        self.out.clear();
+        self.out.resize(self.tracks.len(), None);
         for (i, tr) in self.tracks.iter_mut().enumerate() {
             if let Some(tr) = tr {
-                out.push((i, tr.loc.push(ev)));
+                self.out[i] = tr.loc.push(ev);
                 let ev = tr.loc.take_motion_evidence();
                 if several && ev != 0.0 {
                     tr.log_p += self.cfg.floor_motion_temper * ev;
@@ -518,7 +529,7 @@ impl VenueLocalizer {
             self.normalise_floors();
         }
         let b0 = self.likeliest()?;
-        let e0 = out.into_iter().find(|(i, _)| *i == b0).and_then(|(_, e)| e);
+        let e0 = self.out[b0];
         if let Some(l) = e0.or_else(|| self.tracks[b0].as_ref()?.loc.estimate()) {
             self.follow_connectors(b0, l);
         }
@@ -575,10 +586,9 @@ impl VenueLocalizer {
                     .collect();
                 let prior = libm::log(self.cfg.floor_change_probability.clamp(1e-6, 0.5));
                 for (i, q) in open {
-                    let f = &self.venue.floors[i];
-                    let mut loc = PhoneLocalizer::new(Arc::clone(&f.maps), self.cfg, &f.model);
-                    loc.set_position(e.t_ns, q, e.accuracy_m.max(1.0));
-                    self.tracks[i] = Some(Track { loc, log_p: lp_b + prior, baro_ll: 0.0 });
+                    let mut t = self.track(i, lp_b + prior);
+                    t.loc.set_position(e.t_ns, q, e.accuracy_m.max(1.0));
+                    self.tracks[i] = Some(t);
                 }
                 self.normalise_floors();
             }
