@@ -652,9 +652,8 @@ impl VenueLocalizer {
 
     /// A scan's floor evidence on every floor in question; drops the floors it rules out.
     fn weigh_floors(&mut self, scan: &WifiScan) {
-        if self.tracks.iter().flatten().count() < 2 {
-            return;
-        }
+        // The gate sees every scan, one floor in question or several: a floor a connector
+        // opens later is weighed with the freshness and throttle of the scans before it.
         let Some(fresh_since) = self.gate.accept(scan, self.last_imu_t, &self.cfg, &mut self.gate_stats)
         else {
             return;
@@ -665,6 +664,9 @@ impl VenueLocalizer {
             return;
         }
         self.gate.mark_used(scan.t_ns, &self.cfg);
+        if self.tracks.iter().flatten().count() < 2 {
+            return;
+        }
         let temper = self.cfg.floor_temper * scan_temper(heard.len(), self.rho) * self.gate.time_weight();
         // Where the walker is, whatever the floor: every floor's cloud in proportion to the
         // floor's probability (a floor cannot move its own cloud to where its maps suit the
