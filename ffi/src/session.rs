@@ -739,8 +739,7 @@ impl PositioningSession {
                 .ok_or_else(|| LodestoneError::input("the map's georeference is degenerate"))?;
             (index, p)
         };
-        let ordinal = floor.map(|_| self.core.lock().venue.floors[index].info.ordinal);
-        let ps = self.start_at(t_ns, index, ordinal.is_some(), p.x, p.y, accuracy_m)?;
+        let ps = self.start_at(t_ns, index, floor.is_some(), p.x, p.y, accuracy_m)?;
         self.core.notify(ps);
         Ok(())
     }

@@ -376,10 +376,7 @@ pub fn eval_floor_with(
     let prepared = prepare_floor(opts, &opts.floor_dir, pb)?;
     let maps = prepared.maps.clone();
     let model = prepared.model.unwrap_or(StepModel::DEFAULT);
-    let engine = match &maps {
-        Some(m) => Engine::Floor(Some(m)),
-        None => Engine::Floor(None),
-    };
+    let engine = Engine::Floor(maps.as_ref());
     floor_report(prepared, opts, pb, |p| evaluate_trace(p, opts, &model, engine))
 }
 
@@ -522,7 +519,6 @@ pub fn eval_venue(
     pb: &indicatif::ProgressBar,
 ) -> Result<Vec<(FloorEval, FloorPlan)>> {
     use lodestone_core::phone::venue::VenueMaps;
-    use lodestone_core::venue::FloorInfo;
     if opts.method != Method::Pf {
         bail!("--venue localizes with the particle filter: it needs --method pf");
     }
@@ -531,26 +527,29 @@ pub fn eval_venue(
     if dirs.is_empty() {
         return Err(file_error(venue_dir, "holds no floor directory (a folder with floor_info.json)"));
     }
-    let mut prepared = Vec::new();
+    let mut prepared: Vec<(i32, PreparedFloor)> = Vec::new();
     let mut floors = Vec::new();
     for (i, d) in dirs.iter().enumerate() {
         let p = prepare_floor(opts, d, pb)?;
-        let info = FloorInfo {
-            ordinal: p.floor.ordinal.unwrap_or(i as i32),
-            name: p.floor.name.clone().unwrap_or_else(|| p.floor.plan.floor_id.clone()),
-            elevation_m: None,
-            georeference: Some(p.floor.transform.georeference()),
-        };
+        let info = p.floor.venue_info(i as i32);
+        if let Some((_, other)) = prepared.iter().find(|(o, _)| *o == info.ordinal) {
+            bail!(
+                "{} and {} are both floor {}",
+                other.floor.plan.floor_id,
+                p.floor.plan.floor_id,
+                info.ordinal
+            );
+        }
         let maps = p.maps.clone().ok_or_else(|| anyhow::anyhow!("no maps for the particle filter"))?;
+        let ordinal = info.ordinal;
         floors.push((info, maps, p.model.unwrap_or(StepModel::DEFAULT)));
-        prepared.push(p);
+        prepared.push((ordinal, p));
     }
     let id = venue_dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let venue = Arc::new(VenueMaps::new(id, 0, floors, Vec::new()));
     let mut out = Vec::new();
-    for p in prepared {
-        let ordinal = p.floor.ordinal.unwrap_or(0);
-        let Some(index) = venue.floor_index(ordinal) else { bail!("floor ordinal {ordinal} appears twice") };
+    for (ordinal, p) in prepared {
+        let Some(index) = venue.floor_index(ordinal) else { bail!("floor {ordinal} is not in the venue") };
         let model = p.model.unwrap_or(StepModel::DEFAULT);
         let engine = Engine::Venue { venue: &venue, floor: index, known: floor_mode == FloorMode::Given };
         out.push(floor_report(p, opts, pb, |t| evaluate_trace(t, opts, &model, engine))?);

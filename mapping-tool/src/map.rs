@@ -334,7 +334,7 @@ pub fn map_build_venue(
     opts: &MapBuildOptions,
     threads: usize,
 ) -> Result<VenueBuildReport> {
-    use lodestone_core::venue::{FloorInfo, Venue, VenueFloor};
+    use lodestone_core::venue::{Venue, VenueFloor};
     input::input_dir(dir)?;
     let floor_dirs = lodestone_core::ilc::list_floors(dir)?;
     if floor_dirs.is_empty() {
@@ -353,11 +353,8 @@ pub fn map_build_venue(
                 "holds no traces (*.txt or *.txt.gz)",
             ));
         }
-        let name = floor
-            .name
-            .clone()
-            .unwrap_or_else(|| fd.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default());
-        let ordinal = floor.ordinal.unwrap_or(i as i32);
+        let info = floor.venue_info(i as i32);
+        let (ordinal, name) = (info.ordinal, info.name.clone());
         if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
             eprintln!("floor {name} ({}/{}): {} traces", i + 1, floor_dirs.len(), paths.len());
         }
@@ -368,12 +365,6 @@ pub fn map_build_venue(
         let t = Instant::now();
         let (bundle, mut report) = build_bundle(floor.plan, &refs, origin, opts, &exec, &Bars::default())?;
         report.seconds = t.elapsed().as_secs_f64();
-        let info = FloorInfo {
-            ordinal,
-            name: name.clone(),
-            elevation_m: None,
-            georeference: Some(floor.transform.georeference()),
-        };
         floors.push(VenueFloor { info, map: bundle });
         reports.push(VenueFloorReport { ordinal, name, dir: fd.clone(), report });
     }

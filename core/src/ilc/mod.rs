@@ -21,7 +21,7 @@
 use crate::event::*;
 use crate::geometry::{Area, FloorPlan, FloorPlanError, Polygon, Vec2, WallKind};
 use crate::log::{LogMeta, TimeBase};
-use crate::venue::{Georeference, LonLat};
+use crate::venue::{FloorInfo, Georeference, LonLat};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -590,6 +590,21 @@ pub struct IlcFloor {
     /// Polygons and holes left out because their ring has fewer than three distinct points
     /// (they bound no area; a floor plan would refuse them, and with them the whole floor).
     pub degenerate_rings_skipped: usize,
+}
+
+impl IlcFloor {
+    /// The floor as a venue lists it: the outline's ordinal and name (else `fallback_ordinal`
+    /// and the floor directory's name, the last part of the plan's id), no elevation (the
+    /// dataset gives none), its georeference.
+    pub fn venue_info(&self, fallback_ordinal: i32) -> FloorInfo {
+        let id = &self.plan.floor_id;
+        FloorInfo {
+            ordinal: self.ordinal.unwrap_or(fallback_ordinal),
+            name: self.name.clone().unwrap_or_else(|| id.rsplit('/').next().unwrap_or(id).to_string()),
+            elevation_m: None,
+            georeference: Some(self.transform.georeference()),
+        }
+    }
 }
 
 /// Whether a ring bounds an area at all: at least three distinct points.
